@@ -1,0 +1,215 @@
+"""Physical constants and tunables of DIABLO, as YAML-loadable dataclasses.
+
+Every number says where it comes from:
+
+* ``[T1]`` / ``[T2]``: the paper's Table I (specification) / Table II (M1502D motor);
+* ``[maker]``: the maker's public robot description (DDTRobot/diablo-sim-env,
+  ``diablo_mesh.urdf``), as summarised in ``shared/reference/diablo-robot-facts.md``;
+* ``[est]``: our estimate, with its reasoning next to it.
+
+Conventions used throughout the package (robot frame: x forward, y left, z up):
+every sagittal angle (head pitch, rod/pendulum angle, hip, knee and wheel joint angles) is a
+right-handed rotation about the robot's +y axis. So a positive pendulum angle leans the hip
+ahead of the wheel, a positive head pitch tips the nose down, and a wheel rolling forward turns
+positive. Link frames of the leg follow the maker's: x along the link (from its proximal joint
+to its distal one), z along the joint axis (+y of the robot on both sides).
+
+Load overrides with :func:`load_params`, e.g. a YAML file holding only
+``controller: {dt_s: 0.002}``.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+import math
+from pathlib import Path
+
+GRAVITY = 9.81  # m/s^2
+
+
+@dc.dataclass
+class Inertial:
+    """Mass properties of one link: mass (kg), CoM (m) and inertia about the CoM (kg m^2),
+    both in the link frame; inertia as [ixx, iyy, izz, ixy, ixz, iyz]."""
+
+    mass: float = 0.0
+    com: list[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    inertia: list[float] = dc.field(default_factory=lambda: [0.0] * 6)
+
+
+@dc.dataclass
+class Geometry:
+    """Dimensions. Table I where it gives them, else the maker's description."""
+
+    total_mass_kg: float = 22.90  # [T1]
+    width_m: float = 0.540  # [T1]
+    length_m: float = 0.371  # [T1]
+    height_standing_m: float = 0.491  # [T1]
+    height_creeping_m: float = 0.260  # [T1] head resting on its rollers
+    arm_length_m: float = 0.090  # L1 [T1]: hip-motor link arm, hip axis to coupler pin
+    thigh_length_m: float = 0.140  # L2 [T1]: hip axis to knee (the knee motor drives it)
+    coupler_length_m: float = 0.140  # L3 [T1]: passive link closing the parallelogram
+    shin_length_m: float = 0.140  # L4 [T1]: knee to wheel axis (carries the wheel motor)
+    wheel_radius_m: float = 0.0935  # R [T1]
+    hip_offset_y_m: float = 0.18755  # [maker] hip joints at (0, +-y, 0) of the head frame
+    wheel_offset_y_m: float = 0.0537  # [maker] wheel plane outboard of its shin
+    roller_x_m: list[float] = dc.field(default_factory=lambda: [0.1562, -0.1135])  # [maker]
+    roller_y_m: float = 0.08775  # [maker]
+    roller_z_m: float = -0.101  # [maker] roller axle height in the head frame
+    # [est] roller radius from the maker's roller inertia taken as a solid disc:
+    # r = sqrt(2 Iyy / m) = sqrt(2 * 2.8907e-5 / 0.065911) = 0.0296 m.
+    roller_radius_m: float = 0.0296
+    # [est] The maker's zero pose is the crawl pose: with the head level the wheel axis sits
+    # 2 L2 cos(2.8729/2) = 0.0376 m straight below the hip. Knee angle there (our sign, see
+    # the module docstring: the knee points forward, so the thigh is rotated negatively
+    # about +y from the shin): -2.8729 rad [maker, j1/j2 origins].
+    knee_angle_crawl_rad: float = -2.8729
+    # [est] Head top above the hip axis, chosen so both Table I heights hold with the
+    # rollers: creeping 0.260 = (0.101 + 0.0296) + 0.1294.
+    head_top_above_hip_m: float = 0.1294
+    # [est] Standing knee angle: Table I standing height 0.491 = R + L_leg + 0.1294 gives
+    # L_leg = 0.2681 m = 2 L cos(sigma2/2), sigma2 = -0.5882 rad. We take it as the knee's
+    # straight-most limit (the real leg never locks straight).
+    knee_angle_standing_rad: float = -0.5882
+
+
+@dc.dataclass
+class MassProperties:
+    """Link mass properties [maker], per side where the link is sided.
+
+    The maker's links add up to 21.283 kg, the paper says 22.90 kg. We put the missing
+    1.617 kg in the head as the battery and electronics (the paper: "the head houses the
+    battery, main control board, IMU"), centred on the head's own CoM so the maker's head
+    CoM is kept; its inertia is that of a uniform 0.20 x 0.12 x 0.06 m box [est].
+    """
+
+    head: Inertial = dc.field(
+        default_factory=lambda: Inertial(
+            11.639, [0.020214, 0.0, 0.0092665], [0.071628, 0.16274, 0.14673, 0.0, -0.00097471, 0.0]
+        )
+    )
+    battery: Inertial = dc.field(
+        default_factory=lambda: Inertial(
+            1.617,
+            [0.020214, 0.0, 0.0092665],
+            [
+                1.617 / 12 * (0.12**2 + 0.06**2),
+                1.617 / 12 * (0.20**2 + 0.06**2),
+                1.617 / 12 * (0.20**2 + 0.12**2),
+                0.0,
+                0.0,
+                0.0,
+            ],
+        )
+    )
+    # Hip-motor output link: carries the knee motor; its CoM sits on the hip axis, 6.7 cm
+    # inboard (link z is the joint axis).
+    hip_motor_link: Inertial = dc.field(
+        default_factory=lambda: Inertial(
+            1.3837, [0.0012043, 0.0, -0.066749], [0.003352, 0.0034908, 0.0034856, 0.0, -6.5913e-05, 0.0]
+        )
+    )
+    thigh: Inertial = dc.field(
+        default_factory=lambda: Inertial(
+            0.10382, [0.056675, -0.014633, -0.0079998], [3.6972e-05, 0.00029278, 0.00032532, 2.4106e-05, 0.0, 0.0]
+        )
+    )
+    shin: Inertial = dc.field(
+        default_factory=lambda: Inertial(
+            0.18218, [0.092381, 0.0, 0.012349], [4.1372e-05, 0.00048219, 0.00050441, 0.0, -7.3659e-06, 0.0]
+        )
+    )
+    coupler: Inertial = dc.field(
+        default_factory=lambda: Inertial(
+            0.071103, [0.072113, 0.016825, -0.008], [1.6657e-05, 0.00017966, 0.00019328, -5.5246e-06, 0.0, 0.0]
+        )
+    )
+    # The whole wheel motor turns with the wheel in the maker's model; so here. Link z is
+    # the spin axis.
+    wheel: Inertial = dc.field(
+        default_factory=lambda: Inertial(
+            2.9494, [0.0, 0.0, 0.0], [0.0069338, 0.006934, 0.012567, 0.0, 0.0, 0.0]
+        )
+    )
+    roller: Inertial = dc.field(
+        default_factory=lambda: Inertial(
+            0.065911, [0.0, 0.0, 0.0], [1.7479e-05, 2.8907e-05, 1.7479e-05, 0.0, 0.0, 0.0]
+        )
+    )
+
+    def total_mass(self) -> float:
+        per_side = (
+            self.hip_motor_link.mass + self.thigh.mass + self.shin.mass + self.coupler.mass
+            + self.wheel.mass
+        )
+        return self.head.mass + self.battery.mass + 2 * per_side + 4 * self.roller.mass
+
+
+@dc.dataclass
+class Motor:
+    """M1502D direct-drive motor [T2]. All six joints use it."""
+
+    stall_torque_nm: float = 17.0  # [T2]
+    rated_torque_nm: float = 9.6  # [T2]
+    no_load_speed_rpm: float = 220.0  # [T2]
+    rated_speed_rpm: float = 115.0  # [T2]
+    encoder_counts_per_rev: int = 16384  # [T2]
+    mass_kg: float = 2.6  # [T2]
+    rated_voltage_v: float = 24.0  # [T2]
+
+    @property
+    def no_load_speed_radps(self) -> float:
+        return self.no_load_speed_rpm * 2 * math.pi / 60
+
+
+@dc.dataclass
+class BalanceDesign:
+    """LQR design of the 8-state balance model (paper Sec. V-A).
+
+    States [pitch, pendulum, x, pitch rate, pendulum rate, x rate, int pitch error,
+    int x error]; inputs [hip torque, wheel torque], both sides lumped. Weights follow
+    Bryson's rule, Q_ii = 1 / (largest acceptable deviation)^2, R_ii = 1 / (torque budget)^2
+    [est]: pitch 0.02 rad (the paper's simulated pitch bound); pendulum 0.5 rad (its
+    pendulum bound); position 0.5 m; rates 0.5 rad/s, 2 rad/s, 1 m/s; integrals
+    0.05 rad s and 1 m s; torque budget 34 Nm for each lumped input (two 17 Nm motors).
+    """
+
+    dt_s: float = 0.001  # controller period: 1 kHz [est; the paper's MCU rate is not given]
+    Q_diag: list[float] = dc.field(
+        default_factory=lambda: [2500.0, 4.0, 4.0, 4.0, 0.25, 1.0, 400.0, 1.0]
+    )
+    R_diag: list[float] = dc.field(default_factory=lambda: [1 / 34.0**2, 1 / 34.0**2])
+    # Leg lengths the balance design covers: 0.06 m (lowest with the rollers 2 cm clear of
+    # the ground at level head) up to standing (Table I). The knee reaches 0.0376 m (crawl).
+    leg_length_min_m: float = 0.06
+    leg_length_max_m: float = 0.2681
+    schedule_points: int = 50
+    schedule_fit_degree: int = 4
+
+
+@dc.dataclass
+class DiabloParams:
+    geometry: Geometry = dc.field(default_factory=Geometry)
+    mass: MassProperties = dc.field(default_factory=MassProperties)
+    motor: Motor = dc.field(default_factory=Motor)
+    balance: BalanceDesign = dc.field(default_factory=BalanceDesign)
+    gravity: float = GRAVITY
+
+
+class ParamsError(ValueError):
+    """A parameter file or value is invalid; the message names the field."""
+
+
+def load_params(path: str | Path | None = None) -> DiabloParams:
+    """Defaults, overridden by the YAML file at ``path`` (unknown keys are an error)."""
+    params = DiabloParams()
+    if path is None:
+        return params
+    from pydrake.common.yaml import yaml_load_typed
+
+    try:
+        return yaml_load_typed(
+            schema=DiabloParams, filename=str(path), defaults=params, allow_schema_with_no_yaml=True
+        )
+    except (RuntimeError, SystemExit) as err:  # Drake reports parse errors as either
+        raise ParamsError(f"{path}: {err}") from None
