@@ -18,7 +18,6 @@ Load overrides with :func:`load_params`, e.g. a YAML file holding only
 ``controller: {dt_s: 0.002}``.
 """
 
-from __future__ import annotations
 
 import dataclasses as dc
 import math
@@ -85,7 +84,9 @@ class MassProperties:
 
     head: Inertial = dc.field(
         default_factory=lambda: Inertial(
-            11.639, [0.020214, 0.0, 0.0092665], [0.071628, 0.16274, 0.14673, 0.0, -0.00097471, 0.0]
+            11.639,
+            [0.020214, 0.0, 0.0092665],
+            [0.071628, 0.16274, 0.14673, 0.0, -0.00097471, 0.0],
         )
     )
     battery: Inertial = dc.field(
@@ -106,34 +107,46 @@ class MassProperties:
     # inboard (link z is the joint axis).
     hip_motor_link: Inertial = dc.field(
         default_factory=lambda: Inertial(
-            1.3837, [0.0012043, 0.0, -0.066749], [0.003352, 0.0034908, 0.0034856, 0.0, -6.5913e-05, 0.0]
+            1.3837,
+            [0.0012043, 0.0, -0.066749],
+            [0.003352, 0.0034908, 0.0034856, 0.0, -6.5913e-05, 0.0],
         )
     )
     thigh: Inertial = dc.field(
         default_factory=lambda: Inertial(
-            0.10382, [0.056675, -0.014633, -0.0079998], [3.6972e-05, 0.00029278, 0.00032532, 2.4106e-05, 0.0, 0.0]
+            0.10382,
+            [0.056675, -0.014633, -0.0079998],
+            [3.6972e-05, 0.00029278, 0.00032532, 2.4106e-05, 0.0, 0.0],
         )
     )
     shin: Inertial = dc.field(
         default_factory=lambda: Inertial(
-            0.18218, [0.092381, 0.0, 0.012349], [4.1372e-05, 0.00048219, 0.00050441, 0.0, -7.3659e-06, 0.0]
+            0.18218,
+            [0.092381, 0.0, 0.012349],
+            [4.1372e-05, 0.00048219, 0.00050441, 0.0, -7.3659e-06, 0.0],
         )
     )
     coupler: Inertial = dc.field(
         default_factory=lambda: Inertial(
-            0.071103, [0.072113, 0.016825, -0.008], [1.6657e-05, 0.00017966, 0.00019328, -5.5246e-06, 0.0, 0.0]
+            0.071103,
+            [0.072113, 0.016825, -0.008],
+            [1.6657e-05, 0.00017966, 0.00019328, -5.5246e-06, 0.0, 0.0],
         )
     )
     # The whole wheel motor turns with the wheel in the maker's model; so here. Link z is
     # the spin axis.
     wheel: Inertial = dc.field(
         default_factory=lambda: Inertial(
-            2.9494, [0.0, 0.0, 0.0], [0.0069338, 0.006934, 0.012567, 0.0, 0.0, 0.0]
+            2.9494,
+            [0.0, 0.0, 0.0],
+            [0.0069338, 0.006934, 0.012567, 0.0, 0.0, 0.0],
         )
     )
     roller: Inertial = dc.field(
         default_factory=lambda: Inertial(
-            0.065911, [0.0, 0.0, 0.0], [1.7479e-05, 2.8907e-05, 1.7479e-05, 0.0, 0.0, 0.0]
+            0.065911,
+            [0.0, 0.0, 0.0],
+            [1.7479e-05, 2.8907e-05, 1.7479e-05, 0.0, 0.0, 0.0],
         )
     )
 
@@ -184,7 +197,7 @@ class BalanceDesign:
     leg_length_min_m: float = 0.06
     leg_length_max_m: float = 0.2681
     schedule_points: int = 50
-    schedule_fit_degree: int = 4
+    schedule_fit_degree: int = 6  # worst fit error 8e-5 of max |K| (degree 4: 1.6e-3)
 
 
 @dc.dataclass
@@ -196,20 +209,10 @@ class DiabloParams:
     gravity: float = GRAVITY
 
 
-class ParamsError(ValueError):
-    """A parameter file or value is invalid; the message names the field."""
-
-
 def load_params(path: str | Path | None = None) -> DiabloParams:
     """Defaults, overridden by the YAML file at ``path`` (unknown keys are an error)."""
-    params = DiabloParams()
     if path is None:
-        return params
-    from pydrake.common.yaml import yaml_load_typed
+        return DiabloParams()
+    from diablo_drake.yaml_io import load_typed_yaml
 
-    try:
-        return yaml_load_typed(
-            schema=DiabloParams, filename=str(path), defaults=params, allow_schema_with_no_yaml=True
-        )
-    except (RuntimeError, SystemExit) as err:  # Drake reports parse errors as either
-        raise ParamsError(f"{path}: {err}") from None
+    return load_typed_yaml(DiabloParams, path, DiabloParams())

@@ -1,0 +1,1 @@
+"""Controller design (design.py) and the controller LeafSystems."""

@@ -1,0 +1,60 @@
+"""The command line: keys of `analyze --json`, exit codes on bad input."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+
+from diablo_drake.cli import main
+
+KEYS = {
+    "leg_length_m", "dt_s", "state_names", "input_names", "parameters", "A", "B",
+    "controllability_rank", "observability_rank", "open_loop_eigenvalues", "Q", "R", "K",
+    "closed_loop_eigenvalue_magnitudes", "gain_schedule",
+}
+PARAMETER_KEYS = {"m_head", "m_leg", "m_wheel", "I_head", "I_leg", "I_wheel", "L", "L_w", "l",
+                  "phi", "R", "g"}
+
+
+def _run(*args):
+    return subprocess.run([sys.executable, "-m", "diablo_drake", *args],
+                          capture_output=True, text=True, timeout=120)
+
+
+def test_analyze_json_has_the_contract_keys():
+    out = _run("analyze", "--leg-length", "0.15", "--json")
+    assert out.returncode == 0, out.stderr
+    report = json.loads(out.stdout)
+    assert report.keys() >= KEYS
+    assert report["parameters"].keys() >= PARAMETER_KEYS
+    assert report["leg_length_m"] == 0.15
+    assert np.array(report["A"]).shape == (8, 8) and np.array(report["B"]).shape == (8, 2)
+    assert np.array(report["K"]).shape == (2, 8)
+    assert report["controllability_rank"] == 8
+    assert max(report["closed_loop_eigenvalue_magnitudes"]) < 1
+    assert {"leg_lengths_m", "max_fit_error"} <= report["gain_schedule"].keys()
+    assert all(len(z) == 2 for z in report["open_loop_eigenvalues"])
+
+
+def test_analyze_human_report(capsys):
+    assert main(["analyze"]) == 0
+    assert "Spectral radius" in capsys.readouterr().out
+
+
+def test_bad_leg_length_exits_2_with_one_line():
+    out = _run("analyze", "--leg-length", "0.5")
+    assert out.returncode == 2
+    assert out.stderr.strip().count("\n") == 0
+    assert "leg_length_m=0.5" in out.stderr and "Traceback" not in out.stderr
+
+
+def test_bad_weights_and_unknown_keys_exit_2(tmp_path, capsys):
+    bad_q = tmp_path / "q.yaml"
+    bad_q.write_text("balance: {Q_diag: [-1, 1, 1, 1, 1, 1, 1, 1]}\n")
+    assert main(["analyze", "--params", str(bad_q)]) == 2
+    assert "Q must be" in capsys.readouterr().err
+    unknown = tmp_path / "u.yaml"
+    unknown.write_text("balance: {q_diagonal: [1]}\n")
+    assert main(["analyze", "--params", str(unknown)]) == 2
+    assert "q_diagonal" in capsys.readouterr().err

@@ -1,0 +1,82 @@
+"""The LQR balance design against scipy and python-control."""
+
+import control
+import numpy as np
+import pytest
+import scipy.linalg
+import scipy.signal
+
+from diablo_drake.control import design
+from diablo_drake.params import DiabloParams
+
+
+@pytest.mark.parametrize("leg_length", [0.06, 0.14, 0.20, 0.2681])
+def test_design_is_controllable_and_stable(leg_length):
+    d = design.design_balance(leg_length)
+    assert design.controllability_rank(d.A, d.B) == 8
+    assert design.controllability_rank(d.Ad, d.Bd) == 8
+    assert np.abs(d.closed_loop_eigenvalues).max() < 1.0
+
+
+def test_zoh_matches_scipy():
+    d = design.design_balance(0.2)
+    Ad, Bd, *_ = scipy.signal.cont2discrete((d.A, d.B, np.eye(8), np.zeros((8, 2))), d.dt_s)
+    np.testing.assert_allclose(d.Ad, Ad, atol=1e-12)
+    np.testing.assert_allclose(d.Bd, Bd, atol=1e-14)
+
+
+def test_gain_matches_scipy_and_python_control():
+    d = design.design_balance(0.2)
+    P = scipy.linalg.solve_discrete_are(d.Ad, d.Bd, d.Q, d.R)
+    K_scipy = np.linalg.solve(d.R + d.Bd.T @ P @ d.Bd, d.Bd.T @ P @ d.Ad)
+    K_control, _, _ = control.dlqr(d.Ad, d.Bd, d.Q, d.R)
+    scale = np.abs(K_scipy).max()
+    assert np.abs(d.K - K_scipy).max() < 1e-6 * scale
+    assert np.abs(d.K - K_control).max() < 1e-6 * scale
+
+
+def test_closed_loop_pitch_tracks_the_continuous_lqr_time_scale():
+    """Discrete design at 1 kHz vs the continuous LQR: the slow poles coincide."""
+    d = design.design_balance(0.2)
+    K_c, _, _ = control.lqr(d.A, d.B, d.Q / d.dt_s, d.R / d.dt_s)
+    slow_c = np.sort(np.abs(np.linalg.eigvals(d.A - d.B @ K_c)))[:3]
+    slow_d = np.sort(np.abs(np.log(d.closed_loop_eigenvalues.astype(complex)) / d.dt_s))[:3]
+    np.testing.assert_allclose(slow_d, slow_c, rtol=0.05)
+
+
+def test_gain_schedule_fit():
+    schedule = design.gain_schedule()
+    assert schedule.leg_lengths_m.size == 50
+    assert schedule.max_fit_error < 1e-3
+    # Mid-grid: compare with an exact design not used by the fit.
+    L = 0.5 * (schedule.leg_lengths_m[10] + schedule.leg_lengths_m[11])
+    K = design.design_balance(L).K
+    assert np.abs(schedule.gain(L) - K).max() <= 1e-3 * np.abs(K).max()
+
+
+def test_bad_inputs_are_named():
+    with pytest.raises(design.DesignError, match="leg_length_m=0.5"):
+        design.design_balance(0.5)
+    with pytest.raises(design.DesignError, match="leg_length_m=nan"):
+        design.design_balance(float("nan"))
+    with pytest.raises(design.DesignError, match="Q must be symmetric positive semidefinite"):
+        design.design_balance(0.2, Q=-np.eye(8))
+    with pytest.raises(design.DesignError, match="R must be symmetric positive definite"):
+        design.design_balance(0.2, R=np.zeros((2, 2)))
+    with pytest.raises(design.DesignError, match="dt_s"):
+        design.design_balance(0.2, dt_s=0.0)
+
+
+def test_uncontrollable_pair_is_reported(monkeypatch):
+    params = DiabloParams()
+    real = design.balance_state_space
+
+    def broken(p, pitch_rad=0.0):  # drop the wheel input: x can no longer be steered
+        A, B, eq = real(p, pitch_rad)
+        B = B.copy()
+        B[:, 1] = 0.0
+        return A, B, eq
+
+    monkeypatch.setattr(design, "balance_state_space", broken)
+    with pytest.raises(design.DesignError, match="not controllable"):
+        design.design_balance(0.2, params)
