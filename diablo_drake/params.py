@@ -183,13 +183,17 @@ class BalanceDesign:
     int x error]; inputs [hip torque, wheel torque], both sides lumped. Weights follow
     Bryson's rule, Q_ii = 1 / (largest acceptable deviation)^2, R_ii = 1 / (torque budget)^2
     [est]: pitch 0.02 rad (the paper's simulated pitch bound); pendulum 0.5 rad (its
-    pendulum bound); position 0.5 m; rates 0.5 rad/s, 2 rad/s, 1 m/s; integrals
-    0.05 rad s and 1 m s; torque budget 34 Nm for each lumped input (two 17 Nm motors).
+    pendulum bound); position 0.5 m; rates 1 rad/s, 2 rad/s, 1 m/s; integrals
+    0.1 rad s and 1 m s; torque budget 34 Nm for each lumped input (two 17 Nm motors).
+    Pitch is weighted as a 0.05 rad bound, not the paper's 0.02 rad: the diagram's
+    estimator-then-controller pipeline delays the torque by two ticks, and with the 0.02 rad
+    weight the design's fastest pole (380 rad/s at 0.20 m) leaves no margin for a third
+    (checked by the delayed closed loop in tests/test_design.py).
     """
 
     dt_s: float = 0.001  # controller period: 1 kHz [est; the paper's MCU rate is not given]
     Q_diag: list[float] = dc.field(
-        default_factory=lambda: [2500.0, 4.0, 4.0, 4.0, 0.25, 1.0, 400.0, 1.0]
+        default_factory=lambda: [400.0, 4.0, 4.0, 1.0, 0.25, 1.0, 100.0, 1.0]
     )
     R_diag: list[float] = dc.field(default_factory=lambda: [1 / 34.0**2, 1 / 34.0**2])
     # Leg lengths the balance design covers: 0.06 m (lowest with the rollers 2 cm clear of
