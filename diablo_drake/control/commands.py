@@ -1,0 +1,100 @@
+"""The scenario's reference signals as a system.
+
+Breakpoints are piecewise-linear in time (a field left out of a breakpoint keeps its
+previous value). The leg length, whose rate and acceleration the height controller feeds
+forward, and the pitch, which the balance controller tracks with a stiff gain, are blended
+between breakpoints with a smoothstep (same values at the breakpoints, continuous rate).
+A sinusoidal split wave is added on top of the split command.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+import math
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem_
+from pydrake.systems.scalar_conversion import TemplateSystem
+
+from diablo_drake.signals import COMMAND
+from diablo_drake.systems import SCALARS, value_of
+
+COMMAND_FIELDS = ("speed_mps", "yaw_rate_radps", "leg_length_m", "pitch_rad", "roll_rad",
+                  "split_rad")
+_SMOOTH = {"leg_length_m", "pitch_rad"}
+
+
+@dc.dataclass(frozen=True)
+class CommandProfile:
+    """Breakpoint times and, per field, its value at each breakpoint."""
+
+    times: tuple[float, ...]
+    values: dict  # field -> tuple of values, one per time
+    split_amplitude_rad: float = 0.0
+    split_frequency_hz: float = 1.0
+    split_start_s: float = 0.0
+
+    def evaluate(self, t: float):
+        """Command vector (``COMMAND`` layout) at time t, floats."""
+        times = self.times
+        k = int(np.searchsorted(times, t, side="right")) - 1
+        out = {}
+        for name in COMMAND_FIELDS:
+            v = self.values[name]
+            if k < 0:
+                out[name], rate, accel = v[0], 0.0, 0.0
+            elif k >= len(times) - 1:
+                out[name], rate, accel = v[-1], 0.0, 0.0
+            else:
+                span = times[k + 1] - times[k]
+                s = (t - times[k]) / span
+                dv = v[k + 1] - v[k]
+                if name in _SMOOTH:
+                    out[name] = v[k] + dv * (3 * s**2 - 2 * s**3)
+                    rate = dv * (6 * s - 6 * s**2) / span
+                    accel = dv * (6 - 12 * s) / span**2
+                else:
+                    out[name], rate, accel = v[k] + dv * s, dv / span, 0.0
+            if name == "leg_length_m":
+                leg_rate, leg_accel = rate, accel
+        split, split_rate = out["split_rad"], 0.0
+        if self.split_amplitude_rad and t >= self.split_start_s:
+            w = 2 * math.pi * self.split_frequency_hz
+            split += self.split_amplitude_rad * math.sin(w * (t - self.split_start_s))
+            split_rate = self.split_amplitude_rad * w * math.cos(w * (t - self.split_start_s))
+        return np.array([
+            out["speed_mps"], out["yaw_rate_radps"], out["leg_length_m"], leg_rate, leg_accel,
+            out["pitch_rad"], out["roll_rad"], split, split_rate,
+        ])
+
+
+@TemplateSystem.define("CommandSource_", T_list=SCALARS)
+def CommandSource_(T):
+    class Impl(LeafSystem_[T]):
+        """The reference signals of a scenario, a function of time.
+
+        .. pydrake_system::
+
+            name: CommandSource
+            output_ports:
+            - command
+
+        ``command``: ``COMMAND`` layout (m/s, rad/s, m, m/s, m/s^2, rad, rad, rad, rad/s).
+        """
+
+        def _construct(self, profile: CommandProfile, converter=None):
+            LeafSystem_[T].__init__(self, converter)
+            self.profile = profile
+            self.DeclareVectorOutputPort("command", COMMAND.size, self._calc,
+                                         prerequisites_of_calc={self.time_ticket()})
+
+        def _construct_copy(self, other, converter=None):
+            Impl._construct(self, other.profile, converter=converter)
+
+        def _calc(self, context, output):
+            output.SetFromVector(self.profile.evaluate(value_of(context.get_time())))
+
+    return Impl
+
+
+CommandSource = CommandSource_[None]

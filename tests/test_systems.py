@@ -1,0 +1,286 @@
+"""Each LeafSystem with fixed inputs against hand-computed outputs, and its AutoDiff copy."""
+
+import math
+
+import numpy as np
+import pytest
+from pydrake.autodiffutils import AutoDiffXd
+
+from diablo_drake.control.balance import BalanceController, BalanceLaw, BalanceSchedule
+from diablo_drake.control.commands import CommandProfile, CommandSource
+from diablo_drake.control.height import HeightController, HeightLaw
+from diablo_drake.control.mixer import Mixer
+from diablo_drake.control.roll import RollController, RollLaw
+from diablo_drake.control.split import SplitAngleController, SplitLaw
+from diablo_drake.control.yaw import YawController, YawLaw, yaw_gain
+from diablo_drake.estimation.complementary import StateEstimator
+from diablo_drake.hardware.motor import MotorModel
+from diablo_drake.hardware.sensors import ImuSensor, JointEncoders, SensorNoise
+from diablo_drake.model import kinematics, planar
+from diablo_drake.signals import ACTUATORS, COMMAND, ESTIMATE, IMU, JOINTS
+
+
+def _output(system, inputs, port=0):
+    context = system.CreateDefaultContext()
+    for k, value in enumerate(inputs):
+        system.get_input_port(k).FixValue(context, value)
+    return system.get_output_port(port).Eval(context), context
+
+
+def _update(system, inputs, initialize=False):
+    """One periodic update (or the initialisation) of a held system; its new output."""
+    context = system.CreateDefaultContext()
+    for k, value in enumerate(inputs):
+        system.get_input_port(k).FixValue(context, value)
+    if initialize:
+        system.ExecuteInitializationEvents(context)
+    else:
+        context.SetDiscreteState(system.EvalUniquePeriodicDiscreteUpdate(context))
+    return system.get_output_port(0).Eval(context), context
+
+
+def _check_autodiff(system, inputs):
+    ad = system.ToAutoDiffXd()
+    context = ad.CreateDefaultContext()
+    for k, value in enumerate(inputs):
+        ad.get_input_port(k).FixValue(context, np.array([AutoDiffXd(v, [1.0]) for v in value]))
+    if ad.num_discrete_state_groups():
+        ad.EvalUniquePeriodicDiscreteUpdate(context)
+    ad.get_output_port(0).Eval(context)
+    assert not ad.HasAnyDirectFeedthrough() or ad.num_discrete_state_groups() == 0
+
+
+def _command(**fields):
+    c = np.zeros(COMMAND.size)
+    c[COMMAND["leg_length"]] = 0.2
+    for name, value in fields.items():
+        c[COMMAND[name]] = value
+    return c
+
+
+def _estimate(**fields):
+    e = np.zeros(ESTIMATE.size)
+    knee = float(kinematics.knee_from_leg_length(0.2))
+    for side in ("left", "right"):
+        e[ESTIMATE[f"leg_length_{side}"]] = 0.2
+        e[ESTIMATE[f"knee_{side}"]] = knee
+    for name, value in fields.items():
+        e[ESTIMATE[name]] = value
+    return e
+
+
+def test_motor_envelope():
+    motor = MotorModel()
+    w0 = 220 * 2 * math.pi / 60
+    command = np.array([20.0, 10.0, -15.0, 5.0, -20.0, 3.0])
+    rates = np.array([0.0, 0.5 * w0, 0.5 * w0, w0 * 1.1, -0.25 * w0, -w0])
+    tau, _ = _output(motor, [command, rates])
+    # stall; driving at half speed: 8.5; braking: full; beyond no-load: 0; driving at a
+    # quarter speed backwards: -12.75; braking at no-load speed: 3 (within stall)
+    np.testing.assert_allclose(tau, [17.0, 8.5, -15.0, 0.0, -12.75, 3.0])
+    _check_autodiff(motor, [command, rates])
+
+
+def test_encoders_quantise_and_select():
+    state = np.arange(20) * 0.001 + 0.00005
+    encoders = JointEncoders(range(6), range(10, 16), 20, SensorNoise())
+    joints, _ = _output(encoders, [state, np.zeros(6)])
+    step = 2 * math.pi / 16384
+    np.testing.assert_allclose(joints[:6], np.round(state[:6] / step) * step)
+    np.testing.assert_allclose(joints[6:], state[10:16])
+    exact = JointEncoders(range(6), range(10, 16), 20, SensorNoise(enabled=False))
+    np.testing.assert_allclose(_output(exact, [state, np.ones(6)])[0][:6], state[:6])
+    _check_autodiff(encoders, [state, np.zeros(6)])
+
+
+def test_imu_adds_bias_and_scaled_noise():
+    noise = SensorNoise(scale=2.0)
+    bias = np.arange(6) * 0.01
+    imu = ImuSensor(noise, bias)
+    out, _ = _output(imu, [np.ones(3), np.array([0, 0, 9.81]), np.ones(6)])
+    expected = np.array([1, 1, 1, 0, 0, 9.81]) + bias + 2 * np.array([0.0037] * 3 + [0.026] * 3)
+    np.testing.assert_allclose(out, expected)
+    _check_autodiff(imu, [np.ones(3), np.array([0, 0, 9.81]), np.ones(6)])
+
+
+def _static_sensors(pitch, roll, hip, knee, wheel):
+    up = np.array([-math.sin(pitch), math.cos(pitch) * math.sin(roll),
+                   math.cos(pitch) * math.cos(roll)])
+    imu = np.concatenate([np.zeros(3), 9.81 * up])
+    joints = np.zeros(JOINTS.size)
+    for side in ("left", "right"):
+        joints[JOINTS[f"{side}_hip_angle"]] = hip
+        joints[JOINTS[f"{side}_knee_angle"]] = knee
+        joints[JOINTS[f"{side}_wheel_angle"]] = wheel
+    return imu, joints
+
+
+def test_estimator_reads_a_static_pose():
+    pitch, roll, hip, knee = 0.3, -0.1, 0.5, -1.4
+    imu, joints = _static_sensors(pitch, roll, hip, knee, 2.0)
+    estimator = StateEstimator()
+    est, context = _update(estimator, [imu, joints], initialize=True)
+    assert est[ESTIMATE["pitch"]] == pytest.approx(pitch, abs=1e-12)
+    assert est[ESTIMATE["roll"]] == pytest.approx(roll, abs=1e-12)
+    theta = pitch + hip + knee / 2
+    assert est[ESTIMATE["pendulum"]] == pytest.approx(theta, abs=1e-12)
+    assert est[ESTIMATE["leg_length_left"]] == pytest.approx(kinematics.leg_length(knee))
+    assert est[ESTIMATE["x"]] == 0.0 and est[ESTIMATE["split"]] == 0.0
+    # a periodic update of the same readings changes nothing
+    context.SetDiscreteState(estimator.EvalUniquePeriodicDiscreteUpdate(context))
+    est2 = estimator.get_output_port(0).Eval(context)
+    np.testing.assert_allclose(est2, est, atol=1e-12)
+    _check_autodiff(estimator, [imu, joints])
+
+
+def test_estimator_attitude_converges_with_its_time_constant():
+    """Start believing level; a tilted accelerometer pulls pitch in with tau = 0.5 s."""
+    estimator = StateEstimator()
+    level_imu, joints = _static_sensors(0.0, 0.0, 0.0, -1.4, 0.0)
+    context = estimator.CreateDefaultContext()
+    estimator.get_input_port(1).FixValue(context, joints)
+    estimator.get_input_port(0).FixValue(context, level_imu)
+    estimator.ExecuteInitializationEvents(context)
+    tilted, _ = _static_sensors(0.05, 0.0, 0.0, -1.4, 0.0)
+    estimator.get_input_port(0).FixValue(context, tilted)
+    for _ in range(500):  # one time constant
+        context.SetDiscreteState(estimator.EvalUniquePeriodicDiscreteUpdate(context))
+    pitch = estimator.get_output_port(0).Eval(context)[ESTIMATE["pitch"]]
+    assert pitch == pytest.approx(0.05 * (1 - math.exp(-1)), rel=0.02)
+
+
+def test_estimator_integrates_the_gyro():
+    estimator = StateEstimator()
+    imu, joints = _static_sensors(0.0, 0.0, 0.0, -1.4, 0.0)
+    context = estimator.CreateDefaultContext()
+    estimator.get_input_port(1).FixValue(context, joints)
+    estimator.get_input_port(0).FixValue(context, imu)
+    estimator.ExecuteInitializationEvents(context)
+    imu[2] = 0.5  # yaw rate, rad/s
+    estimator.get_input_port(0).FixValue(context, imu)
+    for _ in range(100):
+        context.SetDiscreteState(estimator.EvalUniquePeriodicDiscreteUpdate(context))
+    est = estimator.get_output_port(0).Eval(context)
+    assert est[ESTIMATE["yaw_rate"]] == pytest.approx(0.5)
+    assert est[ESTIMATE["yaw"]] == pytest.approx(0.05, rel=1e-9)
+
+
+@pytest.fixture(scope="module")
+def schedule():
+    return BalanceSchedule.from_params()
+
+
+def test_balance_law_at_trim_gives_the_trim_torque(schedule):
+    p = planar.lumped_parameters(0.2)
+    eq = planar.trim(p, 0.0)
+    e = _estimate(pendulum=eq.q[1])
+    u, memory = BalanceLaw(schedule).step(e, _command(), np.zeros(3))
+    np.testing.assert_allclose(u, eq.u, atol=1e-3)
+    controller = BalanceController(BalanceLaw(schedule))
+    torque, _ = _update(controller, [e, _command()])
+    np.testing.assert_allclose(torque, u)
+    _check_autodiff(controller, [e, _command()])
+
+
+def test_balance_law_is_minus_K_times_the_deviation(schedule):
+    from diablo_drake.control.design import design_balance
+
+    p = planar.lumped_parameters(0.2)
+    eq = planar.trim(p, 0.0)
+    deviation = np.array([0.01, 0.02, -0.03, 0.1, -0.2, 0.3])
+    e = _estimate(pendulum=eq.q[1])
+    for k, name in enumerate(["pitch", "pendulum", "x", "pitch_rate", "pendulum_rate", "speed"]):
+        e[ESTIMATE[name]] += deviation[k]
+    u, _ = BalanceLaw(schedule).step(e, _command(), np.zeros(3))
+    K = design_balance(0.2).K
+    expected = eq.u - K[:, :6] @ deviation
+    np.testing.assert_allclose(u, expected, rtol=2e-3, atol=1e-2)
+
+
+def test_height_law():
+    law = HeightLaw(m_head=13.5)
+    e = _estimate(leg_length_left=0.19, pendulum_left=0.1, leg_rate_right=0.1)
+    forces, _ = law.step(e, _command(leg_accel=1.0), [])
+    m = 6.75
+    assert forces[0] == pytest.approx(m * (1.0 + 300 * 0.01) + m * 9.81 * math.cos(0.1))
+    assert forces[1] == pytest.approx(m * (1.0 - 24 * 0.1) + m * 9.81)
+    _check_autodiff(HeightController(law), [e, _command()])
+
+
+def test_roll_yaw_split_laws():
+    e = _estimate(roll=0.1, roll_rate=-0.2, yaw=0.05, yaw_rate=0.1, split=0.2, split_rate=1.0)
+    dF, _ = RollLaw().step(e, _command(roll=0.05), [])
+    assert dF[0] == pytest.approx(800 * (0.05 - 0.1) + 75 * 0.2) and dF[1] == -dF[0]
+    K = yaw_gain(0.8, 0.48, 0.0935, 0.001)
+    law = YawLaw(gain=tuple(K.flatten()))
+    (dtau,), (yaw_d,) = law.step(e, _command(yaw_rate=0.3), [0.04])
+    assert yaw_d == pytest.approx(0.04 + 0.0003)
+    assert dtau == pytest.approx(K[0, 0] * (yaw_d - 0.05) + K[0, 1] * 0.2)
+    (ds,), _ = SplitLaw().step(e, _command(split=0.1, split_rate=0.5), [])
+    assert ds == pytest.approx(30 * (0.1 - 0.2) + 3.5 * (0.5 - 1.0))
+    for system in (RollController(RollLaw()), YawController(law),
+                   SplitAngleController(SplitLaw())):
+        _check_autodiff(system, [e, _command()])
+
+
+def test_yaw_gain_matches_python_control():
+    import control
+
+    from diablo_drake.control.design import discretize_zoh
+
+    A, B = np.array([[0, 1.0], [0, 0]]), np.array([[0], [0.48 / (0.0935 * 0.8)]])
+    Ad, Bd = discretize_zoh(A, B, 0.001)
+    K, _, _ = control.dlqr(Ad, Bd, np.diag([100, 1 / 0.09]), np.array([[1 / 64]]))
+    np.testing.assert_allclose(yaw_gain(0.8, 0.48, 0.0935, 0.001), K, rtol=1e-6)
+
+
+def test_mixer_maps_with_the_leg_jacobian():
+    knee = -math.pi / 2
+    e = _estimate(knee_left=knee, knee_right=knee)
+    mixer = Mixer()
+    inputs = [np.array([4.0, 2.0]), np.array([60.0, 70.0]), np.array([5.0, -5.0]),
+              np.array([0.5]), np.array([1.0]), e]
+    tau, _ = _output(mixer, inputs)
+    J = 0.14 * math.sin(math.pi / 4)  # -L sin(knee / 2)
+    T_left, T_right = -2.0 - 0.5, -2.0 + 0.5
+    expected = {
+        "left_hip": T_left, "right_hip": T_right,
+        "left_knee": T_left / 2 + J * 65.0, "right_knee": T_right / 2 + J * 65.0,
+        "left_wheel": 1.0 - 0.5, "right_wheel": 1.0 + 0.5,
+    }
+    np.testing.assert_allclose(tau, [expected[n] for n in ACTUATORS.names])
+    # The hip and knee torques are J^T [F, T]: check against kinematics.leg_jacobian.
+    np.testing.assert_allclose(kinematics.leg_jacobian(knee).T @ [65.0, T_left],
+                               [tau[ACTUATORS["left_hip"]], tau[ACTUATORS["left_knee"]]])
+    _check_autodiff(mixer, [np.asarray(v, dtype=float) for v in inputs])
+
+
+def test_command_profile():
+    profile = CommandProfile(
+        times=(0.0, 1.0, 3.0),
+        values={"speed_mps": (0.0, 1.0, 1.0), "yaw_rate_radps": (0, 0, 0.5),
+                "leg_length_m": (0.2, 0.1, 0.1), "pitch_rad": (0, 0, 0), "roll_rad": (0, 0, 0),
+                "split_rad": (0, 0, 0)},
+        split_amplitude_rad=0.5, split_frequency_hz=0.5, split_start_s=1.0,
+    )
+    c = profile.evaluate(0.5)
+    assert c[COMMAND["speed"]] == pytest.approx(0.5)
+    assert c[COMMAND["leg_length"]] == pytest.approx(0.15)  # smoothstep mid-point
+    assert c[COMMAND["leg_rate"]] == pytest.approx(-0.1 * 1.5)
+    c = profile.evaluate(1.5)
+    assert c[COMMAND["yaw_rate"]] == pytest.approx(0.125)
+    assert c[COMMAND["split"]] == pytest.approx(0.5 * math.sin(math.pi * 0.5))
+    c = profile.evaluate(10.0)
+    assert c[COMMAND["speed"]] == 1.0 and c[COMMAND["leg_rate"]] == 0.0
+    source = CommandSource(profile)
+    context = source.CreateDefaultContext()
+    context.SetTime(0.5)
+    np.testing.assert_allclose(source.get_output_port(0).Eval(context), profile.evaluate(0.5))
+    ad = source.ToAutoDiffXd()
+    ad.get_output_port(0).Eval(ad.CreateDefaultContext())
+
+
+def test_layouts_are_consistent():
+    assert IMU.size == 6 and JOINTS.size == 12 and ACTUATORS.size == 6
+    assert ESTIMATE.names[:6] == ["pitch", "pendulum", "x", "pitch_rate", "pendulum_rate",
+                                  "speed"]
