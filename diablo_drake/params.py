@@ -67,9 +67,9 @@ class Geometry:
     # rollers: creeping 0.260 = (0.101 + 0.0296) + 0.1294.
     head_top_above_hip_m: float = 0.1294
     # [est] Standing knee angle: Table I standing height 0.491 = R + L_leg + 0.1294 gives
-    # L_leg = 0.2681 m = 2 L cos(sigma2/2), sigma2 = -0.5882 rad. We take it as the knee's
+    # L_leg = 0.2681 m = 2 L cos(sigma2/2), sigma2 = -0.5851 rad. We take it as the knee's
     # straight-most limit (the real leg never locks straight).
-    knee_angle_standing_rad: float = -0.5882
+    knee_angle_standing_rad: float = -0.5851
 
 
 @dc.dataclass
