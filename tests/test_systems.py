@@ -28,12 +28,12 @@ def _output(system, inputs, port=0):
 
 
 def _update(system, inputs, initialize=False):
-    """One periodic update (or the initialisation) of a held system; its new output."""
+    """One periodic update (or the priming) of a held system; its new output."""
     context = system.CreateDefaultContext()
     for k, value in enumerate(inputs):
         system.get_input_port(k).FixValue(context, value)
     if initialize:
-        system.ExecuteInitializationEvents(context)
+        system.prime(context, *inputs)
     else:
         context.SetDiscreteState(system.EvalUniquePeriodicDiscreteUpdate(context))
     return system.get_output_port(0).Eval(context), context
@@ -140,7 +140,7 @@ def test_estimator_attitude_converges_with_its_time_constant():
     context = estimator.CreateDefaultContext()
     estimator.get_input_port(1).FixValue(context, joints)
     estimator.get_input_port(0).FixValue(context, level_imu)
-    estimator.ExecuteInitializationEvents(context)
+    estimator.prime(context, *[estimator.get_input_port(k).Eval(context) for k in (0, 1)])
     tilted, _ = _static_sensors(0.05, 0.0, 0.0, -1.4, 0.0)
     estimator.get_input_port(0).FixValue(context, tilted)
     for _ in range(500):  # one time constant
@@ -155,7 +155,7 @@ def test_estimator_integrates_the_gyro():
     context = estimator.CreateDefaultContext()
     estimator.get_input_port(1).FixValue(context, joints)
     estimator.get_input_port(0).FixValue(context, imu)
-    estimator.ExecuteInitializationEvents(context)
+    estimator.prime(context, *[estimator.get_input_port(k).Eval(context) for k in (0, 1)])
     imu[2] = 0.5  # yaw rate, rad/s
     estimator.get_input_port(0).FixValue(context, imu)
     for _ in range(100):
@@ -198,7 +198,7 @@ def test_balance_law_is_minus_K_times_the_deviation(schedule):
 
 
 def test_height_law():
-    law = HeightLaw(m_head=13.5)
+    law = HeightLaw(carried_mass=13.5)
     e = _estimate(leg_length_left=0.19, pendulum_left=0.1, leg_rate_right=0.1)
     forces, _ = law.step(e, _command(leg_accel=1.0), [])
     m = 6.75
@@ -217,7 +217,7 @@ def test_roll_yaw_split_laws():
     assert yaw_d == pytest.approx(0.04 + 0.0003)
     assert dtau == pytest.approx(K[0, 0] * (yaw_d - 0.05) + K[0, 1] * 0.2)
     (ds,), _ = SplitLaw().step(e, _command(split=0.1, split_rate=0.5), [])
-    assert ds == pytest.approx(30 * (0.1 - 0.2) + 3.5 * (0.5 - 1.0))
+    assert ds == pytest.approx(300 * (0.1 - 0.2) + 30 * (0.5 - 1.0))
     for system in (RollController(RollLaw()), YawController(law),
                    SplitAngleController(SplitLaw())):
         _check_autodiff(system, [e, _command()])

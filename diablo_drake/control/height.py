@@ -1,10 +1,11 @@
 """Height controller (paper eq. for tau_knee): leg-length PD + feed-forward + gravity.
 
-    F_side = m_eff (L''_d + kp (L_d - L) + kd (L'_d - L')) + m_head g cos(theta) / 2
+    F_side = m_eff (L''_d + kp (L_d - L) + kd (L'_d - L') + g cos(theta)),  m_eff = m / 2
 
-per leg. The paper writes tau_knee = J^T (Delta F + m_H g); the mixer applies J^T (the
-leg Jacobian), here each leg carries half the head's weight along its rod. The paper's
-Delta F omits the mass on L''_d; we scale the whole PD by the leg's share of the head.
+per leg, m the mass the legs carry (head, battery, rollers and the leg links, whose heavy
+hip-motor links sit on the hip axis). The paper writes tau_knee = J^T (Delta F + m_H g);
+the mixer applies J^T (the leg Jacobian). The paper's Delta F omits the mass on L''_d; we
+scale the whole PD by the leg's share.
 """
 
 from __future__ import annotations
@@ -21,11 +22,11 @@ from diablo_drake.systems import held_controller_system
 class HeightLaw:
     """Per-leg force along the virtual leg, ``leg_force`` = [F_left, F_right] (N, + extends).
 
-    Gains [est]: each leg carries ~6.8 kg of head; kp = 300 /s^2 and kd = 24 /s give a
-    17 rad/s, 0.7-damped leg (2000 N/m, 165 N s/m).
+    Gains [est]: each leg carries ~8.5 kg; kp = 300 /s^2 and kd = 24 /s give a 17 rad/s,
+    0.7-damped leg (2550 N/m, 200 N s/m).
     """
 
-    m_head: float
+    carried_mass: float
     g: float = 9.81
     kp: float = 300.0  # 1/s^2 (times m_eff: N/m)
     kd: float = 24.0  # 1/s
@@ -35,7 +36,7 @@ class HeightLaw:
     memory_size: int = 0
 
     def step(self, estimate, command, memory):
-        m_eff = 0.5 * self.m_head
+        m_eff = 0.5 * self.carried_mass
         c = command
         forces = []
         for side in SIDES:

@@ -18,12 +18,15 @@ from diablo_drake.systems import held_controller_system
 class SplitLaw:
     """``rod_torque_delta`` = [Delta] (N m).
 
-    Gains [est]: each leg with its wheel rolling has ~0.19 kg m^2 about the hip at 0.20 m;
-    a 12 rad/s, 0.7-damped split mode needs ~30 N m/rad and ~3.5 N m s/rad.
+    The antisymmetric (split) mode is open-loop unstable: each leg is a wheeled inverted
+    pendulum under half the head, and nothing else holds the two rods together (the balance
+    controller sees only their mean). Gains [est]: measured on the 3D diagram at 0.20 m,
+    30 / 3.5 leaves a growing split oscillation, 100 / 10 a 0.08 rad wobble, 300 / 30 holds
+    the split below 1e-3 rad; the closed-loop linearisation shows the mode's poles.
     """
 
-    kp: float = 30.0
-    kd: float = 3.5
+    kp: float = 300.0
+    kd: float = 30.0
     dt_s: float = 0.001
     output_name: str = "rod_torque_delta"
     output_size: int = 1

@@ -65,7 +65,7 @@ def StateEstimator_(T):
             - estimate
 
         ``imu``: ``IMU`` layout; ``joints``: ``JOINTS`` layout; ``estimate``: ``ESTIMATE``
-        layout, held between updates. Initialised from the first sensor readings.
+        layout, held between updates. Start it with :meth:`prime` (a reading at rest).
         """
 
         def _construct(self, config: EstimatorConfig = None, geometry: Geometry = None,
@@ -78,14 +78,20 @@ def StateEstimator_(T):
             self.filter_state = self.DeclareDiscreteState(_FILTER_SIZE)
             self.estimate_state = self.DeclareDiscreteState(ESTIMATE.size)
             self.DeclarePeriodicDiscreteUpdateEvent(self.config.dt_s, 0.0, self._update)
-            self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
             self.DeclareStateOutputPort("estimate", self.estimate_state)
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other.config, other.geometry, converter=converter)
 
-        def _initialize(self, context, discrete_state):
-            self._step(context, discrete_state, initializing=True)
+        def prime(self, context, imu, joints):
+            """Start the filter from one set of readings taken at rest (its boot-time
+            calibration): attitude from the accelerometer alone, yaw and x at zero."""
+            scratch = self.CreateDefaultContext()
+            self.imu_port.FixValue(scratch, imu)
+            self.joints_port.FixValue(scratch, joints)
+            values = scratch.get_discrete_state().Clone()
+            self._step(scratch, values, initializing=True)
+            context.SetDiscreteState(values)
 
         def _update(self, context, discrete_state):
             self._step(context, discrete_state, initializing=False)

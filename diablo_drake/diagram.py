@@ -1,0 +1,315 @@
+"""``build_diablo_diagram``: the one place that wires DIABLO's diagram.
+
+    command -> estimator -> controllers -> mixer -> motor model -> plant -> sensors -> ...
+
+The same function builds the simulation graph and the linearisation graph
+(``linearization=True``: unsampled plant ports, noise off, no loggers or pushes), and the
+graph that is rendered. Python systems update at the controller period; the memoryless ones
+(sensor models, mixer, motor envelope) are evaluated when a held output is sampled.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+
+import numpy as np
+from pydrake.common import RandomDistribution
+from pydrake.math import RigidTransform
+from pydrake.multibody.math import SpatialForce
+from pydrake.multibody.plant import ExternallyAppliedSpatialForce
+from pydrake.multibody.tree import SpatialInertia, UnitInertia
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import (
+    ConstantVectorSource,
+    LogVectorOutput,
+    MatrixGain,
+    RandomSource,
+)
+from pydrake.systems.sensors import Accelerometer, Gyroscope
+
+from diablo_drake.control.balance import BalanceController, BalanceLaw, BalanceSchedule
+from diablo_drake.control.commands import CommandProfile, CommandSource
+from diablo_drake.control.height import HeightController, HeightLaw
+from diablo_drake.control.mixer import Mixer
+from diablo_drake.control.roll import RollController, RollLaw
+from diablo_drake.control.split import SplitAngleController, SplitLaw
+from diablo_drake.control.yaw import YawController, YawLaw, yaw_gain
+from diablo_drake.estimation.complementary import EstimatorConfig, StateEstimator
+from diablo_drake.hardware.motor import MotorModel
+from diablo_drake.hardware.sensors import ImuSensor, JointEncoders, SensorNoise, draw_imu_bias
+from diablo_drake.model import planar, robot
+from diablo_drake.params import DiabloParams
+from diablo_drake.signals import ACTUATORS
+
+LOG_PERIOD_S = 0.005  # loggers sample at 200 Hz (the CSV contract asks for 10 ms or finer)
+
+
+@dc.dataclass(frozen=True)
+class Push:
+    """A force (N, world axes) on the head's origin from t for duration_s."""
+
+    t: float
+    duration_s: float
+    force_n: tuple[float, float, float]
+
+
+@dc.dataclass
+class DiagramConfig:
+    """Everything that shapes the graph. Picklable; build a diagram per process."""
+
+    commands: CommandProfile
+    params: DiabloParams = dc.field(default_factory=DiabloParams)
+    noise: SensorNoise = dc.field(default_factory=SensorNoise)
+    estimator: EstimatorConfig = dc.field(default_factory=EstimatorConfig)
+    height: HeightLaw | None = None  # None: default gains with the plant's head mass
+    roll: RollLaw = dc.field(default_factory=RollLaw)
+    split: SplitLaw = dc.field(default_factory=SplitLaw)
+    terrain: robot.TerrainConfig = dc.field(default_factory=lambda: robot.FLAT_TERRAIN)
+    payload_kg: float = 0.0
+    pushes: tuple[Push, ...] = ()
+    seed: int = 0
+    motor_torque_scale: tuple[float, ...] = (1.0,) * 6
+    linearization: bool = False
+
+
+@dc.dataclass
+class DiabloDiagram:
+    """The built diagram and named handles to its parts."""
+
+    diagram: object
+    plant: object
+    scene_graph: object
+    robot: robot.DiabloHandles
+    systems: dict
+    loggers: dict
+    config: DiagramConfig
+    actuated_positions: list  # plant state indices of the six motor joints (ACTUATORS order)
+    actuated_velocities: list
+
+
+class PushSource(LeafSystem):
+    """Scheduled pushes on the head, as externally applied spatial forces."""
+
+    def __init__(self, body_index, pushes):
+        super().__init__()
+        self._body_index = body_index
+        self._pushes = tuple(pushes)
+        self.DeclareAbstractOutputPort(
+            "spatial_forces", lambda: __import__("pydrake.common.value", fromlist=["Value"])
+            .Value([ExternallyAppliedSpatialForce()]), self._calc)
+
+    def _calc(self, context, output):
+        t = context.get_time()
+        force = np.zeros(3)
+        for push in self._pushes:
+            if push.t <= t < push.t + push.duration_s:
+                force += np.asarray(push.force_n, dtype=float)
+        applied = ExternallyAppliedSpatialForce()
+        applied.body_index = self._body_index
+        applied.p_BoBq_B = np.zeros(3)
+        applied.F_Bq_W = SpatialForce(np.zeros(3), force)
+        output.set_value([applied])
+
+
+def yaw_inertia(plant, context, handles: robot.DiabloHandles) -> float:
+    """Yaw inertia of the robot about its CoM, plus the wheels' spin reflected through the
+    rolling constraint ((w/2)^2 I_spin / R^2 per wheel)."""
+    bodies = [plant.get_body(i) for i in plant.GetBodyIndices(handles.model_instance)]
+    com = plant.CalcCenterOfMassPositionInWorld(context, [handles.model_instance])
+    I_z = 0.0
+    for body in bodies:
+        M_B = body.CalcSpatialInertiaInBodyFrame(context)
+        X_WB = plant.EvalBodyPoseInWorld(context, body)
+        M_W = M_B.ReExpress(X_WB.rotation()).Shift(com - X_WB.translation())
+        I_z += M_W.CalcRotationalInertia().CopyToFullMatrix3()[2, 2]
+    g = handles.geometry
+    half_track = g.hip_offset_y_m + g.wheel_offset_y_m
+    for side in robot.SIDES:
+        wheel = handles.leg(side).wheel_link
+        spin = wheel.CalcSpatialInertiaInBodyFrame(context).CalcRotationalInertia()
+        I_spin = float(np.max(np.linalg.eigvalsh(spin.CopyToFullMatrix3())))
+        I_z += half_track**2 * I_spin / g.wheel_radius_m**2
+    return I_z
+
+
+def _add_payload(plant, handles, mass_kg):
+    """A payload box welded on top of the head (0.2 x 0.15 x 0.1 m, uniform)."""
+    g = handles.geometry
+    size = np.array([0.20, 0.15, 0.10])
+    body = plant.AddRigidBody(
+        "payload", handles.model_instance,
+        SpatialInertia(mass_kg, np.zeros(3), UnitInertia.SolidBox(*size)))
+    plant.WeldFrames(handles.head.body_frame(), body.body_frame(),
+                     RigidTransform([0.0, 0.0, g.head_top_above_hip_m + size[2] / 2]))
+    return body
+
+
+def build_diablo_diagram(config: DiagramConfig) -> DiabloDiagram:
+    params = config.params
+    dt = params.balance.dt_s
+    lin = config.linearization
+    builder = DiagramBuilder()
+    _, plant, scene_graph, handles = robot.build_plant(
+        builder=builder, linearization=lin, finalize=False, terrain=config.terrain,
+        geometry=params.geometry)
+    plant.set_name("plant")
+    if config.payload_kg > 0:
+        _add_payload(plant, handles, config.payload_kg)
+    plant.Finalize()
+
+    nq = plant.num_positions()
+    pos_idx = [handles.actuators[n].joint().position_start() for n in ACTUATORS.names]
+    vel_idx = [nq + handles.actuators[n].joint().velocity_start() for n in ACTUATORS.names]
+    nx = plant.num_multibody_states()
+    noise = config.noise if not lin else dc.replace(config.noise, enabled=False)
+    rng = np.random.default_rng(config.seed)
+
+    def noise_source(name, size):
+        if noise.enabled:
+            src = RandomSource(RandomDistribution.kGaussian, size, dt)
+        else:
+            src = ConstantVectorSource(np.zeros(size))
+        src.set_name(name)
+        return builder.AddSystem(src)
+
+    # Sensors.
+    encoders = builder.AddNamedSystem(
+        "encoders", JointEncoders(pos_idx, vel_idx, nx, noise))
+    builder.Connect(plant.get_state_output_port(), encoders.GetInputPort("plant_state"))
+    builder.Connect(noise_source("encoder_noise", 6).get_output_port(0),
+                    encoders.GetInputPort("noise"))
+    X_HI = handles.imu.GetFixedPoseInBodyFrame()
+    gyro = builder.AddNamedSystem("gyroscope", Gyroscope(handles.head, X_HI))
+    accel = builder.AddNamedSystem(
+        "accelerometer",
+        Accelerometer(handles.head, X_HI, plant.gravity_field().gravity_vector()))
+    for sensor in (gyro, accel):
+        builder.Connect(plant.get_body_poses_output_port(), sensor.get_body_poses_input_port())
+        builder.Connect(plant.get_body_spatial_velocities_output_port(),
+                        sensor.get_body_velocities_input_port())
+    builder.Connect(plant.get_body_spatial_accelerations_output_port(),
+                    accel.get_body_accelerations_input_port())
+    imu = builder.AddNamedSystem("imu", ImuSensor(noise, draw_imu_bias(noise, rng)))
+    builder.Connect(gyro.get_measurement_output_port(), imu.GetInputPort("angular_velocity"))
+    builder.Connect(accel.get_measurement_output_port(), imu.GetInputPort("specific_force"))
+    builder.Connect(noise_source("imu_noise", 6).get_output_port(0), imu.GetInputPort("noise"))
+
+    # Estimator.
+    estimator = builder.AddNamedSystem(
+        "estimator", StateEstimator(dc.replace(config.estimator, dt_s=dt), params.geometry))
+    builder.Connect(imu.GetOutputPort("imu"), estimator.GetInputPort("imu"))
+    builder.Connect(encoders.GetOutputPort("joints"), estimator.GetInputPort("joints"))
+
+    # Commands and controllers.
+    commands = builder.AddNamedSystem("commands", CommandSource(config.commands))
+    schedule = BalanceSchedule.from_params(params)
+    plant_context = plant.CreateDefaultContext()
+    robot.standing_state(plant, plant_context, handles, leg_length_m=0.2)
+    lumped = planar.lumped_parameters(0.2, params)
+    height_law = config.height or HeightLaw(
+        carried_mass=lumped.m_head + lumped.m_leg + config.payload_kg, g=lumped.g)
+    g = params.geometry
+    track = 2 * (g.hip_offset_y_m + g.wheel_offset_y_m)
+    yaw_law = YawLaw(gain=tuple(yaw_gain(yaw_inertia(plant, plant_context, handles), track,
+                                         g.wheel_radius_m, dt).flatten()), dt_s=dt)
+    controllers = {
+        "balance": BalanceController(BalanceLaw(schedule)),
+        "height": HeightController(dc.replace(height_law, dt_s=dt)),
+        "roll": RollController(dc.replace(config.roll, dt_s=dt)),
+        "yaw": YawController(yaw_law),
+        "split": SplitAngleController(dc.replace(config.split, dt_s=dt)),
+    }
+    for name, system in controllers.items():
+        builder.AddNamedSystem(f"{name}_controller", system)
+        builder.Connect(estimator.GetOutputPort("estimate"), system.GetInputPort("estimate"))
+        builder.Connect(commands.GetOutputPort("command"), system.GetInputPort("command"))
+
+    mixer = builder.AddNamedSystem("mixer", Mixer(params.geometry))
+    builder.Connect(controllers["balance"].GetOutputPort("torque"),
+                    mixer.GetInputPort("balance_torque"))
+    builder.Connect(controllers["height"].GetOutputPort("leg_force"),
+                    mixer.GetInputPort("leg_force"))
+    builder.Connect(controllers["roll"].GetOutputPort("leg_force_delta"),
+                    mixer.GetInputPort("leg_force_delta"))
+    builder.Connect(controllers["yaw"].GetOutputPort("wheel_torque_delta"),
+                    mixer.GetInputPort("wheel_torque_delta"))
+    builder.Connect(controllers["split"].GetOutputPort("rod_torque_delta"),
+                    mixer.GetInputPort("rod_torque_delta"))
+    builder.Connect(estimator.GetOutputPort("estimate"), mixer.GetInputPort("estimate"))
+
+    # Motors -> plant, by actuator name.
+    motor = builder.AddNamedSystem(
+        "motors", MotorModel(params.motor, np.asarray(config.motor_torque_scale, dtype=float)))
+    builder.Connect(mixer.GetOutputPort("torque_command"), motor.GetInputPort("torque_command"))
+    select_rates = np.zeros((6, nx))
+    for k, i in enumerate(vel_idx):
+        select_rates[k, i] = 1.0
+    joint_rates = builder.AddNamedSystem("joint_rates", MatrixGain(select_rates))
+    builder.Connect(plant.get_state_output_port(), joint_rates.get_input_port())
+    builder.Connect(joint_rates.get_output_port(), motor.GetInputPort("joint_rates"))
+    to_plant = np.zeros((plant.num_actuated_dofs(), 6))
+    for k, name in enumerate(ACTUATORS.names):
+        to_plant[handles.actuators[name].input_start(), k] = 1.0
+    actuation = builder.AddNamedSystem("actuation_order", MatrixGain(to_plant))
+    builder.Connect(motor.GetOutputPort("torque"), actuation.get_input_port())
+    builder.Connect(actuation.get_output_port(), plant.get_actuation_input_port())
+
+    if config.pushes and not lin:
+        pushes = builder.AddNamedSystem("pushes", PushSource(handles.head.index(), config.pushes))
+        builder.Connect(pushes.get_output_port(), plant.get_applied_spatial_force_input_port())
+
+    loggers = {}
+    if not lin:
+        for name, port in (("state", plant.get_state_output_port()),
+                           ("torque", motor.GetOutputPort("torque")),
+                           ("estimate", estimator.GetOutputPort("estimate")),
+                           ("command", commands.GetOutputPort("command"))):
+            loggers[name] = LogVectorOutput(port, builder, LOG_PERIOD_S)
+            loggers[name].set_name(f"{name}_log")
+
+    builder.ExportOutput(plant.get_state_output_port(), "plant_state")
+    builder.ExportOutput(estimator.GetOutputPort("estimate"), "estimate")
+    builder.ExportOutput(commands.GetOutputPort("command"), "command")
+    builder.ExportOutput(motor.GetOutputPort("torque"), "torque")
+    diagram = builder.Build()
+    diagram.set_name("diablo")
+    systems = dict(controllers, estimator=estimator, imu=imu, encoders=encoders, mixer=mixer,
+                   motors=motor, commands=commands)
+    return DiabloDiagram(diagram, plant, scene_graph, handles, systems, loggers, config,
+                         pos_idx, vel_idx)
+
+
+def ideal_static_imu(plant, plant_context, handles) -> np.ndarray:
+    """What a resting IMU reads in this pose: no rotation, the reaction to gravity."""
+    X_WI = handles.imu.CalcPoseInWorld(plant_context)
+    g_W = plant.gravity_field().gravity_vector()
+    return np.concatenate([np.zeros(3), -X_WI.rotation().inverse().multiply(g_W)])
+
+
+def prime(built: DiabloDiagram, context) -> None:
+    """Start the estimator and the controllers as a robot that booted at rest in this pose.
+
+    The estimator takes the encoders and a resting IMU reading (its start-up calibration);
+    each controller's held output is its law's output for that estimate and the command at
+    t = 0 (so the first millisecond is not torque-free). Call after setting the plant state.
+    """
+    plant, systems = built.plant, built.systems
+    plant_context = plant.GetMyContextFromRoot(context)
+    imu = ideal_static_imu(plant, plant_context, built.robot)
+    joints = systems["encoders"].GetOutputPort("joints").Eval(
+        systems["encoders"].GetMyContextFromRoot(context))
+    est_context = systems["estimator"].GetMyMutableContextFromRoot(context)
+    systems["estimator"].prime(est_context, imu, joints)
+    estimate = systems["estimator"].GetOutputPort("estimate").Eval(est_context)
+    command = built.config.commands.evaluate(context.get_time())
+    for name in ("balance", "height", "roll", "yaw", "split"):
+        system = systems[name]
+        sub = system.GetMyMutableContextFromRoot(context)
+        law = system.law
+        output, memory = law.step(estimate, command, np.zeros(law.memory_size))
+        sub.SetDiscreteState(system.output_state, np.asarray(output, dtype=float))
+        if law.memory_size:
+            memory = np.asarray(memory, dtype=float)
+            if name == "balance":
+                memory[:] = 0.0  # integrals and x_d start at zero (x reads 0 at start)
+            sub.SetDiscreteState(system.memory_state, memory)
