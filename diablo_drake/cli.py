@@ -1,9 +1,13 @@
-"""Command line: thin, parses and calls the library. Imports are lazy (fast --help)."""
+"""Command line: thin, parses and calls the library. Imports are lazy (fast --help).
+
+Each subcommand's work lives in the library; a function there takes the parsed arguments
+and returns the exit code, raising :class:`UsageError` (or a ``ValueError`` subclass whose
+message names the field) for bad input.
+"""
 
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 
 DEFAULT_LEG_LENGTH_M = 0.20  # the paper's experiments stand at about this leg length [est]
@@ -14,19 +18,35 @@ class UsageError(Exception):
 
 
 def _cmd_analyze(args) -> int:
-    from diablo_drake.analysis.planar_report import analyze_planar, format_planar
-    from diablo_drake.control.design import DesignError
-    from diablo_drake.params import load_params
-    from diablo_drake.yaml_io import ConfigError
+    import json
 
-    try:
-        params = load_params(args.params)
-        leg_length = DEFAULT_LEG_LENGTH_M if args.leg_length is None else args.leg_length
-        report = analyze_planar(params, leg_length, args.pitch)
-    except (DesignError, ConfigError, ValueError) as err:  # ours: messages name the field
-        raise UsageError(str(err)) from None
+    from diablo_drake.params import load_params
+
+    params = load_params(args.params)
+    leg_length = DEFAULT_LEG_LENGTH_M if args.leg_length is None else args.leg_length
+    if args.model == "3d":
+        from diablo_drake.analysis.closed_loop import analyze_3d, format_3d
+
+        report = analyze_3d(params, leg_length)
+        print(json.dumps(report) if args.json else format_3d(report))
+        return 0
+    from diablo_drake.analysis.planar_report import analyze_planar, format_planar
+
+    report = analyze_planar(params, leg_length, args.pitch)
     print(json.dumps(report) if args.json else format_planar(report))
     return 0
+
+
+def _cmd_simulate(args) -> int:
+    from diablo_drake.scenarios.run import cli_simulate
+
+    return cli_simulate(args)
+
+
+def _cmd_render(args) -> int:
+    from diablo_drake.analysis.render import cli_render
+
+    return cli_render(args)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -35,15 +55,37 @@ def build_parser() -> argparse.ArgumentParser:
         description="DIABLO wheeled bipedal robot: design, analysis and simulation on Drake.",
     )
     sub = parser.add_subparsers(dest="command", required=True)
-    analyze = sub.add_parser("analyze", help="the 2D balance design: model, LQR, gain schedule")
+
+    analyze = sub.add_parser(
+        "analyze", help="the balance design (2D) or the closed loop of the whole diagram (3D)")
+    analyze.add_argument("--model", choices=("2d", "3d"), default="2d",
+                         help="2d: design model, LQR, gain schedule (default); 3d: the "
+                              "diagram's closed-loop linearisation and the plant's "
+                              "controllability")
     analyze.add_argument("--leg-length", type=float, default=None, metavar="M",
-                         help="leg length in m (default 0.20)")
+                         help=f"leg length in m (default {DEFAULT_LEG_LENGTH_M})")
     analyze.add_argument("--pitch", type=float, default=0.0, metavar="RAD",
-                         help="head pitch of the trim, rad (default 0)")
+                         help="head pitch of the trim, rad (default 0; 2d only)")
     analyze.add_argument("--params", default=None, metavar="YAML",
                          help="parameter overrides, e.g. balance: {Q_diag: [...]}")
     analyze.add_argument("--json", action="store_true", help="print one JSON object")
     analyze.set_defaults(func=_cmd_analyze)
+
+    simulate = sub.add_parser("simulate", help="simulate a scenario (built-in name or YAML)")
+    simulate.add_argument("scenario", help="a built-in scenario name or a YAML file")
+    simulate.add_argument("--duration", type=float, default=None, metavar="S",
+                          help="override the scenario's duration_s")
+    simulate.add_argument("--json", action="store_true", help="print the metrics as JSON")
+    simulate.add_argument("--log", default=None, metavar="CSV", help="write a CSV log")
+    simulate.add_argument("--plot", default=None, metavar="PNG", help="write a figure")
+    simulate.add_argument("--html", default=None, metavar="HTML",
+                          help="write a standalone Meshcat replay")
+    simulate.set_defaults(func=_cmd_simulate)
+
+    render = sub.add_parser("render", help="write the diagram graphs (.dot, .svg)")
+    render.add_argument("--out", default="diagrams", metavar="DIR",
+                        help="output folder (default diagrams/)")
+    render.set_defaults(func=_cmd_render)
     return parser
 
 
@@ -51,9 +93,11 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except UsageError as err:
+    except (UsageError, ValueError) as err:  # ours name the field; see each command
         print(f"diablo-drake {args.command}: error: {err}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # e.g. `diablo-drake analyze --json | head`
+        return 0
 
 
 if __name__ == "__main__":
