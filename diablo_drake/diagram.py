@@ -144,6 +144,59 @@ def _add_payload(plant, handles, mass_kg):
     return body
 
 
+def build_controller(config: DiagramConfig, yaw_inertia_kgm2: float):
+    """The controller subdiagram and its systems by name.
+
+    Inputs ``imu`` (``IMU``), ``joints`` (``JOINTS``), ``command`` (``COMMAND``); outputs
+    ``torque_command`` (``ACTUATORS``, before the motors' envelope) and ``estimate``
+    (``ESTIMATE``). What a robot's micro-controller runs.
+    """
+    params = config.params
+    dt = params.balance.dt_s
+    g = params.geometry
+    builder = DiagramBuilder()
+    estimator = builder.AddNamedSystem(
+        "estimator", StateEstimator(dc.replace(config.estimator, dt_s=dt), g))
+    builder.ExportInput(estimator.GetInputPort("imu"), "imu")
+    builder.ExportInput(estimator.GetInputPort("joints"), "joints")
+
+    lumped = planar.lumped_parameters(0.2, params)
+    height_law = config.height or HeightLaw(
+        carried_mass=lumped.m_head + lumped.m_leg + config.payload_kg, g=lumped.g)
+    track = 2 * (g.hip_offset_y_m + g.wheel_offset_y_m)
+    yaw_law = YawLaw(gain=tuple(yaw_gain(yaw_inertia_kgm2, track, g.wheel_radius_m, dt)
+                                .flatten()), dt_s=dt)
+    controllers = {
+        "balance": BalanceController(BalanceLaw(BalanceSchedule.from_params(params))),
+        "height": HeightController(dc.replace(height_law, dt_s=dt)),
+        "roll": RollController(dc.replace(config.roll, dt_s=dt)),
+        "yaw": YawController(yaw_law),
+        "split": SplitAngleController(dc.replace(config.split, dt_s=dt)),
+    }
+    command_inputs = []
+    for name, system in controllers.items():
+        builder.AddNamedSystem(f"{name}_controller", system)
+        builder.Connect(estimator.GetOutputPort("estimate"), system.GetInputPort("estimate"))
+        command_inputs.append(system.GetInputPort("command"))
+    command = builder.ExportInput(command_inputs[0], "command")
+    for port in command_inputs[1:]:  # one exported input feeds them all
+        builder.ConnectInput(command, port)
+
+    mixer = builder.AddNamedSystem("mixer", Mixer(g))
+    for source, output, target in (("balance", "torque", "balance_torque"),
+                                   ("height", "leg_force", "leg_force"),
+                                   ("roll", "leg_force_delta", "leg_force_delta"),
+                                   ("yaw", "wheel_torque_delta", "wheel_torque_delta"),
+                                   ("split", "rod_torque_delta", "rod_torque_delta")):
+        builder.Connect(controllers[source].GetOutputPort(output), mixer.GetInputPort(target))
+    builder.Connect(estimator.GetOutputPort("estimate"), mixer.GetInputPort("estimate"))
+    builder.ExportOutput(mixer.GetOutputPort("torque_command"), "torque_command")
+    builder.ExportOutput(estimator.GetOutputPort("estimate"), "estimate")
+    controller = builder.Build()
+    controller.set_name("controller")
+    return controller, dict(controllers, estimator=estimator, mixer=mixer)
+
+
 def build_diablo_diagram(config: DiagramConfig) -> DiabloDiagram:
     params = config.params
     dt = params.balance.dt_s
@@ -194,53 +247,21 @@ def build_diablo_diagram(config: DiagramConfig) -> DiabloDiagram:
     builder.Connect(accel.get_measurement_output_port(), imu.GetInputPort("specific_force"))
     builder.Connect(noise_source("imu_noise", 6).get_output_port(0), imu.GetInputPort("noise"))
 
-    # Estimator.
-    estimator = builder.AddNamedSystem(
-        "estimator", StateEstimator(dc.replace(config.estimator, dt_s=dt), params.geometry))
-    builder.Connect(imu.GetOutputPort("imu"), estimator.GetInputPort("imu"))
-    builder.Connect(encoders.GetOutputPort("joints"), estimator.GetInputPort("joints"))
-
-    # Commands and controllers.
+    # The controller: estimator, five controllers and the mixer, as one subdiagram.
     commands = builder.AddNamedSystem("commands", CommandSource(config.commands))
-    schedule = BalanceSchedule.from_params(params)
     plant_context = plant.CreateDefaultContext()
     robot.standing_state(plant, plant_context, handles, leg_length_m=0.2)
-    lumped = planar.lumped_parameters(0.2, params)
-    height_law = config.height or HeightLaw(
-        carried_mass=lumped.m_head + lumped.m_leg + config.payload_kg, g=lumped.g)
-    g = params.geometry
-    track = 2 * (g.hip_offset_y_m + g.wheel_offset_y_m)
-    yaw_law = YawLaw(gain=tuple(yaw_gain(yaw_inertia(plant, plant_context, handles), track,
-                                         g.wheel_radius_m, dt).flatten()), dt_s=dt)
-    controllers = {
-        "balance": BalanceController(BalanceLaw(schedule)),
-        "height": HeightController(dc.replace(height_law, dt_s=dt)),
-        "roll": RollController(dc.replace(config.roll, dt_s=dt)),
-        "yaw": YawController(yaw_law),
-        "split": SplitAngleController(dc.replace(config.split, dt_s=dt)),
-    }
-    for name, system in controllers.items():
-        builder.AddNamedSystem(f"{name}_controller", system)
-        builder.Connect(estimator.GetOutputPort("estimate"), system.GetInputPort("estimate"))
-        builder.Connect(commands.GetOutputPort("command"), system.GetInputPort("command"))
-
-    mixer = builder.AddNamedSystem("mixer", Mixer(params.geometry))
-    builder.Connect(controllers["balance"].GetOutputPort("torque"),
-                    mixer.GetInputPort("balance_torque"))
-    builder.Connect(controllers["height"].GetOutputPort("leg_force"),
-                    mixer.GetInputPort("leg_force"))
-    builder.Connect(controllers["roll"].GetOutputPort("leg_force_delta"),
-                    mixer.GetInputPort("leg_force_delta"))
-    builder.Connect(controllers["yaw"].GetOutputPort("wheel_torque_delta"),
-                    mixer.GetInputPort("wheel_torque_delta"))
-    builder.Connect(controllers["split"].GetOutputPort("rod_torque_delta"),
-                    mixer.GetInputPort("rod_torque_delta"))
-    builder.Connect(estimator.GetOutputPort("estimate"), mixer.GetInputPort("estimate"))
+    controller, inner = build_controller(config, yaw_inertia(plant, plant_context, handles))
+    builder.AddSystem(controller)
+    builder.Connect(imu.GetOutputPort("imu"), controller.GetInputPort("imu"))
+    builder.Connect(encoders.GetOutputPort("joints"), controller.GetInputPort("joints"))
+    builder.Connect(commands.GetOutputPort("command"), controller.GetInputPort("command"))
 
     # Motors -> plant, by actuator name.
     motor = builder.AddNamedSystem(
         "motors", MotorModel(params.motor, np.asarray(config.motor_torque_scale, dtype=float)))
-    builder.Connect(mixer.GetOutputPort("torque_command"), motor.GetInputPort("torque_command"))
+    builder.Connect(controller.GetOutputPort("torque_command"),
+                    motor.GetInputPort("torque_command"))
     select_rates = np.zeros((6, nx))
     for k, i in enumerate(vel_idx):
         select_rates[k, i] = 1.0
@@ -262,19 +283,19 @@ def build_diablo_diagram(config: DiagramConfig) -> DiabloDiagram:
     if not lin:
         for name, port in (("state", plant.get_state_output_port()),
                            ("torque", motor.GetOutputPort("torque")),
-                           ("estimate", estimator.GetOutputPort("estimate")),
+                           ("estimate", controller.GetOutputPort("estimate")),
                            ("command", commands.GetOutputPort("command"))):
             loggers[name] = LogVectorOutput(port, builder, LOG_PERIOD_S)
             loggers[name].set_name(f"{name}_log")
 
     builder.ExportOutput(plant.get_state_output_port(), "plant_state")
-    builder.ExportOutput(estimator.GetOutputPort("estimate"), "estimate")
+    builder.ExportOutput(controller.GetOutputPort("estimate"), "estimate")
     builder.ExportOutput(commands.GetOutputPort("command"), "command")
     builder.ExportOutput(motor.GetOutputPort("torque"), "torque")
     diagram = builder.Build()
     diagram.set_name("diablo")
-    systems = dict(controllers, estimator=estimator, imu=imu, encoders=encoders, mixer=mixer,
-                   motors=motor, commands=commands)
+    systems = dict(inner, controller=controller, imu=imu, encoders=encoders, motors=motor,
+                   commands=commands)
     return DiabloDiagram(diagram, plant, scene_graph, handles, systems, loggers, config,
                          pos_idx, vel_idx)
 
