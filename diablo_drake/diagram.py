@@ -160,7 +160,7 @@ def build_controller(config: DiagramConfig, yaw_inertia_kgm2: float):
     builder.ExportInput(estimator.GetInputPort("imu"), "imu")
     builder.ExportInput(estimator.GetInputPort("joints"), "joints")
 
-    lumped = planar.lumped_parameters(0.2, params)
+    lumped = planar.lumped_parameters(0.2)
     height_law = config.height or HeightLaw(
         carried_mass=lumped.m_head + lumped.m_leg + config.payload_kg, g=lumped.g)
     track = 2 * (g.hip_offset_y_m + g.wheel_offset_y_m)

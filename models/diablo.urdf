@@ -91,7 +91,7 @@
   <frame name="imu" link="head" xyz="0 0 0" rpy="0 0 0"/>
 
   <!-- Battery and electronics: the 1.617 kg that the maker's links miss against the
-       paper's 22.90 kg, centred on the head's CoM (params.MassProperties.battery). -->
+       paper's 22.90 kg, centred on the head's CoM (an estimate: 0.20 x 0.12 x 0.06 m uniform box; see the README). -->
   <link name="battery">
     <inertial>
       <origin xyz="0.020214 0 0.0092665" rpy="0 0 0"/>

@@ -131,9 +131,6 @@ def test_trim_puts_com_over_wheel():
 
 
 def test_lumped_masses_add_up_to_the_robot():
-    from diablo_drake.params import DiabloParams
-
-    params = DiabloParams()
-    p = planar.lumped_parameters(0.2, params)
+    p = planar.lumped_parameters(0.2)
     assert p.m_head + p.m_leg + p.m_wheel == pytest.approx(22.90, abs=1e-3)
     assert p.L_w > 0 and p.l > 0 and p.I_leg > 0

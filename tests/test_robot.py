@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+from maker_facts import MassProperties
 from pydrake.geometry import Box, Cylinder, Role, Sphere
 from pydrake.multibody.tree import PdControllerGains
 from pydrake.systems.analysis import Simulator
@@ -14,7 +15,7 @@ from pydrake.systems.framework import EventStatus
 from pydrake.systems.primitives import FirstOrderTaylorApproximation
 
 from diablo_drake.model import lumped, robot
-from diablo_drake.params import Geometry, MassProperties
+from diablo_drake.params import Geometry
 
 G = Geometry()
 MP = MassProperties()

@@ -43,7 +43,7 @@ class BalanceSchedule:
         params = params or DiabloParams()
         schedule = design.gain_schedule(params)
         grid = schedule.leg_lengths_m
-        lumped = [planar.lumped_parameters(L, params) for L in grid]
+        lumped = [planar.lumped_parameters(L) for L in grid]
         levers = [p.m_leg * (p.L - p.L_w) + p.m_head * p.L for p in lumped]
         p0 = lumped[0]
         return BalanceSchedule(

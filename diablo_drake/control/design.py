@@ -135,7 +135,7 @@ def design_balance(
     if not np.isfinite(dt) or not 0 < dt <= 0.02:
         raise DesignError(f"dt_s={dt} is outside (0, 0.02] s")
     _check_weights(Q, R)
-    p = planar.lumped_parameters(leg_length_m, params)
+    p = planar.lumped_parameters(leg_length_m)
     A, B, eq = balance_state_space(p, pitch_rad)
     Ad, Bd = discretize_zoh(A, B, dt)
     rank = controllability_rank(Ad, Bd)
