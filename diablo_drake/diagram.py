@@ -27,13 +27,14 @@ from pydrake.systems.primitives import (
 )
 from pydrake.systems.sensors import Accelerometer, Gyroscope
 
+from diablo_drake.control.antisymmetric import design_antisymmetric
 from diablo_drake.control.balance import BalanceController, BalanceLaw, BalanceSchedule
 from diablo_drake.control.commands import CommandProfile, CommandSource
 from diablo_drake.control.height import HeightController, HeightLaw
 from diablo_drake.control.mixer import Mixer
 from diablo_drake.control.roll import RollController, RollLaw
 from diablo_drake.control.split import SplitAngleController, SplitLaw
-from diablo_drake.control.yaw import YawController, YawLaw, yaw_gain
+from diablo_drake.control.yaw import YawController, YawLaw
 from diablo_drake.estimation.complementary import EstimatorConfig, StateEstimator
 from diablo_drake.hardware.motor import MotorModel
 from diablo_drake.hardware.sensors import ImuSensor, JointEncoders, SensorNoise, draw_imu_bias
@@ -41,6 +42,7 @@ from diablo_drake.model import planar, robot
 from diablo_drake.params import DiabloParams
 from diablo_drake.signals import ACTUATORS
 
+NOMINAL_LEG_LENGTH_M = 0.20
 LOG_PERIOD_S = 0.005  # loggers sample at 200 Hz (the CSV contract asks for 10 ms or finer)
 
 
@@ -63,7 +65,7 @@ class DiagramConfig:
     estimator: EstimatorConfig = dc.field(default_factory=EstimatorConfig)
     height: HeightLaw | None = None  # None: default gains with the plant's head mass
     roll: RollLaw = dc.field(default_factory=RollLaw)
-    split: SplitLaw = dc.field(default_factory=SplitLaw)
+    split: SplitLaw | None = None  # None: designed on the antisymmetric model
     terrain: robot.TerrainConfig = dc.field(default_factory=lambda: robot.FLAT_TERRAIN)
     payload_kg: float = 0.0
     pushes: tuple[Push, ...] = ()
@@ -111,27 +113,6 @@ class PushSource(LeafSystem):
         output.set_value([applied])
 
 
-def yaw_inertia(plant, context, handles: robot.DiabloHandles) -> float:
-    """Yaw inertia of the robot about its CoM, plus the wheels' spin reflected through the
-    rolling constraint ((w/2)^2 I_spin / R^2 per wheel)."""
-    bodies = [plant.get_body(i) for i in plant.GetBodyIndices(handles.model_instance)]
-    com = plant.CalcCenterOfMassPositionInWorld(context, [handles.model_instance])
-    I_z = 0.0
-    for body in bodies:
-        M_B = body.CalcSpatialInertiaInBodyFrame(context)
-        X_WB = plant.EvalBodyPoseInWorld(context, body)
-        M_W = M_B.ReExpress(X_WB.rotation()).Shift(com - X_WB.translation())
-        I_z += M_W.CalcRotationalInertia().CopyToFullMatrix3()[2, 2]
-    g = handles.geometry
-    half_track = g.hip_offset_y_m + g.wheel_offset_y_m
-    for side in robot.SIDES:
-        wheel = handles.leg(side).wheel_link
-        spin = wheel.CalcSpatialInertiaInBodyFrame(context).CalcRotationalInertia()
-        I_spin = float(np.max(np.linalg.eigvalsh(spin.CopyToFullMatrix3())))
-        I_z += half_track**2 * I_spin / g.wheel_radius_m**2
-    return I_z
-
-
 def _add_payload(plant, handles, mass_kg):
     """A payload box welded on top of the head (0.2 x 0.15 x 0.1 m, uniform)."""
     g = handles.geometry
@@ -144,7 +125,7 @@ def _add_payload(plant, handles, mass_kg):
     return body
 
 
-def build_controller(config: DiagramConfig, yaw_inertia_kgm2: float):
+def build_controller(config: DiagramConfig):
     """The controller subdiagram and its systems by name.
 
     Inputs ``imu`` (``IMU``), ``joints`` (``JOINTS``), ``command`` (``COMMAND``); outputs
@@ -160,18 +141,20 @@ def build_controller(config: DiagramConfig, yaw_inertia_kgm2: float):
     builder.ExportInput(estimator.GetInputPort("imu"), "imu")
     builder.ExportInput(estimator.GetInputPort("joints"), "joints")
 
-    lumped = planar.lumped_parameters(0.2)
+    lumped = planar.lumped_parameters(NOMINAL_LEG_LENGTH_M)
     height_law = config.height or HeightLaw(
         carried_mass=lumped.m_head + lumped.m_leg + config.payload_kg, g=lumped.g)
-    track = 2 * (g.hip_offset_y_m + g.wheel_offset_y_m)
-    yaw_law = YawLaw(gain=tuple(yaw_gain(yaw_inertia_kgm2, track, g.wheel_radius_m, dt)
-                                .flatten()), dt_s=dt)
+    # Yaw and split are designed together on the antisymmetric model at the standing leg
+    # length of the design range's middle [est: the scenarios stand at 0.20 m].
+    anti = design_antisymmetric(NOMINAL_LEG_LENGTH_M, dt)
+    yaw_law = YawLaw(gain=anti.yaw_gain, dt_s=dt)
+    split_law = config.split or SplitLaw(kp=anti.split_kp, kd=anti.split_kd)
     controllers = {
         "balance": BalanceController(BalanceLaw(BalanceSchedule.from_params(params))),
         "height": HeightController(dc.replace(height_law, dt_s=dt)),
         "roll": RollController(dc.replace(config.roll, dt_s=dt)),
         "yaw": YawController(yaw_law),
-        "split": SplitAngleController(dc.replace(config.split, dt_s=dt)),
+        "split": SplitAngleController(dc.replace(split_law, dt_s=dt)),
     }
     command_inputs = []
     for name, system in controllers.items():
@@ -249,9 +232,7 @@ def build_diablo_diagram(config: DiagramConfig) -> DiabloDiagram:
 
     # The controller: estimator, five controllers and the mixer, as one subdiagram.
     commands = builder.AddNamedSystem("commands", CommandSource(config.commands))
-    plant_context = plant.CreateDefaultContext()
-    robot.standing_state(plant, plant_context, handles, leg_length_m=0.2)
-    controller, inner = build_controller(config, yaw_inertia(plant, plant_context, handles))
+    controller, inner = build_controller(config)
     builder.AddSystem(controller)
     builder.Connect(imu.GetOutputPort("imu"), controller.GetInputPort("imu"))
     builder.Connect(encoders.GetOutputPort("joints"), controller.GetInputPort("joints"))

@@ -12,7 +12,7 @@ from diablo_drake.control.height import HeightController, HeightLaw
 from diablo_drake.control.mixer import Mixer
 from diablo_drake.control.roll import RollController, RollLaw
 from diablo_drake.control.split import SplitAngleController, SplitLaw
-from diablo_drake.control.yaw import YawController, YawLaw, yaw_gain
+from diablo_drake.control.yaw import YawController, YawLaw
 from diablo_drake.estimation.complementary import StateEstimator
 from diablo_drake.hardware.motor import MotorModel
 from diablo_drake.hardware.sensors import ImuSensor, JointEncoders, SensorNoise
@@ -211,27 +211,17 @@ def test_roll_yaw_split_laws():
     e = _estimate(roll=0.1, roll_rate=-0.2, yaw=0.05, yaw_rate=0.1, split=0.2, split_rate=1.0)
     dF, _ = RollLaw().step(e, _command(roll=0.05), [])
     assert dF[0] == pytest.approx(800 * (0.05 - 0.1) + 75 * 0.2) and dF[1] == -dF[0]
-    K = yaw_gain(0.8, 0.48, 0.0935, 0.001)
-    law = YawLaw(gain=tuple(K.flatten()))
-    (dtau,), (yaw_d,) = law.step(e, _command(yaw_rate=0.3), [0.04])
+    K = (70.0, -20.0, 30.0, -9.0)
+    law = YawLaw(gain=K)
+    (dtau,), (yaw_d,) = law.step(e, _command(yaw_rate=0.3, split=0.1), [0.04])
     assert yaw_d == pytest.approx(0.04 + 0.0003)
-    assert dtau == pytest.approx(K[0, 0] * (yaw_d - 0.05) + K[0, 1] * 0.2)
-    (ds,), _ = SplitLaw().step(e, _command(split=0.1, split_rate=0.5), [])
-    assert ds == pytest.approx(300 * (0.1 - 0.2) + 30 * (0.5 - 1.0))
+    expected = K[0] * (yaw_d - 0.05) + K[1] * (0.1 - 0.2) + K[2] * 0.2 + K[3] * (0.0 - 1.0)
+    assert dtau == pytest.approx(expected)
+    (ds,), _ = SplitLaw(kp=21.0, kd=2.0).step(e, _command(split=0.1, split_rate=0.5), [])
+    assert ds == pytest.approx(21 * (0.1 - 0.2) + 2 * (0.5 - 1.0))
     for system in (RollController(RollLaw()), YawController(law),
                    SplitAngleController(SplitLaw())):
         _check_autodiff(system, [e, _command()])
-
-
-def test_yaw_gain_matches_python_control():
-    import control
-
-    from diablo_drake.control.design import discretize_zoh
-
-    A, B = np.array([[0, 1.0], [0, 0]]), np.array([[0], [0.48 / (0.0935 * 0.8)]])
-    Ad, Bd = discretize_zoh(A, B, 0.001)
-    K, _, _ = control.dlqr(Ad, Bd, np.diag([100, 1 / 0.09]), np.array([[1 / 64]]))
-    np.testing.assert_allclose(yaw_gain(0.8, 0.48, 0.0935, 0.001), K, rtol=1e-6)
 
 
 def test_mixer_maps_with_the_leg_jacobian():

@@ -18,15 +18,14 @@ from diablo_drake.systems import held_controller_system
 class SplitLaw:
     """``rod_torque_delta`` = [Delta] (N m).
 
-    The antisymmetric (split) mode is open-loop unstable: each leg is a wheeled inverted
-    pendulum under half the head, and nothing else holds the two rods together (the balance
-    controller sees only their mean). Gains [est]: measured on the 3D diagram at 0.20 m,
-    30 / 3.5 leaves a growing split oscillation, 100 / 10 a 0.08 rad wobble, 300 / 30 holds
-    the split below 1e-3 rad; the closed-loop linearisation shows the mode's poles.
+    The antisymmetric mode is open-loop unstable (each leg a wheeled inverted pendulum under
+    half the head, +-16 rad/s at 0.20 m). The diagram takes the gains from
+    :func:`diablo_drake.control.antisymmetric.design_antisymmetric` (pole placement, 25 rad/s,
+    damping 0.7: kp 54 N m/rad, kd 2.1 N m s/rad at 0.20 m); these defaults are those.
     """
 
-    kp: float = 300.0
-    kd: float = 30.0
+    kp: float = 53.8
+    kd: float = 2.1
     dt_s: float = 0.001
     output_name: str = "rod_torque_delta"
     output_size: int = 1

@@ -1,41 +1,27 @@
 """Yaw controller (paper: "devised utilizing LQR"): a differential wheel torque.
 
-Model: I_z psi'' = (w / R) dtau with dtau added to the right wheel and taken from the left,
-w the track width, I_z the robot's yaw inertia including the wheels' spin (both from the
-3D plant). State [psi - psi_d, psi' - psi'_d], with psi_d the integral of the yaw-rate
-command; discrete LQR at the controller period.
+The gain comes from :func:`diablo_drake.control.antisymmetric.design_antisymmetric`: a
+discrete LQR on the robot's antisymmetric (yaw-split) model with the split PD in the loop.
+Its state holds the split as well as the yaw, because the differential wheel torque that
+turns the robot also drives its legs apart. psi_d integrates the yaw-rate command.
 """
 
 from __future__ import annotations
 
 import dataclasses as dc
 
-import numpy as np
-
 from diablo_drake.signals import COMMAND, ESTIMATE
 from diablo_drake.systems import clamp, held_controller_system, value_of
 
 
-def yaw_gain(yaw_inertia: float, track_width: float, wheel_radius: float, dt: float,
-             max_angle_error: float = 0.1, max_rate_error: float = 0.3,
-             torque_budget: float = 8.0) -> np.ndarray:
-    """K (1x2) of the discrete yaw LQR; Bryson weights from the bounds given [est]."""
-    from diablo_drake.control.design import discretize_zoh, dlqr
-
-    A = np.array([[0.0, 1.0], [0.0, 0.0]])
-    B = np.array([[0.0], [track_width / (wheel_radius * yaw_inertia)]])
-    Ad, Bd = discretize_zoh(A, B, dt)
-    Q = np.diag([1 / max_angle_error**2, 1 / max_rate_error**2])
-    R = np.array([[1 / torque_budget**2]])
-    K, _ = dlqr(Ad, Bd, Q, R)
-    return K
-
-
 @dc.dataclass(frozen=True)
 class YawLaw:
-    """``wheel_torque_delta`` = [dtau] (N m): added to the right wheel, taken from the left."""
+    """``wheel_torque_delta`` = [dtau] (N m): added to the right wheel, taken from the left.
 
-    gain: tuple[float, float]
+    ``gain``: on [psi_d - psi, s_d - s, psi'_d - psi', s'_d - s'] (s the split angle).
+    """
+
+    gain: tuple[float, float, float, float]
     dt_s: float = 0.001
     max_angle_error_rad: float = 0.3  # the yaw reference waits for a robot that lags
     output_name: str = "wheel_torque_delta"
@@ -45,11 +31,15 @@ class YawLaw:
     def step(self, estimate, command, memory):
         yaw = estimate[ESTIMATE["yaw"]]
         rate_d = command[COMMAND["yaw_rate"]]
-        yaw_d = memory[0] + self.dt_s * rate_d
         lim = self.max_angle_error_rad
-        yaw_d = clamp(yaw_d, value_of(yaw) - lim, value_of(yaw) + lim)
-        error = np.array([yaw_d - yaw, rate_d - estimate[ESTIMATE["yaw_rate"]]])
-        return [self.gain[0] * error[0] + self.gain[1] * error[1]], [yaw_d]
+        yaw_d = clamp(memory[0] + self.dt_s * rate_d, value_of(yaw) - lim, value_of(yaw) + lim)
+        error = (
+            yaw_d - yaw,
+            command[COMMAND["split"]] - estimate[ESTIMATE["split"]],
+            rate_d - estimate[ESTIMATE["yaw_rate"]],
+            command[COMMAND["split_rate"]] - estimate[ESTIMATE["split_rate"]],
+        )
+        return [sum(k * e for k, e in zip(self.gain, error, strict=True))], [yaw_d]
 
 
 YawController_ = held_controller_system("YawController")

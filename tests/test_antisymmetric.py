@@ -1,0 +1,59 @@
+"""The yaw-split design model (from the plant) against hand-derived values, and its design."""
+
+import math
+
+import numpy as np
+import pytest
+
+from diablo_drake.control.antisymmetric import antisymmetric_model, design_antisymmetric
+from diablo_drake.model import planar
+from diablo_drake.params import Geometry
+
+G = Geometry()
+
+
+@pytest.mark.parametrize("leg_length", [0.12, 0.20, 0.2681])
+def test_model_against_hand_derivation(leg_length):
+    """Virtual work of the mixer's inputs, and the inertia of rods and rolling wheels."""
+    m = antisymmetric_model(leg_length)
+    p = planar.lumped_parameters(leg_length)
+    theta = planar.trim(p).q[1]
+    R, L = p.R, p.L
+    y_w = G.hip_offset_y_m + G.wheel_offset_y_m
+    # Q_psi = 2 dtau y_w / R; Q_a = -2 dtau (L cos(theta) / R + 1) + Delta.
+    expected_B = np.array([[2 * y_w / R, 0.0], [-2 * (L * math.cos(theta) / R + 1), 1.0]])
+    np.testing.assert_allclose(m.B, expected_B, atol=1e-9)
+    # Rods about the hips plus the wheels rolling with them (their mass and spin).
+    wheel = p.m_wheel + p.I_wheel / R**2
+    M_aa = p.I_leg + p.m_leg * p.L_w**2 + wheel * (L * math.cos(theta)) ** 2
+    assert m.M[1, 1] == pytest.approx(M_aa, rel=0.03)  # leg CoMs sit off the rod and hips
+    assert m.M[0, 1] == pytest.approx(-wheel * y_w * L * math.cos(theta), rel=0.1)
+    # Gravity: each leg carries half the head, so the symmetric rod stiffness.
+    _, b, _, _ = planar.linearize_second_order(p)
+    assert m.K[1, 1] == pytest.approx(b[1, 1])
+    A, _ = m.state_space()
+    assert np.max(np.linalg.eigvals(A).real) > 5.0  # the split is open-loop unstable
+
+
+def _delayed_spectral_radius(Ad, Bd, K, ticks):
+    n = Ad.shape[0]
+    A = np.zeros((n * (ticks + 1), n * (ticks + 1)))
+    A[:n, :n] = Ad
+    A[:n, n * ticks:] -= Bd @ K
+    for i in range(ticks):
+        A[n * (i + 1):n * (i + 2), n * i:n * (i + 1)] = np.eye(n)
+    return np.abs(np.linalg.eigvals(A)).max()
+
+
+def test_design_is_stable_with_the_pipeline_delay():
+    d = design_antisymmetric(0.2)
+    k = d.yaw_gain
+    K = np.array([[k[0], 2 * k[1], k[2], 2 * k[3]]])  # back to [psi, a, psi', a']
+    assert np.abs(np.linalg.eigvals(d.Ad - d.Bd @ K)).max() < 1
+    assert _delayed_spectral_radius(d.Ad, d.Bd, K, 2) < 1
+    # The split PD places a's poles at 25 rad/s, damping 0.7 (psi free).
+    A, _ = d.model.state_space(d.split_kp, d.split_kd)
+    poles = np.linalg.eigvals(A)
+    fast = poles[np.abs(poles) > 1.0]
+    np.testing.assert_allclose(np.abs(fast), 25.0, rtol=1e-6)
+    np.testing.assert_allclose(-fast.real / np.abs(fast), 0.7, rtol=1e-6)
