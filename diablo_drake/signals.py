@@ -52,5 +52,5 @@ ESTIMATE = Layout(
 # The scenario's reference signals.
 COMMAND = Layout(
     "speed", "yaw_rate", "leg_length", "leg_rate", "leg_accel", "pitch", "roll", "split",
-    "split_rate",
+    "split_rate", "speed_accel",
 )

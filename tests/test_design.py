@@ -97,3 +97,23 @@ def _delayed_spectral_radius(d, ticks):
 def test_design_tolerates_the_pipeline_delay(leg_length):
     d = design.design_balance(leg_length)
     assert _delayed_spectral_radius(d, 2) < 1.0
+
+
+@pytest.mark.parametrize("leg_length", [0.08, 0.20, 0.2681])
+def test_acceleration_feedforward_accelerates_the_nonlinear_model(leg_length):
+    """At the lean and torques fed forward for a_d, the nonlinear 2D model accelerates at a_d
+    with the head and rod still (to first order in a_d)."""
+    from diablo_drake.control.balance import acceleration_feedforward
+    from diablo_drake.model import planar
+
+    p = planar.lumped_parameters(leg_length)
+    eq = planar.trim(p)
+    dtheta, dtau_H, dtau_w = acceleration_feedforward(p)
+    residuals = []
+    for a_d in (0.02, 0.01):
+        q = eq.q + np.array([0.0, dtheta * a_d, 0.0])
+        u = eq.u + np.array([dtau_H, dtau_w]) * a_d
+        qdd = planar.forward_dynamics(q, np.zeros(3), u, p)
+        np.testing.assert_allclose(qdd, [0.0, 0.0, a_d], atol=0.02 * abs(a_d))
+        residuals.append(np.abs(qdd - [0.0, 0.0, a_d]).max())
+    assert residuals[1] < 0.3 * residuals[0]  # second order: halving a_d quarters it

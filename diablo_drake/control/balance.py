@@ -5,10 +5,14 @@
 
 where ``X = [gamma, theta, x, gamma', theta', x', int(gamma - gamma_d), int(x - x_d)]``.
 Departures from the paper, each for a reason: the trim (the rod's lean that puts the CoM
-over the wheel, and the hip torque that holds the head) is fed forward; the speed command
-enters X_d (the paper leaves 0 there, which fights a moving x_d); x_d integrates the speed
-command and its error is clamped at ``max_position_error_m`` and the integrals at
-``max_integral`` so a saturated run cannot wind the position loop up.
+over the wheel, and the hip torque that holds the head) is fed forward; so is the commanded
+acceleration a_d: the steady lean and torques that accelerate the design model at a_d
+(``a q'' + b dq = c du`` with q'' = [0, 0, a_d] and the head held) shift theta's reference
+and u, so the robot leans into a speed change instead of lagging x_d and catching up past
+the command (near the wheels' no-load speed there is no torque left to undo an overshoot);
+the speed command enters X_d (the paper leaves 0 there, which fights a moving x_d); x_d
+integrates the speed command and its error is clamped at ``max_position_error_m`` and the
+integrals at ``max_integral`` so a saturated run cannot wind the position loop up.
 """
 
 from __future__ import annotations
@@ -30,6 +34,7 @@ class BalanceSchedule:
 
     gain_coefficients: np.ndarray  # (degree + 1, 2, 8), highest power first
     lever_coefficients: np.ndarray  # m_leg (L - L_w(L)) + m_head L, polynomial in L
+    accel_coefficients: np.ndarray  # (4, 3): [d theta, d tau_H, d tau_w] per m/s^2, in L
     m_head: float
     l: float
     phi: float
@@ -46,14 +51,24 @@ class BalanceSchedule:
         lumped = [planar.lumped_parameters(L) for L in grid]
         levers = [p.m_leg * (p.L - p.L_w) + p.m_head * p.L for p in lumped]
         p0 = lumped[0]
+        accel = [acceleration_feedforward(p) for p in lumped]
         return BalanceSchedule(
             gain_coefficients=schedule.coefficients,
             lever_coefficients=np.polyfit(grid, levers, 4),
+            accel_coefficients=np.polyfit(grid, accel, 3),
             m_head=p0.m_head, l=p0.l, phi=p0.phi, g=p0.g,
             leg_length_range=(float(grid[0]), float(grid[-1])),
             dt_s=params.balance.dt_s,
             max_fit_error=schedule.max_fit_error,
         )
+
+    def accel_feedforward(self, leg_length):
+        """[d theta, d tau_H, d tau_w] per m/s^2 of commanded acceleration."""
+        L = self._leg(leg_length)
+        out = self.accel_coefficients[0]
+        for c in self.accel_coefficients[1:]:
+            out = out * L + c
+        return out
 
     def _leg(self, leg_length):
         return clamp(leg_length, *self.leg_length_range)
@@ -73,6 +88,16 @@ class BalanceSchedule:
             lever = lever * L + c
         head_moment = self.m_head * self.l * np.cos(pitch - self.phi)
         return np.arcsin(clamp(-head_moment / lever, -0.99, 0.99)), -self.g * head_moment
+
+
+def acceleration_feedforward(p: planar.PlanarParameters, pitch_rad: float = 0.0) -> np.ndarray:
+    """Steady acceleration of the linearised design model: with the head held at its pitch
+    and the rod at a constant lean, ``a [0, 0, 1] + b [0, dtheta, 0] = c du`` gives
+    [dtheta, dtau_H, dtau_w] per m/s^2 (three equations, three unknowns)."""
+    a, b, c, _ = planar.linearize_second_order(p, pitch_rad)
+    # unknowns z = [dtheta, dtau_H, dtau_w]:  b[:, 1] dtheta - c dU = -a[:, 2]
+    lhs = np.column_stack([b[:, 1], -c])
+    return np.linalg.solve(lhs, -a[:, 2])
 
 
 @dc.dataclass
@@ -102,16 +127,17 @@ class BalanceLaw:
         return self.schedule.dt_s
 
     def error_vector(self, estimate, command, memory):
-        """Leg length, X_d - X and the trim hip torque."""
+        """Leg length, X_d - X and the feed-forward torques (trim and acceleration)."""
         e, c, lim = estimate, command, self.limits
         L = 0.5 * (e[ESTIMATE["leg_length_left"]] + e[ESTIMATE["leg_length_right"]])
         pitch_d = c[COMMAND["pitch"]]
         theta_trim, tau_trim = self.schedule.trim(L, pitch_d)
+        lean, tau_H_a, tau_w_a = self.schedule.accel_feedforward(L) * c[COMMAND["speed_accel"]]
         x_error = clamp(memory[_X_D] - e[ESTIMATE["x"]],
                         -lim.max_position_error_m, lim.max_position_error_m)
         error = as_array([
             pitch_d - e[ESTIMATE["pitch"]],
-            theta_trim - e[ESTIMATE["pendulum"]],
+            theta_trim + lean - e[ESTIMATE["pendulum"]],
             x_error,
             -e[ESTIMATE["pitch_rate"]],
             -e[ESTIMATE["pendulum_rate"]],
@@ -119,11 +145,11 @@ class BalanceLaw:
             -memory[_INT_PITCH],
             -memory[_INT_X],
         ])
-        return L, error, tau_trim
+        return L, error, np.array([tau_trim + tau_H_a, 0.0 * tau_trim + tau_w_a])
 
     def step(self, estimate, command, memory):
-        L, error, tau_trim = self.error_vector(estimate, command, memory)
-        u = self.schedule.gain(L) @ error + np.array([tau_trim, 0.0 * tau_trim])
+        L, error, u_ff = self.error_vector(estimate, command, memory)
+        u = self.schedule.gain(L) @ error + u_ff
         lim, dt = self.limits, self.schedule.dt_s
         u = [clamp(ui, -lim.max_torque_nm, lim.max_torque_nm) for ui in u]
         int_pitch = clamp(memory[_INT_PITCH] - dt * error[0], -lim.max_integral_pitch,

@@ -1,9 +1,12 @@
 """The scenario's reference signals as a system.
 
 Breakpoints are piecewise-linear in time (a field left out of a breakpoint keeps its
-previous value). The leg length, whose rate and acceleration the height controller feeds
-forward, and the pitch, which the balance controller tracks with a stiff gain, are blended
-between breakpoints with a smoothstep (same values at the breakpoints, continuous rate).
+previous value). The fields whose derivatives a controller feeds forward are blended
+between breakpoints with a smoothstep instead (same values at the breakpoints, continuous
+rate, zero rate at each breakpoint): the leg length (the height controller uses its rate
+and acceleration), the speed (the balance controller leans into its acceleration, and
+arriving at a top speed with zero acceleration is what keeps the wheels from overshooting
+it) and the pitch (tracked with a stiff gain).
 A sinusoidal split wave is added on top of the split command.
 """
 
@@ -21,7 +24,7 @@ from diablo_drake.systems import SCALARS, value_of
 
 COMMAND_FIELDS = ("speed_mps", "yaw_rate_radps", "leg_length_m", "pitch_rad", "roll_rad",
                   "split_rad")
-_SMOOTH = {"leg_length_m", "pitch_rad"}
+_SMOOTH = {"leg_length_m", "pitch_rad", "speed_mps"}
 
 
 @dc.dataclass(frozen=True)
@@ -57,6 +60,8 @@ class CommandProfile:
                     out[name], rate, accel = v[k] + dv * s, dv / span, 0.0
             if name == "leg_length_m":
                 leg_rate, leg_accel = rate, accel
+            if name == "speed_mps":
+                speed_accel = rate
         split, split_rate = out["split_rad"], 0.0
         if self.split_amplitude_rad and t >= self.split_start_s:
             w = 2 * math.pi * self.split_frequency_hz
@@ -64,7 +69,7 @@ class CommandProfile:
             split_rate = self.split_amplitude_rad * w * math.cos(w * (t - self.split_start_s))
         return np.array([
             out["speed_mps"], out["yaw_rate_radps"], out["leg_length_m"], leg_rate, leg_accel,
-            out["pitch_rad"], out["roll_rad"], split, split_rate,
+            out["pitch_rad"], out["roll_rad"], split, split_rate, speed_accel,
         ])
 
 
@@ -79,7 +84,8 @@ def CommandSource_(T):
             output_ports:
             - command
 
-        ``command``: ``COMMAND`` layout (m/s, rad/s, m, m/s, m/s^2, rad, rad, rad, rad/s).
+        ``command``: ``COMMAND`` layout (m/s, rad/s, m, m/s, m/s^2, rad, rad, rad, rad/s,
+        m/s^2).
         """
 
         def _construct(self, profile: CommandProfile, converter=None):
