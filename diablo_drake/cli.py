@@ -49,6 +49,12 @@ def _cmd_render(args) -> int:
     return cli_render(args)
 
 
+def _cmd_roa(args) -> int:
+    from diablo_drake.analysis.roa import cli_roa
+
+    return cli_roa(args)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="diablo-drake",
@@ -81,6 +87,13 @@ def build_parser() -> argparse.ArgumentParser:
     simulate.add_argument("--html", default=None, metavar="HTML",
                           help="write a standalone Meshcat replay")
     simulate.set_defaults(func=_cmd_simulate)
+
+    roa = sub.add_parser("roa", help="region of attraction: certified (SOS, 2D) and simulated "
+                                     "(3D diagram)")
+    roa.add_argument("--leg-length", type=float, default=None, metavar="M",
+                     help=f"leg length in m (default {DEFAULT_LEG_LENGTH_M})")
+    roa.add_argument("--json", action="store_true", help="print one JSON object")
+    roa.set_defaults(func=_cmd_roa)
 
     render = sub.add_parser("render", help="write the diagram graphs (.dot, .svg)")
     render.add_argument("--out", default="diagrams", metavar="DIR",
