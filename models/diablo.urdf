@@ -2,8 +2,11 @@
 <!--
   DIABLO wheeled bipedal robot (Direct Drive Technology), our own description for Drake.
 
-  Numbers come from diablo_drake/params.py (Table I of the paper and the maker's public
-  mass properties); the shapes are simple primitives. Units: m, kg, s, rad.
+  Dimensions: Table I of the paper (also in diablo_drake/params.py, which derives limits
+  from them). Mass properties: the maker's public description, plus our battery; this file
+  is the only place they live (the 2D design model lumps them from the plant, and
+  tests/maker_facts.py checks them against the published table). The shapes are simple
+  primitives. Units: m, kg, s, rad.
 
   Frames and conventions (see diablo_drake/params.py):
   * head: the robot frame, x forward, y left, z up; origin at the midpoint of the two hip
