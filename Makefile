@@ -19,8 +19,12 @@ graphviz:
 	      || echo "warning: could not install graphviz; rendering will need: apt-get install graphviz"; \
 	  else echo "graphviz is missing; to render diagrams run: sudo apt-get install graphviz"; fi; }
 
+# The main job: the balance scenario on the full 3D diagram (noise on), with its figure and a
+# standalone Meshcat replay in out/.
 demo: $(STAMP) graphviz
-	$(VENV)/bin/diablo-drake analyze
+	@mkdir -p out
+	$(VENV)/bin/diablo-drake simulate balance --plot out/balance.png --html out/balance.html
+	@echo "open out/balance.png (figure) and out/balance.html (3D replay in a browser)"
 
 test: $(STAMP) graphviz
 	$(PY) -m pytest -q

@@ -499,9 +499,15 @@ def wheel_from_hip(plant, context, handles: DiabloHandles, side: str,
 
 
 def leg_from_plant(plant, context, handles: DiabloHandles, side: str) -> tuple[float, float]:
-    """(leg length, rod angle) measured on the plant: hip-to-wheel-axis distance in the
-    sagittal plane and its angle from the world's downward vertical about +y."""
-    d = wheel_from_hip(plant, context, handles, side, "world")
+    """(leg length, rod angle) measured on the plant: the hip-to-wheel-axis vector in the
+    heading frame (world turned by the head's yaw), its length in the sagittal plane and its
+    angle from the downward vertical about the heading frame's +y."""
+    from pydrake.math import RollPitchYaw
+
+    R_WH = plant.EvalBodyPoseInWorld(context, handles.head).rotation()
+    yaw = RollPitchYaw(R_WH).yaw_angle()
+    d = RotationMatrix.MakeZRotation(-yaw).multiply(
+        wheel_from_hip(plant, context, handles, side, "world"))
     return float(math.hypot(d[0], d[2])), float(math.atan2(-d[0], -d[2]))
 
 
