@@ -1,0 +1,49 @@
+"""`diablo-drake render`: the graphs are written, readable by Graphviz, and the committed ones
+under diagrams/ are the current diagram's (same nodes and edges, in any order)."""
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from diablo_drake.analysis.render import RenderError, graphs, render
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_graphs_name_the_systems():
+    g = graphs()
+    for name in ("plant", "controller", "motors", "imu", "encoders", "commands"):
+        assert f"name={name}" in g["diablo"]
+    for name in ("estimator", "balance_controller", "height_controller", "roll_controller",
+                 "yaw_controller", "split_controller", "mixer"):
+        assert f"name={name}" in g["controller"]
+
+
+@pytest.mark.parametrize("name", ["diablo", "controller"])
+def test_committed_diagrams_are_current(name):
+    committed = (ROOT / "diagrams" / f"{name}.dot").read_text().splitlines()
+    current = graphs()[name].splitlines()
+    assert sorted(committed) == sorted(current), "run: diablo-drake render --out diagrams"
+    assert (ROOT / "diagrams" / f"{name}.svg").stat().st_size > 1000
+
+
+@pytest.mark.skipif(shutil.which("dot") is None, reason="graphviz is not installed")
+def test_cli_render_writes_svg(tmp_path):
+    done = subprocess.run([sys.executable, "-m", "diablo_drake", "render", "--out",
+                           str(tmp_path)], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    for name in ("diablo", "controller"):
+        svg = (tmp_path / f"{name}.svg").read_text()
+        assert svg.lstrip().startswith("<?xml") and "<svg" in svg
+
+
+def test_render_errors_are_clear(tmp_path):
+    file = tmp_path / "a_file"
+    file.write_text("")
+    with pytest.raises(RenderError, match="not a folder"):
+        render(file)
+    with pytest.raises(RenderError, match="graphviz"):
+        render(tmp_path / "x", dot_program=str(tmp_path / "no_dot_here"))
