@@ -27,7 +27,7 @@ from pydrake.systems.primitives import (
 )
 from pydrake.systems.sensors import Accelerometer, Gyroscope
 
-from diablo_drake.control.antisymmetric import design_antisymmetric
+from diablo_drake.control.antisymmetric import AntisymmetricSchedule, design_antisymmetric
 from diablo_drake.control.balance import BalanceController, BalanceLaw, BalanceSchedule
 from diablo_drake.control.commands import CommandProfile, CommandSource
 from diablo_drake.control.height import HeightController, HeightLaw
@@ -36,6 +36,7 @@ from diablo_drake.control.roll import RollController, RollLaw
 from diablo_drake.control.split import SplitAngleController, SplitLaw
 from diablo_drake.control.yaw import YawController, YawLaw
 from diablo_drake.estimation.complementary import EstimatorConfig, StateEstimator
+from diablo_drake.hardware.delay import SensorDelay
 from diablo_drake.hardware.motor import MotorModel
 from diablo_drake.hardware.sensors import ImuSensor, JointEncoders, SensorNoise, draw_imu_bias
 from diablo_drake.model import planar, robot
@@ -71,6 +72,9 @@ class DiagramConfig:
     pushes: tuple[Push, ...] = ()
     seed: int = 0
     motor_torque_scale: tuple[float, ...] = (1.0,) * 6
+    # A pure delay (s) on the IMU and encoder signals into the controller; 0: no delay
+    # system in the graph (the default graph and its linearisation stay as they are).
+    sensor_delay_s: float = 0.0
     linearization: bool = False
 
 
@@ -144,11 +148,14 @@ def build_controller(config: DiagramConfig):
     lumped = planar.lumped_parameters(NOMINAL_LEG_LENGTH_M)
     height_law = config.height or HeightLaw(
         carried_mass=lumped.m_head + lumped.m_leg + config.payload_kg, g=lumped.g)
-    # Yaw and split are designed together on the antisymmetric model at the standing leg
-    # length of the design range's middle [est: the scenarios stand at 0.20 m].
-    anti = design_antisymmetric(NOMINAL_LEG_LENGTH_M, dt)
-    yaw_law = YawLaw(gain=anti.yaw_gain, dt_s=dt)
-    split_law = config.split or SplitLaw(kp=anti.split_kp, kd=anti.split_kd)
+    # Yaw and split are designed together on the antisymmetric model, scheduled over the
+    # leg-length range like the balance gains (the fixed gains are the 0.20 m design's).
+    b = params.balance
+    anti = AntisymmetricSchedule.design(dt, b.leg_length_min_m, b.leg_length_max_m)
+    nominal = design_antisymmetric(NOMINAL_LEG_LENGTH_M, dt)
+    yaw_law = YawLaw(gain=nominal.yaw_gain, dt_s=dt, schedule=anti)
+    split_law = config.split or SplitLaw(kp=nominal.split_kp, kd=nominal.split_kd,
+                                         schedule=anti)
     controllers = {
         "balance": BalanceController(BalanceLaw(BalanceSchedule.from_params(params))),
         "height": HeightController(dc.replace(height_law, dt_s=dt)),
@@ -234,8 +241,16 @@ def build_diablo_diagram(config: DiagramConfig) -> DiabloDiagram:
     commands = builder.AddNamedSystem("commands", CommandSource(config.commands))
     controller, inner = build_controller(config)
     builder.AddSystem(controller)
-    builder.Connect(imu.GetOutputPort("imu"), controller.GetInputPort("imu"))
-    builder.Connect(encoders.GetOutputPort("joints"), controller.GetInputPort("joints"))
+    imu_out, joints_out = imu.GetOutputPort("imu"), encoders.GetOutputPort("joints")
+    extra = {}
+    if config.sensor_delay_s > 0.0:
+        delay = builder.AddNamedSystem("sensor_delay", SensorDelay(config.sensor_delay_s, dt))
+        builder.Connect(imu_out, delay.GetInputPort("imu"))
+        builder.Connect(joints_out, delay.GetInputPort("joints"))
+        imu_out, joints_out = delay.GetOutputPort("imu"), delay.GetOutputPort("joints")
+        extra["sensor_delay"] = delay
+    builder.Connect(imu_out, controller.GetInputPort("imu"))
+    builder.Connect(joints_out, controller.GetInputPort("joints"))
     builder.Connect(commands.GetOutputPort("command"), controller.GetInputPort("command"))
 
     # Motors -> plant, by actuator name.
@@ -276,7 +291,7 @@ def build_diablo_diagram(config: DiagramConfig) -> DiabloDiagram:
     diagram = builder.Build()
     diagram.set_name("diablo")
     systems = dict(inner, controller=controller, imu=imu, encoders=encoders, motors=motor,
-                   commands=commands)
+                   commands=commands, **extra)
     return DiabloDiagram(diagram, plant, scene_graph, handles, systems, loggers, config,
                          pos_idx, vel_idx)
 
@@ -302,6 +317,9 @@ def prime(built: DiabloDiagram, context) -> None:
         systems["encoders"].GetMyContextFromRoot(context))
     est_context = systems["estimator"].GetMyMutableContextFromRoot(context)
     systems["estimator"].prime(est_context, imu, joints)
+    if "sensor_delay" in systems:  # the delay line holds the same resting readings
+        delay = systems["sensor_delay"]
+        delay.prime(delay.GetMyMutableContextFromRoot(context), imu, joints)
     estimate = systems["estimator"].GetOutputPort("estimate").Eval(est_context)
     command = built.config.commands.evaluate(context.get_time())
     for name in ("balance", "height", "roll", "yaw", "split"):

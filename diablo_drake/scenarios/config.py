@@ -18,7 +18,7 @@ unknown key is an error that names it::
                                    #         height_m: 0.08, start_x_m: 1.0}
     payload_kg: 0.0                # a box on the head, [0, 30]
     pushes: [{t: 2.0, duration_s: 0.1, force_n: [40.0, 0.0, 0.0]}]   # world axes, on the head
-    sensors: {noise: true}
+    sensors: {noise: true, delay_s: 0.0}   # delay_s: pure delay on IMU and encoders, [0, 0.1]
 
 Defaults: ``commands`` omitted is one breakpoint at t = 0 that holds the initial pose
 (speed, yaw rate, roll and split 0; leg length and pitch those of ``initial``); a field the
@@ -47,6 +47,7 @@ from diablo_drake.yaml_io import ConfigError, load_typed_yaml
 MAX_DURATION_S = 3600.0
 TILT_LIMIT_RAD = 1.2  # the "fell" bound on |pitch| and |pendulum| (metrics.FALL_ANGLE_RAD)
 MAX_PAYLOAD_KG = 30.0
+MAX_SENSOR_DELAY_S = 0.1  # 100 ms: far beyond what balance survives, still a short buffer
 
 
 class ScenarioWarning(UserWarning):
@@ -114,6 +115,7 @@ class PushSpec:
 @dc.dataclass
 class Sensors:
     noise: bool = True
+    delay_s: float = 0.0  # pure delay (s) on the IMU and encoder signals into the controller
 
 
 @dc.dataclass
@@ -331,6 +333,7 @@ def validate(scenario: Scenario) -> list[str]:
     except ValueError as err:
         raise ConfigError(f"{src}: {str(err).replace('TerrainConfig.', 'terrain.')}") from None
     _check(src, "payload_kg", scenario.payload_kg, 0.0, MAX_PAYLOAD_KG)
+    _check(src, "sensors.delay_s", scenario.sensors.delay_s, 0.0, MAX_SENSOR_DELAY_S)
     for k, push in enumerate(scenario.pushes):
         where = f"pushes[{k}]"
         _check(src, f"{where}.t", push.t, 0.0, math.inf, hi_open=True)
@@ -392,4 +395,5 @@ def to_diagram_config(scenario: Scenario, duration: float | None = None):
         payload_kg=float(scenario.payload_kg),
         pushes=pushes,
         seed=int(scenario.seed),
+        sensor_delay_s=float(scenario.sensors.delay_s),
     )
