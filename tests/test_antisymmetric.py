@@ -57,3 +57,22 @@ def test_design_is_stable_with_the_pipeline_delay():
     fast = poles[np.abs(poles) > 1.0]
     np.testing.assert_allclose(np.abs(fast), 25.0, rtol=1e-6)
     np.testing.assert_allclose(-fast.real / np.abs(fast), 0.7, rtol=1e-6)
+
+
+def test_schedule_interpolates_the_design_between_grid_points():
+    """Linear interpolation of the gains at the midpoints between grid leg lengths against
+    the design done at that leg length: within 3 % (the gains are smooth in L)."""
+    from diablo_drake.control.antisymmetric import AntisymmetricSchedule, design_antisymmetric
+
+    schedule = AntisymmetricSchedule.design()
+    grid = np.array(schedule.leg_lengths_m)
+    for L in 0.5 * (grid[1:] + grid[:-1]):
+        direct = design_antisymmetric(float(L))
+        kp, kd = schedule.split_gains(L)
+        assert kp == pytest.approx(direct.split_kp, rel=0.03)
+        assert kd == pytest.approx(direct.split_kd, rel=0.03)
+        np.testing.assert_allclose(schedule.yaw_gains(L), direct.yaw_gain,
+                                   atol=0.03 * np.abs(direct.yaw_gain).max())
+    # at the grid points it is the design itself
+    d0 = design_antisymmetric(float(grid[0]))
+    assert schedule.split_gains(grid[0]) == pytest.approx((d0.split_kp, d0.split_kd))

@@ -202,8 +202,9 @@ def test_height_law():
     e = _estimate(leg_length_left=0.19, pendulum_left=0.1, leg_rate_right=0.1)
     forces, _ = law.step(e, _command(leg_accel=1.0), [])
     m = 6.75
-    assert forces[0] == pytest.approx(m * (1.0 + 300 * 0.01) + m * 9.81 * math.cos(0.1))
-    assert forces[1] == pytest.approx(m * (1.0 - 24 * 0.1) + m * 9.81)
+    common = 1.0 + 300 * 0.005 - 24 * 0.05  # PD on the mean leg length (0.195 m, 0.05 m/s)
+    assert forces[0] == pytest.approx(m * common + m * 9.81 * math.cos(0.1))
+    assert forces[1] == pytest.approx(m * common + m * 9.81)
     _check_autodiff(HeightController(law), [e, _command()])
 
 

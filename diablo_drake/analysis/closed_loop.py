@@ -308,11 +308,16 @@ def _plant_indices(built):
     return nq, pos, vel
 
 
-def _nu_transform(built, knee: float):
-    """20 x 20 map of velocity-level coordinates (floating base w, v; joints) to named ones."""
+def _nu_transform(built, knee: float, R_WB: np.ndarray | None = None):
+    """20 x 20 map of velocity-level coordinates (floating base w, v; joints) to named ones.
+
+    The base's angular and linear velocities are in world axes; the named roll, pitch, yaw,
+    x, y, z are along the head's axes ``R_WB`` (at a heading other than zero, world x and y
+    are not forward and left)."""
     plant, g = built.plant, built.robot.geometry
     _, _, vel = _plant_indices(built)
     nv = plant.num_velocities()
+    R_head = np.eye(3) if R_WB is None else np.asarray(R_WB)
     rows, names, groups, parity = [], [], [], []
 
     def row(name, group, par, terms):
@@ -325,16 +330,21 @@ def _nu_transform(built, knee: float):
         parity.append(par)
 
     w, v = vel["w"], vel["v"]
-    row("roll", "roll", -1, [(w[0], 1.0)])
-    row("pitch", "pitch", 1, [(w[1], 1.0)])
-    row("yaw", "yaw", -1, [(w[2], 1.0)])
-    row("x", "x", 1, [(v[0], 1.0)])
-    row("y", "y", -1, [(v[1], 1.0)])
-    row("z", "z (tyre bounce)", 1, [(v[2], 1.0)])
+
+    def along(indices, axis, c=1.0):  # the component along the head's axis of a world vector
+        return [(i, c * R_head[k, axis]) for k, i in enumerate(indices)]
+
+    pitch_rate = along(w, 1)
+    row("roll", "roll", -1, along(w, 0))
+    row("pitch", "pitch", 1, pitch_rate)
+    row("yaw", "yaw", -1, along(w, 2))
+    row("x", "x", 1, along(v, 0))
+    row("y", "y", -1, along(v, 1))
+    row("z", "z (tyre bounce)", 1, along(v, 2))
     for end in ("front", "rear"):
         left, right = vel[f"{end}_left_roller"], vel[f"{end}_right_roller"]
-        # absolute spin about the axle (robot y): what a free roller keeps
-        row(f"{end} rollers mean", "rollers", 1, [(left, 0.5), (right, 0.5), (w[1], 1.0)])
+        # absolute spin about the axle (the head's y): what a free roller keeps
+        row(f"{end} rollers mean", "rollers", 1, [(left, 0.5), (right, 0.5)] + pitch_rate)
         row(f"{end} rollers difference", "rollers", -1, [(left, -0.5), (right, 0.5)])
 
     def legs(joint, c_sum, c_diff):
@@ -344,7 +354,7 @@ def _nu_transform(built, knee: float):
     hip_s, hip_d = legs("hip", 0.5, 1.0)
     knee_s, knee_d = legs("knee", 0.5, 1.0)
     row("mean pendulum", "mean pendulum", 1,
-        [(w[1], 1.0)] + hip_s + [(i, 0.5 * c) for i, c in knee_s])
+        pitch_rate + hip_s + [(i, 0.5 * c) for i, c in knee_s])
     row("split", "split", -1, hip_d + [(i, 0.5 * c) for i, c in knee_d])
     dL = -g.thigh_length_m * math.sin(0.5 * knee)  # d(leg length) / d(knee)
     row("mean leg length", "leg length", 1, [(i, dL * c) for i, c in knee_s])
@@ -352,7 +362,7 @@ def _nu_transform(built, knee: float):
     R = g.wheel_radius_m
     wheel_s, wheel_d = legs("wheel", 0.5, 1.0)
     row("wheel travel", "x", 1,
-        [(w[1], R)] + [(i, R * c) for i, c in hip_s + wheel_s])
+        along(w, 1, R) + [(i, R * c) for i, c in hip_s + wheel_s])
     row("wheel travel difference", "yaw", -1, [(i, R * c) for i, c in hip_d + wheel_d])
     for joint, sign in (("knee_passive", 1.0), ("coupler", -1.0)):
         js, jd = legs(joint, 0.5, 0.5)
@@ -390,7 +400,8 @@ def physical_coordinates(built, lin: ClosedLoopLinearization) -> Coordinates:
     nv = plant.num_velocities()
     Nplus = np.column_stack([plant.MapQDotToVelocity(context, e) for e in np.eye(nq)])
     knee = float(np.mean([lin.x_star[sp][pos[f"{s}_knee"]] for s in ("left", "right")]))
-    Tnu, nu_names, nu_groups, nu_par = _nu_transform(built, knee)
+    R_WB = plant.EvalBodyPoseInWorld(context, built.robot.head).rotation().matrix()
+    Tnu, nu_names, nu_groups, nu_par = _nu_transform(built, knee, R_WB)
     q_star = lin.x_star[sp][:nq]
     o = sp.start
     # positions: quaternion norm, then the named coordinates of N+ dq; velocities: named.

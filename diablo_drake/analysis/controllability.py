@@ -130,7 +130,9 @@ def _named_plant_coordinates(built, plant, x0):
     handles = built.robot
     knee = float(np.mean([x0[handles.joints[f"{s}_knee"].position_start()]
                           for s in ("left", "right")]))
-    Tnu, names, groups, _ = _nu_transform(built, knee)
+    head = plant.GetBodyByName(handles.head.name())  # this plant is not the diagram's
+    R_WB = plant.EvalBodyPoseInWorld(context, head).rotation().matrix()
+    Tnu, names, groups, _ = _nu_transform(built, knee, R_WB)
     T = np.zeros((2 * nv, 2 * nv))
     T[:nv, :nv], T[nv:, nv:] = Tnu, Tnu
     names = names + [f"{n} rate" for n in names]
@@ -211,39 +213,46 @@ def plant_controllability(built, lin) -> PlantControllability:
     if rank < sdim:
         Qfull, _ = np.linalg.qr(np.column_stack([C, np.eye(sdim)]))
         Qu = Qfull[:, rank:sdim]  # left (input-blind) subspace: functionals l' w1'
-        Auu = Qu.T @ Ar @ Qu
-        lam, left = scipy.linalg.eig(Auu, left=True, right=False)
         # a functional l' w1' on the reduced state is (Z1 l + Z2 X' l)' z on named coords
-        to_named = Z1 + Z2 @ X.T
-        for cluster in _clusters(lam):
-            idx = [i for i, z in enumerate(lam) if any(z == c for c in cluster)]
-            W = to_named @ Qu @ left[:, idx]
-            W, _ = np.linalg.qr(np.column_stack([W.real, W.imag]))
-            W = W[:, :np.linalg.matrix_rank(W, tol=1e-8)]
-            W0 = W.copy()
-            picked = []
-            for _ in range(len(idx)):
-                proj = np.linalg.norm(W.T, axis=0)  # |P_W e_i| per named coordinate
-                proj[picked] = -1.0
-                i = int(np.argmax(proj))
-                picked.append(i)
-                e = W.T[:, i] / np.linalg.norm(W.T[:, i])
-                W = W - np.outer(W @ e, e)  # remove this direction from the span
-            z = complex(np.mean(cluster))
-            for i in picked:
-                direction = W0 @ (W0.T[:, i])
-                direction = direction / np.linalg.norm(direction)
-                top = np.argsort(-np.abs(direction))[:3]
-                uncontrollable.append({
-                    "label": names[i], "group": groups[i],
-                    "functional": {names[j]: float(direction[j]) for j in top
-                                   if abs(direction[j]) > 0.1},
-                    "reason": _REASONS.get(groups[i], "no actuator reaches it in the "
-                                                      "linearisation"),
-                    "eigenvalue": [float(z.real), float(z.imag)]})
+        W, _ = np.linalg.qr((Z1 + Z2 @ X.T) @ Qu)
+        uncontrollable = _name_subspace(W, Az, names, groups)
     weak = _weak_directions(Ar, Br, Z1 + Z2 @ X.T, names, len(uncontrollable))
     return PlantControllability(A, B, residual, reduced_ev, removed_ev, rank, pbh,
                                 uncontrollable, gap, weak, time.perf_counter() - t0)
+
+
+#: A named coordinate is itself uncontrollable when the input-blind subspace holds it to
+#: this (|P_W e_i| > 1 - NAMED_TOL); the rest of the subspace is reported as combinations.
+NAMED_TOL = 1e-6
+
+
+def _name_subspace(W, Az, names, groups) -> list[dict]:
+    """The input-blind subspace W (orthonormal columns, functionals on the named
+    coordinates) as named coordinates where it contains them exactly, and the remainder as
+    combinations. The eigenvalue of each is its Rayleigh quotient l' Az l on the full named
+    model (a left eigenvector's, exact for the rollers' spins and angles' Jordan pair)."""
+    proj = np.linalg.norm(W, axis=1)  # |P_W e_i| per named coordinate
+    inside = [i for i in np.argsort(-proj) if proj[i] > 1.0 - NAMED_TOL][:W.shape[1]]
+    out = []
+    for i in inside:
+        z = complex(Az[i, i])
+        out.append({"label": names[i], "group": groups[i], "functional": {names[i]: 1.0},
+                    "reason": _REASONS.get(groups[i], "no actuator reaches it in the "
+                                                      "linearisation"),
+                    "eigenvalue": [float(z.real), float(z.imag)]})
+    E = np.eye(W.shape[0])[:, inside]
+    rest = W - E @ (E.T @ W)  # the subspace with the named coordinates taken out
+    U, sv, _ = np.linalg.svd(rest, full_matrices=False)
+    for d in U[:, sv > 1e-6].T:
+        top = np.argsort(-np.abs(d))[:3]
+        label = " + ".join(names[j] for j in top if abs(d[j]) > 0.1)
+        z = complex(d @ Az @ d)
+        out.append({"label": label, "group": groups[top[0]],
+                    "functional": {names[j]: float(d[j]) for j in top if abs(d[j]) > 0.1},
+                    "reason": _REASONS.get(groups[top[0]], "a combination no actuator "
+                                                           "reaches in the linearisation"),
+                    "eigenvalue": [float(z.real), float(z.imag)]})
+    return out
 
 
 def _weak_directions(Ar, Br, to_named, names, skip, horizon=300, threshold=1e-9):

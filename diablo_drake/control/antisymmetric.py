@@ -136,3 +136,52 @@ def design_antisymmetric(leg_length_m: float = 0.2, dt: float = 0.001, *,
     # u = -K x in a; in the split angle s = 2a the a-gains halve.
     yaw_gain = (float(k[0]), float(k[1] / 2), float(k[2]), float(k[3] / 2))
     return AntisymmetricDesign(float(split_kp), float(split_kd), yaw_gain, model, Ad, Bd)
+
+
+@dc.dataclass(frozen=True)
+class AntisymmetricSchedule:
+    """The yaw and split gains designed at a grid of leg lengths, interpolated linearly at
+    the measured one.
+
+    One design at 0.20 m does not serve the whole range: at 0.06 m the split's inertia is a
+    fifth of its 0.20 m value, the 0.20 m split PD is 5x too stiff there and, with the two
+    ticks of pipeline delay, the yaw-split loop fell into a limit cycle with the wheel
+    torques saturating (yaw-rate RMS 0.28 rad/s standing still at 0.06 m; 0.004 rad/s with
+    gains designed at 0.06 m). The gains vary smoothly with the leg length (see
+    ``tests/test_antisymmetric.py`` for the interpolation error between grid points).
+    """
+
+    leg_lengths_m: tuple
+    split_kp: tuple
+    split_kd: tuple
+    yaw_gain: tuple  # one 4-tuple per leg length
+
+    @staticmethod
+    @functools.cache
+    def design(dt: float = 0.001, leg_min_m: float = 0.06, leg_max_m: float = 0.2681,
+               points: int = 8) -> AntisymmetricSchedule:
+        grid = np.linspace(leg_min_m, leg_max_m, points)
+        designs = [design_antisymmetric(float(L), dt) for L in grid]
+        return AntisymmetricSchedule(
+            tuple(float(L) for L in grid), tuple(d.split_kp for d in designs),
+            tuple(d.split_kd for d in designs), tuple(d.yaw_gain for d in designs))
+
+    def split_gains(self, leg_length_m: float) -> tuple[float, float]:
+        """(kp, kd) of the split PD; the leg length is clamped to the grid."""
+        L = float(leg_length_m)
+        return (float(np.interp(L, self.leg_lengths_m, self.split_kp)),
+                float(np.interp(L, self.leg_lengths_m, self.split_kd)))
+
+    def yaw_gains(self, leg_length_m: float) -> tuple[float, float, float, float]:
+        L = float(leg_length_m)
+        table = np.asarray(self.yaw_gain)
+        return tuple(float(np.interp(L, self.leg_lengths_m, table[:, i])) for i in range(4))
+
+
+def measured_leg_length(estimate) -> float:
+    """Mean of the two legs' estimated lengths, as a double: the schedules' gains are
+    constants of the linearisation (their slope multiplies a zero error at equilibrium)."""
+    from diablo_drake.systems import value_of
+
+    return 0.5 * (value_of(estimate[ESTIMATE["leg_length_left"]])
+                  + value_of(estimate[ESTIMATE["leg_length_right"]]))

@@ -1,11 +1,17 @@
 """Height controller (paper eq. for tau_knee): leg-length PD + feed-forward + gravity.
 
-    F_side = m_eff (L''_d + kp (L_d - L) + kd (L'_d - L') + g cos(theta)),  m_eff = m / 2
+    F_side = m_eff (L''_d + kp (L_d - L_mean) + kd (L'_d - L'_mean) + g cos(theta_side)),
+    m_eff = m / 2, L_mean = (L_left + L_right) / 2
 
-per leg, m the mass the legs carry (head, battery, rollers and the leg links, whose heavy
-hip-motor links sit on the hip axis). The paper writes tau_knee = J^T (Delta F + m_H g);
-the mixer applies J^T (the leg Jacobian). The paper's Delta F omits the mass on L''_d; we
-scale the whole PD by the leg's share.
+m the mass the legs carry (head, battery, rollers and the leg links, whose heavy hip-motor
+links sit on the hip axis). The PD acts on the mean leg length, the robot's height: the
+difference of the legs is the roll controller's. A PD per leg would pull the legs to equal
+lengths against the roll controller, and on the paper's single-leg slope the two springs
+settled at a 0.08 rad roll (measured: ``simulate slope-single-leg``, before this change);
+with the modes split, the roll PD alone sets the legs' difference and the head stays level.
+The paper writes tau_knee = J^T (Delta F + m_H g); the mixer applies J^T (the leg
+Jacobian). The paper's Delta F omits the mass on L''_d; we scale the whole PD by the leg's
+share.
 """
 
 from __future__ import annotations
@@ -38,14 +44,12 @@ class HeightLaw:
     def step(self, estimate, command, memory):
         m_eff = 0.5 * self.carried_mass
         c = command
-        forces = []
-        for side in SIDES:
-            L = estimate[ESTIMATE[f"leg_length_{side}"]]
-            L_rate = estimate[ESTIMATE[f"leg_rate_{side}"]]
-            theta = estimate[ESTIMATE[f"pendulum_{side}"]]
-            accel = (c[COMMAND["leg_accel"]] + self.kp * (c[COMMAND["leg_length"]] - L)
-                     + self.kd * (c[COMMAND["leg_rate"]] - L_rate))
-            forces.append(m_eff * accel + m_eff * self.g * np.cos(theta))
+        L = 0.5 * sum(estimate[ESTIMATE[f"leg_length_{side}"]] for side in SIDES)
+        L_rate = 0.5 * sum(estimate[ESTIMATE[f"leg_rate_{side}"]] for side in SIDES)
+        accel = (c[COMMAND["leg_accel"]] + self.kp * (c[COMMAND["leg_length"]] - L)
+                 + self.kd * (c[COMMAND["leg_rate"]] - L_rate))
+        forces = [m_eff * accel + m_eff * self.g * np.cos(estimate[ESTIMATE[f"pendulum_{side}"]])
+                  for side in SIDES]
         return forces, memory
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses as dc
 
+from diablo_drake.control.antisymmetric import AntisymmetricSchedule, measured_leg_length
 from diablo_drake.signals import COMMAND, ESTIMATE
 from diablo_drake.systems import held_controller_system
 
@@ -26,14 +27,17 @@ class SplitLaw:
 
     kp: float = 53.8
     kd: float = 2.1
+    schedule: AntisymmetricSchedule | None = None  # if set: kp, kd at the measured leg length
     dt_s: float = 0.001
     output_name: str = "rod_torque_delta"
     output_size: int = 1
     memory_size: int = 0
 
     def step(self, estimate, command, memory):
-        delta = (self.kp * (command[COMMAND["split"]] - estimate[ESTIMATE["split"]])
-                 + self.kd * (command[COMMAND["split_rate"]] - estimate[ESTIMATE["split_rate"]]))
+        kp, kd = (self.kp, self.kd) if self.schedule is None else \
+            self.schedule.split_gains(measured_leg_length(estimate))
+        delta = (kp * (command[COMMAND["split"]] - estimate[ESTIMATE["split"]])
+                 + kd * (command[COMMAND["split_rate"]] - estimate[ESTIMATE["split_rate"]]))
         return [delta], memory
 
 

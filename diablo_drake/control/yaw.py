@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses as dc
 
+from diablo_drake.control.antisymmetric import AntisymmetricSchedule, measured_leg_length
 from diablo_drake.signals import COMMAND, ESTIMATE
 from diablo_drake.systems import clamp, held_controller_system, value_of
 
@@ -18,10 +19,12 @@ from diablo_drake.systems import clamp, held_controller_system, value_of
 class YawLaw:
     """``wheel_torque_delta`` = [dtau] (N m): added to the right wheel, taken from the left.
 
-    ``gain``: on [psi_d - psi, s_d - s, psi'_d - psi', s'_d - s'] (s the split angle).
+    ``gain``: on [psi_d - psi, s_d - s, psi'_d - psi', s'_d - s'] (s the split angle), or,
+    with ``schedule``, that gain interpolated at the measured leg length.
     """
 
     gain: tuple[float, float, float, float]
+    schedule: AntisymmetricSchedule | None = None
     dt_s: float = 0.001
     max_angle_error_rad: float = 0.3  # the yaw reference waits for a robot that lags
     output_name: str = "wheel_torque_delta"
@@ -39,7 +42,9 @@ class YawLaw:
             rate_d - estimate[ESTIMATE["yaw_rate"]],
             command[COMMAND["split_rate"]] - estimate[ESTIMATE["split_rate"]],
         )
-        return [sum(k * e for k, e in zip(self.gain, error, strict=True))], [yaw_d]
+        gain = self.gain if self.schedule is None else \
+            self.schedule.yaw_gains(measured_leg_length(estimate))
+        return [sum(k * e for k, e in zip(gain, error, strict=True))], [yaw_d]
 
 
 YawController_ = held_controller_system("YawController")
