@@ -34,9 +34,17 @@ from diablo_drake.control.height import HeightController, HeightLaw
 from diablo_drake.control.mixer import Mixer
 from diablo_drake.control.roll import RollController, RollLaw
 from diablo_drake.control.split import SplitAngleController, SplitLaw
+from diablo_drake.control.supervisor import SafetySupervisor, SupervisorConfig
 from diablo_drake.control.yaw import YawController, YawLaw
 from diablo_drake.estimation.complementary import EstimatorConfig, StateEstimator
 from diablo_drake.hardware.delay import SensorDelay
+from diablo_drake.hardware.faults import (
+    MOTOR_KINDS,
+    SENSOR_KINDS,
+    Fault,
+    MotorFaults,
+    SensorFaults,
+)
 from diablo_drake.hardware.motor import MotorModel
 from diablo_drake.hardware.sensors import ImuSensor, JointEncoders, SensorNoise, draw_imu_bias
 from diablo_drake.model import planar, robot
@@ -75,6 +83,11 @@ class DiagramConfig:
     # A pure delay (s) on the IMU and encoder signals into the controller; 0: no delay
     # system in the graph (the default graph and its linearisation stay as they are).
     sensor_delay_s: float = 0.0
+    # Injected sensor and motor faults (hardware/faults.py); none: no fault systems.
+    faults: tuple[Fault, ...] = ()
+    # The safety supervisor between controller and motors; None: leave it out. The
+    # linearisation build never has it (in normal mode it is the identity on the torques).
+    supervisor: SupervisorConfig | None = dc.field(default_factory=SupervisorConfig)
     linearization: bool = False
 
 
@@ -243,6 +256,14 @@ def build_diablo_diagram(config: DiagramConfig) -> DiabloDiagram:
     builder.AddSystem(controller)
     imu_out, joints_out = imu.GetOutputPort("imu"), encoders.GetOutputPort("joints")
     extra = {}
+    faults = () if lin else tuple(config.faults)
+    if any(f.kind in SENSOR_KINDS for f in faults):
+        sensor_faults = builder.AddNamedSystem("sensor_faults", SensorFaults(faults, dt))
+        builder.Connect(imu_out, sensor_faults.GetInputPort("imu"))
+        builder.Connect(joints_out, sensor_faults.GetInputPort("joints"))
+        imu_out = sensor_faults.GetOutputPort("imu")
+        joints_out = sensor_faults.GetOutputPort("joints")
+        extra["sensor_faults"] = sensor_faults
     if config.sensor_delay_s > 0.0:
         delay = builder.AddNamedSystem("sensor_delay", SensorDelay(config.sensor_delay_s, dt))
         builder.Connect(imu_out, delay.GetInputPort("imu"))
@@ -256,8 +277,21 @@ def build_diablo_diagram(config: DiagramConfig) -> DiabloDiagram:
     # Motors -> plant, by actuator name.
     motor = builder.AddNamedSystem(
         "motors", MotorModel(params.motor, np.asarray(config.motor_torque_scale, dtype=float)))
-    builder.Connect(controller.GetOutputPort("torque_command"),
-                    motor.GetInputPort("torque_command"))
+    torque_command = controller.GetOutputPort("torque_command")
+    if config.supervisor is not None and not lin:
+        supervisor_config = dc.replace(
+            config.supervisor, dt_s=dt, check_stale=config.supervisor.check_stale
+            and noise.enabled)  # noise-free sensors can repeat a frame at rest
+        supervisor = builder.AddNamedSystem(
+            "supervisor", SafetySupervisor(supervisor_config, params.geometry))
+        for port, source in (("torque_command", torque_command),
+                             ("estimate", controller.GetOutputPort("estimate")),
+                             ("command", commands.GetOutputPort("command")),
+                             ("joints", joints_out), ("imu", imu_out)):
+            builder.Connect(source, supervisor.GetInputPort(port))
+        torque_command = supervisor.GetOutputPort("torque_command")
+        extra["supervisor"] = supervisor
+    builder.Connect(torque_command, motor.GetInputPort("torque_command"))
     select_rates = np.zeros((6, nx))
     for k, i in enumerate(vel_idx):
         select_rates[k, i] = 1.0
@@ -268,7 +302,14 @@ def build_diablo_diagram(config: DiagramConfig) -> DiabloDiagram:
     for k, name in enumerate(ACTUATORS.names):
         to_plant[handles.actuators[name].input_start(), k] = 1.0
     actuation = builder.AddNamedSystem("actuation_order", MatrixGain(to_plant))
-    builder.Connect(motor.GetOutputPort("torque"), actuation.get_input_port())
+    torque = motor.GetOutputPort("torque")
+    if any(f.kind in MOTOR_KINDS for f in faults):
+        motor_faults = builder.AddNamedSystem(
+            "motor_faults", MotorFaults(faults, params.motor.stall_torque_nm))
+        builder.Connect(torque, motor_faults.GetInputPort("torque"))
+        torque = motor_faults.GetOutputPort("torque")
+        extra["motor_faults"] = motor_faults
+    builder.Connect(torque, actuation.get_input_port())
     builder.Connect(actuation.get_output_port(), plant.get_actuation_input_port())
 
     if config.pushes and not lin:
@@ -278,16 +319,20 @@ def build_diablo_diagram(config: DiagramConfig) -> DiabloDiagram:
     loggers = {}
     if not lin:
         for name, port in (("state", plant.get_state_output_port()),
-                           ("torque", motor.GetOutputPort("torque")),
+                           ("torque", torque),
                            ("estimate", controller.GetOutputPort("estimate")),
                            ("command", commands.GetOutputPort("command"))):
             loggers[name] = LogVectorOutput(port, builder, LOG_PERIOD_S)
             loggers[name].set_name(f"{name}_log")
+        if "supervisor" in extra:
+            loggers["supervisor"] = LogVectorOutput(
+                extra["supervisor"].GetOutputPort("status"), builder, LOG_PERIOD_S)
+            loggers["supervisor"].set_name("supervisor_log")
 
     builder.ExportOutput(plant.get_state_output_port(), "plant_state")
     builder.ExportOutput(controller.GetOutputPort("estimate"), "estimate")
     builder.ExportOutput(commands.GetOutputPort("command"), "command")
-    builder.ExportOutput(motor.GetOutputPort("torque"), "torque")
+    builder.ExportOutput(torque, "torque")
     diagram = builder.Build()
     diagram.set_name("diablo")
     systems = dict(inner, controller=controller, imu=imu, encoders=encoders, motors=motor,
@@ -317,9 +362,10 @@ def prime(built: DiabloDiagram, context) -> None:
         systems["encoders"].GetMyContextFromRoot(context))
     est_context = systems["estimator"].GetMyMutableContextFromRoot(context)
     systems["estimator"].prime(est_context, imu, joints)
-    if "sensor_delay" in systems:  # the delay line holds the same resting readings
-        delay = systems["sensor_delay"]
-        delay.prime(delay.GetMyMutableContextFromRoot(context), imu, joints)
+    for name in ("sensor_faults", "sensor_delay"):  # they hold the same resting readings
+        if name in systems:
+            system = systems[name]
+            system.prime(system.GetMyMutableContextFromRoot(context), imu, joints)
     estimate = systems["estimator"].GetOutputPort("estimate").Eval(est_context)
     command = built.config.commands.evaluate(context.get_time())
     for name in ("balance", "height", "roll", "yaw", "split"):

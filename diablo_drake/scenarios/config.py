@@ -19,6 +19,10 @@ unknown key is an error that names it::
     payload_kg: 0.0                # a box on the head, [0, 30]
     pushes: [{t: 2.0, duration_s: 0.1, force_n: [40.0, 0.0, 0.0]}]   # world axes, on the head
     sensors: {noise: true, delay_s: 0.0}   # delay_s: pure delay on IMU and encoders, [0, 0.1]
+    faults:                        # kinds: imu_dropout, imu_stuck, imu_nan (target all,
+                                   # gyro, accel); encoder_stuck, motor_weak (target a motor,
+                                   # e.g. left_knee, or all; motor_weak needs fraction [0, 1])
+      - {t: 1.0, duration_s: 0.5, kind: motor_weak, target: left_wheel, fraction: 0.5}
 
 Defaults: ``commands`` omitted is one breakpoint at t = 0 that holds the initial pose
 (speed, yaw rate, roll and split 0; leg length and pitch those of ``initial``); a field the
@@ -27,8 +31,9 @@ take :class:`diablo_drake.model.robot.TerrainConfig`'s defaults. No pushes; nois
 
 Bad input raises :class:`~diablo_drake.yaml_io.ConfigError` (a ``ValueError``) with one
 line naming the file, the field, its value and the allowed range. A commanded speed beyond
-the wheels' no-load speed (2.15 m/s), or a yaw rate that needs it, is a warning
-(:class:`ScenarioWarning`), not an error.
+the wheels' no-load speed (2.15 m/s), or a yaw rate that needs it, is clamped to that limit
+with a warning (:class:`ScenarioWarning`) naming the field and the limit; beyond +-10 m/s
+(or +-50 rad/s) it is an error. Non-finite numbers are errors.
 """
 
 # No `from __future__ import annotations`: Drake's YAML loader reads the real types.
@@ -119,6 +124,24 @@ class Sensors:
 
 
 @dc.dataclass
+class FaultSpec:
+    """The YAML face of :class:`diablo_drake.hardware.faults.Fault` (same fields)."""
+
+    t: float = 0.0
+    duration_s: float = 0.1
+    kind: str = ""
+    target: str = "all"
+    fraction: float | None = None
+
+    def to_fault(self):
+        from diablo_drake.hardware.faults import Fault
+
+        return Fault(kind=self.kind, t=float(self.t), duration_s=float(self.duration_s),
+                     target=self.target,
+                     fraction=None if self.fraction is None else float(self.fraction))
+
+
+@dc.dataclass
 class Scenario:
     name: str = ""
     duration_s: float = 5.0
@@ -130,6 +153,7 @@ class Scenario:
     payload_kg: float = 0.0
     pushes: list[PushSpec] = dc.field(default_factory=list)
     sensors: Sensors = dc.field(default_factory=Sensors)
+    faults: list[FaultSpec] = dc.field(default_factory=list)
     source: str = dc.field(default="<scenario>", metadata={"yaml": False})
 
 
@@ -319,10 +343,11 @@ def validate(scenario: Scenario) -> list[str]:
                 _check(src, f"{where}.{name}", value, lo, hi)
         if point.speed_mps is not None and abs(point.speed_mps) > v_max:
             out.append(f"{src}: {where}.speed_mps={point.speed_mps!r} is beyond the wheels' "
-                       f"no-load speed {v_max:.2f} m/s: the robot cannot follow it")
+                       f"no-load speed {v_max:.2f} m/s: clamped to +-{v_max:.2f} m/s")
         if point.yaw_rate_radps is not None and abs(point.yaw_rate_radps) * half_track > v_max:
             out.append(f"{src}: {where}.yaw_rate_radps={point.yaw_rate_radps!r} needs a wheel "
-                       f"speed beyond the no-load {v_max:.2f} m/s")
+                       f"speed beyond the no-load {v_max:.2f} m/s: clamped to "
+                       f"+-{v_max / half_track:.2f} rad/s")
 
     wave = scenario.split_wave
     _check(src, "split_wave.amplitude_rad", wave.amplitude_rad, 0.0, tilt)
@@ -343,6 +368,14 @@ def validate(scenario: Scenario) -> list[str]:
                               "(N, world x y z)")
         for i, f in enumerate(push.force_n):
             _check(src, f"{where}.force_n[{i}]", f, -1e4, 1e4)
+    for k, spec in enumerate(scenario.faults):
+        where = f"faults[{k}]"
+        _check(src, f"{where}.t", spec.t, 0.0, math.inf, hi_open=True)
+        _check(src, f"{where}.duration_s", spec.duration_s, 0.0, MAX_DURATION_S, lo_open=True)
+        try:
+            spec.to_fault()
+        except ValueError as err:
+            raise ConfigError(f"{src}: {where}.{err}") from None
     return out
 
 
@@ -360,6 +393,10 @@ def command_profile(scenario: Scenario) -> CommandProfile:
     """Breakpoints with the omitted fields carried forward."""
     points = scenario.commands or [CommandPoint(t=0.0)]
     current = command_defaults(scenario)
+    _, _, v_max, half_track = _limits()
+    # What the wheels can do (validate() warned): the no-load speed, and the yaw rate that
+    # takes one wheel to it.
+    limits = {"speed_mps": v_max, "yaw_rate_radps": v_max / half_track}
     times, values = [], {name: [] for name in COMMAND_FIELDS}
     for point in points:
         times.append(float(point.t))
@@ -367,6 +404,8 @@ def command_profile(scenario: Scenario) -> CommandProfile:
             value = getattr(point, name)
             if value is not None:
                 current[name] = float(value)
+                if name in limits:
+                    current[name] = max(-limits[name], min(limits[name], current[name]))
             values[name].append(current[name])
     wave = scenario.split_wave
     return CommandProfile(
@@ -396,4 +435,5 @@ def to_diagram_config(scenario: Scenario, duration: float | None = None):
         pushes=pushes,
         seed=int(scenario.seed),
         sensor_delay_s=float(scenario.sensors.delay_s),
+        faults=tuple(spec.to_fault() for spec in scenario.faults if spec.t < end),
     )

@@ -166,10 +166,27 @@ def fall_check(times, truth, failure=None):
     return False, None, None
 
 
+def safe_mode_metrics(times, status) -> dict:
+    """``safe_mode_entered``, its time and reason from the supervisor's ``status`` log
+    (rows ``supervisor.STATUS``; ``None``: no supervisor in the diagram)."""
+    from diablo_drake.control.supervisor import REASONS
+
+    out = {"safe_mode_entered": False, "safe_mode_time_s": None, "safe_mode_reason": None}
+    if status is None or not status.shape[1]:
+        return out
+    safe = status[0] > 0.5
+    if np.any(safe):
+        k = int(np.argmax(safe))
+        out.update(safe_mode_entered=True, safe_mode_time_s=float(status[2, k]),
+                   safe_mode_reason=REASONS[int(status[1, k])])
+    return out
+
+
 def compute_metrics(name, times, truth, torque, estimate, command, *, duration_s,
-                    wall_time_s, failure=None, build_time_s=None) -> dict:
+                    wall_time_s, failure=None, build_time_s=None, status=None) -> dict:
     """The ``--json`` object. ``torque``/``estimate``/``command``: the logs' data (rows are
-    ``ACTUATORS``/``ESTIMATE``/``COMMAND``), sampled at ``times`` like ``truth``."""
+    ``ACTUATORS``/``ESTIMATE``/``COMMAND``), sampled at ``times`` like ``truth``;
+    ``status``: the supervisor's log, if any."""
     times = np.asarray(times)
     fell, fell_time, reason = fall_check(times, truth, failure)
     simulated = float(times[-1]) if len(times) else 0.0
@@ -224,6 +241,8 @@ def compute_metrics(name, times, truth, torque, estimate, command, *, duration_s
         "max_estimation_error_pitch_all_rad": _max_abs(est_pitch_err),
         "max_loop_closure_error_m": _max_abs(loop),
         "min_clearance_m": float(np.min(truth["clearance"])),
+        "torques_finite": bool(np.all(np.isfinite(torque))),
+        **safe_mode_metrics(times, status),
     }
 
 

@@ -55,9 +55,12 @@ class SimulationResult:
         return self.logs["state"].times
 
     def columns(self) -> dict:
-        """The ``--log`` CSV columns."""
-        return mx.log_columns(self.times, self.truth, self.logs["torque"].data,
-                             self.logs["estimate"].data, self.logs["command"].data)
+        """The ``--log`` CSV columns (``safe_mode``: the supervisor's mode, 0 or 1)."""
+        cols = mx.log_columns(self.times, self.truth, self.logs["torque"].data,
+                              self.logs["estimate"].data, self.logs["command"].data)
+        if "supervisor" in self.logs:
+            cols["safe_mode"] = self.logs["supervisor"].data[0]
+        return cols
 
 
 def _one_line(err: BaseException) -> str:
@@ -109,7 +112,8 @@ def run_scenario(scenario: Scenario, *, duration: float | None = None,
     metrics = mx.compute_metrics(
         scenario.name, logs["state"].times, truth, logs["torque"].data,
         logs["estimate"].data, logs["command"].data, duration_s=end, wall_time_s=wall,
-        failure=failure, build_time_s=build_time)
+        failure=failure, build_time_s=build_time,
+        status=logs["supervisor"].data if "supervisor" in logs else None)
     result = SimulationResult(scenario, metrics, logs, truth, wall, end, failure)
     if html is not None:
         from diablo_drake.scenarios.replay import write_html
@@ -150,6 +154,9 @@ def format_summary(m: dict) -> str:
         f"{f(m['max_estimation_error_pendulum_rad'])} rad",
         f"  loops      max closure error {f(m['max_loop_closure_error_m'], '.2e')} m",
     ]
+    if m.get("safe_mode_entered"):
+        lines.append(f"  supervisor safe mode at t={m['safe_mode_time_s']:.3f} s "
+                     f"({m['safe_mode_reason']})")
     if m.get("simulator_error"):
         lines.append(f"  simulator  {m['simulator_error']}")
     return "\n".join(lines)

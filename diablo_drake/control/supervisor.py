@@ -1,0 +1,236 @@
+"""The safety supervisor between the controller and the motors.
+
+Normal mode passes the controller's torque command through unchanged (the map is the
+identity, so it adds no delay to the loop). At each controller tick it checks, from what
+the micro-controller knows (the estimate, the sensor frames and the command, never the
+plant's truth):
+
+* **fall**: a rod (pendulum) tilted beyond ``max_pendulum_rad``, the head's pitch or roll
+  beyond its command by ``max_pitch_error_rad`` / ``max_roll_error_rad``, or the head's
+  lowest roller estimated within ``min_clearance_m`` of the ground (wheel radius + leg
+  length x cos(rod) + the roller's height under the hips at this pitch);
+* **watchdog**: an estimate or torque command that is not finite, or an estimate or an IMU
+  frame repeated bit for bit for ``stale_s`` (a real sensor's noise never repeats a frame;
+  off when the simulated sensors are noise-free, whose frames can repeat at rest).
+
+Any of these latches **safe mode** (a real robot needs a reset to leave it): every joint
+and wheel is velocity-damped, ``tau = -c * rate``, limited to ``safe_torque_nm``, from the
+encoders' rates, so the robot sits down on its rollers instead of driving or kicking. A
+non-finite torque command is replaced by the safe torque at once, before the mode latches
+at the next tick; a non-finite rate gives zero torque: no NaN ever reaches a motor.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+import math
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem_
+from pydrake.systems.scalar_conversion import TemplateSystem
+
+from diablo_drake.params import Geometry
+from diablo_drake.signals import ACTUATORS, COMMAND, ESTIMATE, IMU, JOINTS, SIDES
+from diablo_drake.systems import SCALARS, as_array, clamp, value_of
+
+#: Why safe mode was entered (the ``status`` output's code; 0: still normal).
+REASONS = (
+    "",
+    "pendulum beyond its limit",
+    "pitch away from its command",
+    "roll away from its command",
+    "head near the ground",
+    "estimate not finite",
+    "estimate stale",
+    "imu stale",
+    "torque command not finite",
+)
+_CODE = {name: k for k, name in enumerate(REASONS)}
+
+# Status state: [safe, reason, entered at (s; -1: never), stale estimate ticks, stale IMU
+# ticks], then the previous estimate and IMU frame (for the staleness check).
+_SAFE, _REASON, _T_SAFE, _N_EST, _N_IMU = range(5)
+_HEAD = 5
+_EST = slice(_HEAD, _HEAD + ESTIMATE.size)
+_IMU = slice(_EST.stop, _EST.stop + IMU.size)
+_STATUS_SIZE = _IMU.stop
+STATUS = ("safe", "reason", "safe_since_s")  # the status output's entries
+
+
+@dc.dataclass(frozen=True)
+class SupervisorConfig:
+    """Thresholds and the safe mode's damping."""
+
+    dt_s: float = 0.001
+    # The rods' tilt from vertical [est]: the paper balances "within about 30 deg"
+    # (0.52 rad); 0.8 rad (46 deg) is past anything the balance recovers, and above every
+    # lean a built-in scenario asks for (trim -0.085 rad, 2 m/s leans ~0.2 rad).
+    max_pendulum_rad: float = 0.8
+    # Head attitude against its command [est]: commands move the head up to 1 rad (pitch
+    # hold), so the test is on the error; 0.6 rad is several times the largest error of
+    # the built-in scenarios, and beyond it the head is being thrown, not steered.
+    max_pitch_error_rad: float = 0.6
+    max_roll_error_rad: float = 0.5
+    # Estimated roller clearance [est]: at the shortest leg (0.06 m) and level head the
+    # rollers clear the ground by 23 mm; 5 mm means the head is about to land.
+    min_clearance_m: float = 0.005
+    # A frame repeated for 20 ms [est]: longer than any sensor delay the loop tolerates
+    # (the Monte Carlo draws up to 10 ms), short against the ~0.3 s fall time constant.
+    stale_s: float = 0.02
+    check_stale: bool = True
+    # Safe-mode damping [est]: 0.5 N m s/rad stops a wheel at 1 m/s (10.7 rad/s) with
+    # 5 N m; 2 N m s/rad lets the legs fold under the 20 kg head at a few rad/s.
+    wheel_damping_nms: float = 0.5
+    joint_damping_nms: float = 2.0
+    # A third of the 17 N m stall: enough to damp, too little to throw the robot.
+    safe_torque_nm: float = 5.0
+
+    @property
+    def stale_ticks(self) -> int:
+        return max(1, round(self.stale_s / self.dt_s))
+
+
+def estimated_clearance(estimate, geometry: Geometry) -> float:
+    """The lowest roller's height above flat ground, from the estimate (m)."""
+    pitch = value_of(estimate[ESTIMATE["pitch"]])
+    hip = min(value_of(estimate[ESTIMATE[f"leg_length_{s}"]])
+              * math.cos(value_of(estimate[ESTIMATE[f"pendulum_{s}"]])) for s in SIDES)
+    # roller axle (x, z) in the head frame, pitched by +pitch about +y: z' = -x sin + z cos
+    drop = min(-x * math.sin(pitch) + geometry.roller_z_m * math.cos(pitch)
+               for x in geometry.roller_x_m)
+    return geometry.wheel_radius_m + hip + drop - geometry.roller_radius_m
+
+
+def fall_reason(estimate, command, config: SupervisorConfig, geometry: Geometry) -> str:
+    """The first fall test the estimate fails ('' if none)."""
+    e, c = ESTIMATE, COMMAND
+    if max(abs(value_of(estimate[e[f"pendulum_{s}"]])) for s in SIDES) \
+            > config.max_pendulum_rad:
+        return "pendulum beyond its limit"
+    if abs(value_of(estimate[e["pitch"]]) - value_of(command[c["pitch"]])) \
+            > config.max_pitch_error_rad:
+        return "pitch away from its command"
+    if abs(value_of(estimate[e["roll"]]) - value_of(command[c["roll"]])) \
+            > config.max_roll_error_rad:
+        return "roll away from its command"
+    if estimated_clearance(estimate, geometry) < config.min_clearance_m:
+        return "head near the ground"
+    return ""
+
+
+def _finite(values) -> bool:
+    return all(math.isfinite(value_of(v)) for v in values)
+
+
+@TemplateSystem.define("SafetySupervisor_", T_list=SCALARS)
+def SafetySupervisor_(T):
+    class Impl(LeafSystem_[T]):
+        """Fall detection, watchdog and the damped safe mode.
+
+        .. pydrake_system::
+
+            name: SafetySupervisor
+            input_ports:
+            - torque_command
+            - estimate
+            - command
+            - joints
+            - imu
+            output_ports:
+            - torque_command
+            - status
+
+        ``torque_command``: ``ACTUATORS`` (N m), in from the controller and out to the
+        motors; ``estimate``, ``command``, ``joints``, ``imu``: what the controller reads
+        (``ESTIMATE``, ``COMMAND``, ``JOINTS``, ``IMU``); ``status``: ``STATUS`` (safe 0/1,
+        the ``REASONS`` code, the time safe mode began or -1). The mode is discrete state
+        updated at ``dt_s``; the torque output is a memoryless map of it.
+        """
+
+        def _construct(self, config: SupervisorConfig = None, geometry: Geometry = None,
+                       converter=None):
+            LeafSystem_[T].__init__(self, converter)
+            self.config = config or SupervisorConfig()
+            self.geometry = geometry or Geometry()
+            self.torque_port = self.DeclareVectorInputPort("torque_command", ACTUATORS.size)
+            self.estimate_port = self.DeclareVectorInputPort("estimate", ESTIMATE.size)
+            self.command_port = self.DeclareVectorInputPort("command", COMMAND.size)
+            self.joints_port = self.DeclareVectorInputPort("joints", JOINTS.size)
+            self.imu_port = self.DeclareVectorInputPort("imu", IMU.size)
+            initial = np.zeros(_STATUS_SIZE)
+            initial[_T_SAFE] = -1.0
+            self.status_state = self.DeclareDiscreteState(initial)
+            self.DeclarePeriodicDiscreteUpdateEvent(self.config.dt_s, 0.0, self._update)
+            status = {self.discrete_state_ticket(self.status_state)}
+            self.DeclareVectorOutputPort(
+                "torque_command", ACTUATORS.size, self._calc_torque,
+                prerequisites_of_calc=status | {self.torque_port.ticket(),
+                                                self.joints_port.ticket()})
+            self.DeclareVectorOutputPort("status", len(STATUS), self._calc_status,
+                                         prerequisites_of_calc=status)
+
+        def _construct_copy(self, other, converter=None):
+            Impl._construct(self, other.config, other.geometry, converter=converter)
+
+        def safe_torque(self, joints):
+            """Velocity damping from the encoders' rates, limited; 0 for a bad rate."""
+            cfg = self.config
+            out = []
+            for name in ACTUATORS.names:
+                rate = joints[JOINTS[f"{name}_rate"]]
+                c = cfg.wheel_damping_nms if name.endswith("wheel") else cfg.joint_damping_nms
+                if not math.isfinite(value_of(rate)):
+                    out.append(T(0.0))
+                    continue
+                out.append(clamp(-c * rate, -cfg.safe_torque_nm, cfg.safe_torque_nm))
+            return out
+
+        def _calc_torque(self, context, output):
+            safe = value_of(context.get_discrete_state(self.status_state).GetAtIndex(_SAFE))
+            command = self.torque_port.Eval(context)
+            if safe == 0.0 and _finite(command):
+                output.SetFromVector(command)
+                return
+            output.SetFromVector(as_array(self.safe_torque(self.joints_port.Eval(context))))
+
+        def _calc_status(self, context, output):
+            status = context.get_discrete_state(self.status_state).CopyToVector()
+            output.SetFromVector(status[[_SAFE, _REASON, _T_SAFE]])
+
+        def _update(self, context, discrete_state):
+            cfg = self.config
+            old = np.array([value_of(v) for v in
+                            context.get_discrete_state(self.status_state).CopyToVector()])
+            new = old.copy()
+            estimate = self.estimate_port.Eval(context)
+            imu = self.imu_port.Eval(context)
+            est_v = np.array([value_of(v) for v in estimate])
+            imu_v = np.array([value_of(v) for v in imu])
+            if cfg.check_stale:
+                new[_N_EST] = old[_N_EST] + 1 if np.array_equal(est_v, old[_EST]) else 0
+                new[_N_IMU] = old[_N_IMU] + 1 if np.array_equal(imu_v, old[_IMU]) else 0
+            new[_EST], new[_IMU] = est_v, imu_v
+            if old[_SAFE] == 0.0:
+                reason = self._check(context, estimate, new)
+                if reason:
+                    new[_SAFE], new[_REASON] = 1.0, _CODE[reason]
+                    new[_T_SAFE] = context.get_time()
+            # Stored as constants: the mode is a decision, it carries no derivative.
+            discrete_state.set_value(self.status_state, np.array([T(v) for v in new]))
+
+        def _check(self, context, estimate, new) -> str:
+            cfg = self.config
+            if not _finite(estimate):
+                return "estimate not finite"
+            if not _finite(self.torque_port.Eval(context)):
+                return "torque command not finite"
+            if new[_N_EST] >= cfg.stale_ticks:
+                return "estimate stale"
+            if new[_N_IMU] >= cfg.stale_ticks:
+                return "imu stale"
+            return fall_reason(estimate, self.command_port.Eval(context), cfg, self.geometry)
+
+    return Impl
+
+
+SafetySupervisor = SafetySupervisor_[None]
