@@ -49,6 +49,26 @@ def _cmd_render(args) -> int:
     return cli_render(args)
 
 
+def _cmd_scenarios(args) -> int:
+    from diablo_drake.scenarios.config import describe_scenarios
+
+    for name, text in describe_scenarios():
+        print(f"{name:<18s} {text}")
+    return 0
+
+
+def _cmd_reproduce(args) -> int:
+    from diablo_drake.scenarios.reproduce import cli_reproduce
+
+    return cli_reproduce(args)
+
+
+def _cmd_montecarlo(args) -> int:
+    from diablo_drake.analysis.montecarlo import cli_montecarlo
+
+    return cli_montecarlo(args)
+
+
 def _cmd_roa(args) -> int:
     from diablo_drake.analysis.roa import cli_roa
 
@@ -87,6 +107,33 @@ def build_parser() -> argparse.ArgumentParser:
     simulate.add_argument("--html", default=None, metavar="HTML",
                           help="write a standalone Meshcat replay")
     simulate.set_defaults(func=_cmd_simulate)
+
+    scenarios = sub.add_parser("scenarios", help="list the built-in scenarios")
+    scenarios.set_defaults(func=_cmd_scenarios)
+
+    reproduce = sub.add_parser("reproduce", help="run the paper's experiments; write a report "
+                                                 "against the paper's figures")
+    reproduce.add_argument("--out", default="out/reproduction", metavar="DIR",
+                           help="output folder (default out/reproduction)")
+    reproduce.add_argument("--workers", type=int, default=2, metavar="N",
+                           help="scenarios run in parallel processes (default 2)")
+    reproduce.set_defaults(func=_cmd_reproduce)
+
+    mc = sub.add_parser("montecarlo", help="randomised runs of a scenario on dask.distributed")
+    mc.add_argument("scenario", help="a built-in scenario name or a YAML file")
+    mc.add_argument("--n", type=int, required=True, metavar="N", help="number of runs")
+    mc.add_argument("--workers", type=int, default=None, metavar="W",
+                    help="local worker processes (default: one per core)")
+    mc.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                    help="an existing Dask scheduler, e.g. tcp://host:8786")
+    mc.add_argument("--out", default="montecarlo.csv", metavar="FILE",
+                    help="the table, .csv or .parquet (default montecarlo.csv); the summary "
+                         "goes to FILE.summary.json")
+    mc.add_argument("--duration", type=float, default=None, metavar="S",
+                    help="override the scenario's duration_s")
+    mc.add_argument("--first-seed", type=int, default=0, metavar="S",
+                    help="seeds S .. S+N-1 (default 0); --n 1 --first-seed S reruns one")
+    mc.set_defaults(func=_cmd_montecarlo)
 
     roa = sub.add_parser("roa", help="region of attraction: certified (SOS, 2D) and simulated "
                                      "(3D diagram)")

@@ -260,7 +260,15 @@ def test_command_profile():
     assert c[COMMAND["leg_rate"]] == pytest.approx(-0.1 * 1.5)
     c = profile.evaluate(1.5)
     assert c[COMMAND["yaw_rate"]] == pytest.approx(0.125)
-    assert c[COMMAND["split"]] == pytest.approx(0.5 * math.sin(math.pi * 0.5))
+    # the wave's envelope grows in by a smoothstep over its first period (2 s): 5/32 at 1/4
+    assert c[COMMAND["split"]] == pytest.approx(0.5 * 5 / 32 * math.sin(math.pi * 0.5))
+    assert profile.evaluate(3.5)[COMMAND["split"]] == pytest.approx(0.5)  # full amplitude
+    assert profile.evaluate(1.0)[COMMAND["split_rate"]] == 0.0  # switched on at zero rate
+    h = 1e-6
+    for t in (1.7, 2.9, 4.2):  # the rate is the split's derivative (central difference)
+        fd = (profile.evaluate(t + h)[COMMAND["split"]]
+              - profile.evaluate(t - h)[COMMAND["split"]]) / (2 * h)
+        assert profile.evaluate(t)[COMMAND["split_rate"]] == pytest.approx(fd, abs=1e-5)
     c = profile.evaluate(10.0)
     assert c[COMMAND["speed"]] == 1.0 and c[COMMAND["leg_rate"]] == 0.0
     source = CommandSource(profile)

@@ -481,7 +481,7 @@ def neutral_directions(built, lin: ClosedLoopLinearization) -> list[NeutralMode]
     nq, pos, vel = _plant_indices(built)
     o = sp.start
     q = lin.x_star[sp][pos["quat"]]
-    R = h.geometry.wheel_radius_m
+    R = built.config.estimator.rolling_radius(h.geometry)  # the estimator's odometry radius
     modes: list[NeutralMode] = []
 
     def vec(terms):

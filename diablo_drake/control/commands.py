@@ -7,7 +7,10 @@ rate, zero rate at each breakpoint): the leg length (the height controller uses 
 and acceleration), the speed (the balance controller leans into its acceleration, and
 arriving at a top speed with zero acceleration is what keeps the wheels from overshooting
 it) and the pitch (tracked with a stiff gain).
-A sinusoidal split wave is added on top of the split command.
+A sinusoidal split wave is added on top of the split command; its amplitude grows in over
+the first period with the same smoothstep (a wave switched on at full amplitude starts with
+its full rate, a step the split PD's rate term turns into a torque spike: measured 17 N m on
+a wheel in ``spacewalk-1ms`` before this).
 """
 
 from __future__ import annotations
@@ -65,8 +68,15 @@ class CommandProfile:
         split, split_rate = out["split_rad"], 0.0
         if self.split_amplitude_rad and t >= self.split_start_s:
             w = 2 * math.pi * self.split_frequency_hz
-            split += self.split_amplitude_rad * math.sin(w * (t - self.split_start_s))
-            split_rate = self.split_amplitude_rad * w * math.cos(w * (t - self.split_start_s))
+            tau = t - self.split_start_s
+            period = 1.0 / self.split_frequency_hz
+            u = min(tau / period, 1.0)  # envelope: smoothstep over the first period
+            envelope = 3 * u**2 - 2 * u**3
+            envelope_rate = (6 * u - 6 * u**2) / period
+            a = self.split_amplitude_rad
+            split += a * envelope * math.sin(w * tau)
+            split_rate = a * (envelope_rate * math.sin(w * tau)
+                              + envelope * w * math.cos(w * tau))
         return np.array([
             out["speed_mps"], out["yaw_rate_radps"], out["leg_length_m"], leg_rate, leg_accel,
             out["pitch_rad"], out["roll_rad"], split, split_rate, speed_accel,

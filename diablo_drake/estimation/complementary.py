@@ -43,6 +43,16 @@ class EstimatorConfig:
     # Accelerometer readings this far from 1 g are ignored (impacts, free fall).
     accel_trust_band: float = 0.3
     accel_compensation: bool = True
+    # Wheel odometry uses the rolling radius, not the nominal one: a tyre (here the point
+    # contact's 1e5 N/m, models/diablo.urdf) deflects under half the robot's weight by
+    # 22.9 kg * 9.81 / 2 / 1e5 N/m = 1.1 mm, and rolls on R - 1.1 mm. With the nominal R
+    # the odometry read 1.2 % fast (measured: estimated vs true speed at 2 m/s, 0.025 m/s)
+    # and the robot tracked its speed command that much slow. A real robot calibrates the
+    # same number from a measured run.
+    tyre_deflection_m: float = 0.0011
+
+    def rolling_radius(self, geometry: Geometry) -> float:
+        return geometry.wheel_radius_m - self.tyre_deflection_m
 
 
 def _cross(a, b):
@@ -99,7 +109,7 @@ def StateEstimator_(T):
         def _legs(self, pitch, pitch_rate, joints):
             """Per side: rod angle and rate, leg length and rate, knee, wheel travel, speed."""
             geo = self.geometry
-            L, R = geo.thigh_length_m, geo.wheel_radius_m
+            L, R = geo.thigh_length_m, self.config.rolling_radius(geo)
             out = {}
             for k, side in enumerate(SIDES):
                 hip = joints[JOINTS[f"{side}_hip_angle"]]

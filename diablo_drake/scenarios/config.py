@@ -40,6 +40,7 @@ with a warning (:class:`ScenarioWarning`) naming the field and the limit; beyond
 
 import dataclasses as dc
 import math
+import re
 import types
 import typing
 import warnings
@@ -167,6 +168,22 @@ def builtin_dir() -> Path:
 def list_scenarios() -> list[str]:
     """Names of the built-in scenarios."""
     return sorted(p.stem for p in builtin_dir().glob("*.yaml"))
+
+
+def describe_scenarios() -> list[tuple[str, str]]:
+    """(name, the first sentence of the file's header comment) of each built-in."""
+    out = []
+    for name in list_scenarios():
+        header = []
+        for line in (builtin_dir() / f"{name}.yaml").read_text().splitlines():
+            if not line.startswith("#"):
+                break
+            header.append(line.lstrip("# ").strip())
+        text = " ".join(header)
+        # the first sentence: a full stop before a capital, not the one of "Fig." or "Sec."
+        first = re.split(r"(?<!Fig)(?<!Sec)\.\s+(?=[A-Z])", text)[0].rstrip(".")
+        out.append((name, first + "." if first else ""))
+    return out
 
 
 def resolve(name_or_path: str | Path) -> Path:
