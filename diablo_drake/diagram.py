@@ -88,6 +88,11 @@ class DiagramConfig:
     # The safety supervisor between controller and motors; None: leave it out. The
     # linearisation build never has it (in normal mode it is the identity on the torques).
     supervisor: SupervisorConfig | None = dc.field(default_factory=SupervisorConfig)
+    # Variations of the robot (robustness studies; the controllers keep the nominal design):
+    head_mass_scale: float = 1.0  # the head body's mass and rotational inertia
+    head_com_offset_m: tuple[float, float, float] = (0.0, 0.0, 0.0)  # head frame
+    wheel_friction: float | None = None  # tyre-ground dynamic mu; None: the model's 0.8
+    imu_bias: tuple[float, ...] | None = None  # gyro xyz, accel xyz; None: drawn from seed
     linearization: bool = False
 
 
@@ -140,6 +145,53 @@ def _add_payload(plant, handles, mass_kg):
     plant.WeldFrames(handles.head.body_frame(), body.body_frame(),
                      RigidTransform([0.0, 0.0, g.head_top_above_hip_m + size[2] / 2]))
     return body
+
+
+def _set_wheel_friction(plant, scene_graph, handles, mu_dynamic: float) -> None:
+    """Give the tyres the friction that makes the tyre-ground pair's coefficient
+    ``mu_dynamic``; static keeps the nominal ratio 0.9 / 0.8.
+
+    Drake combines a pair as mu = 2 mu1 mu2 / (mu1 + mu2), so the tyre needs
+    mu1 = mu mu2 / (2 mu2 - mu) against the ground's mu2 (possible for mu < 2 mu2).
+    """
+    from pydrake.geometry import RoleAssign
+    from pydrake.multibody.plant import CoulombFriction
+
+    ground_s, ground_d = robot.TERRAIN_FRICTION
+    ratio = ground_s / ground_d
+    if not 0.0 < mu_dynamic < 2.0 * ground_d:
+        raise ValueError(f"wheel_friction={mu_dynamic!r}: allowed range (0, {2 * ground_d:g})")
+
+    def tyre(mu, ground):
+        return mu * ground / (2.0 * ground - mu)
+
+    friction = CoulombFriction(tyre(ratio * mu_dynamic, ground_s), tyre(mu_dynamic, ground_d))
+    inspector = scene_graph.model_inspector()
+    for side in robot.SIDES:
+        for gid in plant.GetCollisionGeometriesForBody(handles.leg(side).wheel_link):
+            props = inspector.GetProximityProperties(gid)
+            props.UpdateProperty("material", "coulomb_friction", friction)
+            scene_graph.AssignRole(plant.get_source_id(), gid, props, RoleAssign.kReplace)
+
+
+def set_head_variation(built, context) -> None:
+    """Scale the head's mass (and its inertia about its CoM) and shift its CoM, in the
+    plant's parameters of ``context``, as ``built.config`` asks (nothing if nominal)."""
+    from pydrake.multibody.tree import RotationalInertia
+
+    cfg = built.config
+    offset = np.asarray(cfg.head_com_offset_m, dtype=float)
+    if cfg.head_mass_scale == 1.0 and not offset.any():
+        return
+    head = built.robot.head
+    M = head.default_spatial_inertia()
+    p = M.get_com()
+    I_cm = M.Shift(p).CalcRotationalInertia().CopyToFullMatrix3()
+    scaled = RotationalInertia(*(cfg.head_mass_scale * I_cm[i, j]
+                                 for i, j in ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))))
+    new = SpatialInertia.MakeFromCentralInertia(cfg.head_mass_scale * M.get_mass(),
+                                                p + offset, scaled)
+    head.SetSpatialInertiaInBodyFrame(built.plant.GetMyMutableContextFromRoot(context), new)
 
 
 def build_controller(config: DiagramConfig):
@@ -212,6 +264,8 @@ def build_diablo_diagram(config: DiagramConfig) -> DiabloDiagram:
     if config.payload_kg > 0:
         _add_payload(plant, handles, config.payload_kg)
     plant.Finalize()
+    if config.wheel_friction is not None:
+        _set_wheel_friction(plant, scene_graph, handles, config.wheel_friction)
 
     nq = plant.num_positions()
     pos_idx = [handles.actuators[n].joint().position_start() for n in ACTUATORS.names]
@@ -245,7 +299,9 @@ def build_diablo_diagram(config: DiagramConfig) -> DiabloDiagram:
                         sensor.get_body_velocities_input_port())
     builder.Connect(plant.get_body_spatial_accelerations_output_port(),
                     accel.get_body_accelerations_input_port())
-    imu = builder.AddNamedSystem("imu", ImuSensor(noise, draw_imu_bias(noise, rng)))
+    bias = draw_imu_bias(noise, rng) if config.imu_bias is None or not noise.enabled \
+        else np.asarray(config.imu_bias, dtype=float)
+    imu = builder.AddNamedSystem("imu", ImuSensor(noise, bias))
     builder.Connect(gyro.get_measurement_output_port(), imu.GetInputPort("angular_velocity"))
     builder.Connect(accel.get_measurement_output_port(), imu.GetInputPort("specific_force"))
     builder.Connect(noise_source("imu_noise", 6).get_output_port(0), imu.GetInputPort("noise"))
@@ -354,8 +410,10 @@ def prime(built: DiabloDiagram, context) -> None:
     The estimator takes the encoders and a resting IMU reading (its start-up calibration);
     each controller's held output is its law's output for that estimate and the command at
     t = 0 (so the first millisecond is not torque-free). Call after setting the plant state.
+    It also applies the config's head variation to the plant's parameters.
     """
     plant, systems = built.plant, built.systems
+    set_head_variation(built, context)  # the robot's own parameters, before it boots
     plant_context = plant.GetMyContextFromRoot(context)
     imu = ideal_static_imu(plant, plant_context, built.robot)
     joints = systems["encoders"].GetOutputPort("joints").Eval(

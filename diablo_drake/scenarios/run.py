@@ -69,8 +69,12 @@ def _one_line(err: BaseException) -> str:
 
 
 def run_scenario(scenario: Scenario, *, duration: float | None = None,
-                 html: str | Path | None = None) -> SimulationResult:
-    """Simulate ``scenario`` for ``duration`` (default ``scenario.duration_s``) seconds."""
+                 html: str | Path | None = None,
+                 config_overrides: dict | None = None) -> SimulationResult:
+    """Simulate ``scenario`` for ``duration`` (default ``scenario.duration_s``) seconds.
+
+    ``config_overrides``: :class:`~diablo_drake.diagram.DiagramConfig` fields replaced after
+    the scenario's (the Monte Carlo's drawn robot, sensors and pushes)."""
     from pydrake.common import RandomGenerator
     from pydrake.systems.analysis import Simulator
 
@@ -79,6 +83,8 @@ def run_scenario(scenario: Scenario, *, duration: float | None = None,
 
     end = scenario.duration_s if duration is None else check_duration(duration)
     config = to_diagram_config(scenario, end)
+    if config_overrides:
+        config = dc.replace(config, **config_overrides)
     t0 = time.perf_counter()
     built = build_diablo_diagram(config)
     simulator = Simulator(built.diagram)

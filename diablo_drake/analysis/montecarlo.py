@@ -1,0 +1,285 @@
+"""Monte Carlo campaigns of a scenario on ``dask.distributed``: ``diablo-drake montecarlo``.
+
+Each run is one seed. The seed alone decides the run: :func:`draw` maps it (through
+``numpy.random.SeedSequence``) to the robot's and sensors' variations below, and the same
+seed seeds the sensor noise; so ``--n 1 --first-seed S`` reproduces run S of any campaign.
+Each worker builds its own diagram from the picklable :class:`Draw` and scenario
+(``MonteCarloSimulation``'s own parallelism is off for Python systems).
+
+Drawn, uniformly (the issue's ranges):
+
+* head mass x0.8..1.2 (its inertia about its CoM scaled with it), head CoM offset
+  +-2 cm in x and y (head frame);
+* tyre-ground friction 0.3..1.2 (dynamic; static keeps the nominal 9/8 ratio);
+* IMU white noise x0.5..3 and the IMU biases drawn at the nominal sigmas times that factor;
+* sensor delay 0..10 ms on the IMU and encoders;
+* each motor's torque x0.9..1.1;
+* one push on the head: at a time in the middle half of the run, 0.1 s, 0..60 N
+  horizontal in a random direction [est: 60 N x 0.1 s = 6 N s, about what the robot
+  takes standing in the push scenarios].
+
+The table has one row per run: ``seed``, the drawn parameters, and the metrics of
+:data:`METRICS`; ``success`` is neither fallen nor in safe mode (nor a simulator failure).
+The summary: success, fall and safe-mode rates, and p5 / p50 / p95 of :data:`PERCENTILE_METRICS`.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses as dc
+import json
+import math
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+RANGES = {
+    "head_mass_scale": (0.8, 1.2),
+    "head_com_offset_m": (-0.02, 0.02),
+    "wheel_friction": (0.3, 1.2),
+    "imu_noise_scale": (0.5, 3.0),
+    "sensor_delay_s": (0.0, 0.010),
+    "motor_torque_scale": (0.9, 1.1),
+    "push_force_n": (0.0, 60.0),
+}
+PUSH_DURATION_S = 0.1
+METRICS = ("fell", "fell_time_s", "safe_mode_entered", "safe_mode_time_s", "safe_mode_reason",
+           "max_abs_pitch_rad", "max_abs_pendulum_rad", "max_abs_roll_rad", "speed_rmse_mps",
+           "max_abs_wheel_torque_nm", "max_abs_joint_torque_nm",
+           "max_estimation_error_pitch_rad", "settled_pendulum_deviation_rad",
+           "torques_finite", "simulator_error", "simulated_s", "wall_time_s")
+PERCENTILE_METRICS = ("max_abs_pitch_rad", "max_abs_pendulum_rad", "max_abs_roll_rad",
+                      "speed_rmse_mps", "max_abs_wheel_torque_nm",
+                      "max_estimation_error_pitch_rad", "wall_time_s")
+PERCENTILES = (5, 50, 95)
+
+
+@dc.dataclass(frozen=True)
+class Draw:
+    """One run's variations (picklable; see the module docstring)."""
+
+    seed: int
+    head_mass_scale: float
+    head_com_offset_m: tuple[float, float, float]
+    wheel_friction: float
+    imu_noise_scale: float
+    imu_bias: tuple[float, ...]
+    sensor_delay_s: float
+    motor_torque_scale: tuple[float, ...]
+    push_t_s: float
+    push_force_n: tuple[float, float, float]
+
+    def columns(self) -> dict:
+        """Flat, named columns for the table."""
+        out = {"seed": self.seed, "head_mass_scale": self.head_mass_scale,
+               "head_com_offset_x_m": self.head_com_offset_m[0],
+               "head_com_offset_y_m": self.head_com_offset_m[1],
+               "wheel_friction": self.wheel_friction, "imu_noise_scale": self.imu_noise_scale}
+        from diablo_drake.signals import ACTUATORS, IMU
+
+        for name, b in zip(IMU.names, self.imu_bias, strict=True):
+            out[f"imu_bias_{name}"] = b
+        out["sensor_delay_s"] = self.sensor_delay_s
+        for name, s in zip(ACTUATORS.names, self.motor_torque_scale, strict=True):
+            out[f"torque_scale_{name}"] = s
+        out["push_t_s"] = self.push_t_s
+        out["push_fx_n"], out["push_fy_n"] = self.push_force_n[:2]
+        return out
+
+
+def draw(seed: int, duration_s: float) -> Draw:
+    """The variations of run ``seed`` (deterministic in the seed and the run's length)."""
+    from diablo_drake.hardware.sensors import SensorNoise
+
+    rng = np.random.default_rng(np.random.SeedSequence(int(seed)))
+
+    def u(name, size=None):
+        lo, hi = RANGES[name]
+        return rng.uniform(lo, hi, size)
+
+    nominal = SensorNoise()
+    noise_scale = float(u("imu_noise_scale"))
+    bias = np.concatenate([rng.normal(0.0, nominal.gyro_bias_sigma_radps, 3),
+                           rng.normal(0.0, nominal.accel_bias_sigma_mps2, 3)]) * noise_scale
+    com = u("head_com_offset_m", 2)
+    force = float(u("push_force_n"))
+    heading = rng.uniform(-math.pi, math.pi)
+    return Draw(
+        seed=int(seed),
+        head_mass_scale=float(u("head_mass_scale")),
+        head_com_offset_m=(float(com[0]), float(com[1]), 0.0),
+        wheel_friction=float(u("wheel_friction")),
+        imu_noise_scale=noise_scale,
+        imu_bias=tuple(float(b) for b in bias),
+        sensor_delay_s=float(u("sensor_delay_s")),
+        motor_torque_scale=tuple(float(s) for s in u("motor_torque_scale", 6)),
+        push_t_s=float(rng.uniform(0.25, 0.75) * duration_s),
+        push_force_n=(force * math.cos(heading), force * math.sin(heading), 0.0),
+    )
+
+
+def config_overrides(d: Draw, scenario) -> dict:
+    """The :class:`~diablo_drake.diagram.DiagramConfig` fields a draw sets."""
+    from diablo_drake.diagram import Push
+    from diablo_drake.hardware.sensors import SensorNoise
+
+    pushes = (*_scenario_pushes(scenario), Push(d.push_t_s, PUSH_DURATION_S, d.push_force_n))
+    return dict(
+        head_mass_scale=d.head_mass_scale, head_com_offset_m=d.head_com_offset_m,
+        wheel_friction=d.wheel_friction,
+        noise=SensorNoise(enabled=bool(scenario.sensors.noise), scale=d.imu_noise_scale),
+        imu_bias=d.imu_bias, sensor_delay_s=d.sensor_delay_s,
+        motor_torque_scale=d.motor_torque_scale, pushes=pushes, seed=d.seed)
+
+
+def _scenario_pushes(scenario):
+    from diablo_drake.diagram import Push
+
+    return [Push(float(p.t), float(p.duration_s), tuple(float(f) for f in p.force_n))
+            for p in scenario.pushes]
+
+
+def run_one(scenario, seed: int, duration_s: float) -> dict:
+    """One run: the table's row. Runs in a worker process."""
+    import warnings
+
+    from diablo_drake.scenarios.run import run_scenario
+
+    d = draw(seed, duration_s)
+    scenario = dc.replace(scenario, seed=int(seed))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        result = run_scenario(scenario, duration=duration_s,
+                              config_overrides=config_overrides(d, scenario))
+    m = result.metrics
+    row = d.columns()
+    row.update({k: m.get(k) for k in METRICS})
+    row["success"] = bool(not m["fell"] and not m["safe_mode_entered"]
+                          and m["simulator_error"] is None)
+    return row
+
+
+# --------------------------------------------------------------------------------------------
+# The campaign
+# --------------------------------------------------------------------------------------------
+def summarize(rows: list[dict], scenario_name: str, duration_s: float) -> dict:
+    n = len(rows)
+
+    def rate(key):
+        return sum(bool(r[key]) for r in rows) / n if n else None
+
+    pct = {}
+    for key in PERCENTILE_METRICS:
+        values = np.array([r[key] for r in rows if r[key] is not None], dtype=float)
+        pct[key] = ({f"p{p}": float(np.percentile(values, p)) for p in PERCENTILES}
+                    if len(values) else None)
+    return {"scenario": scenario_name, "duration_s": duration_s, "runs": n,
+            "seeds": [r["seed"] for r in rows], "success_rate": rate("success"),
+            "fell_rate": rate("fell"), "safe_mode_rate": rate("safe_mode_entered"),
+            "all_torques_finite": all(bool(r["torques_finite"]) for r in rows),
+            "simulator_errors": sum(r["simulator_error"] is not None for r in rows),
+            "percentiles": pct, "ranges": {k: list(v) for k, v in RANGES.items()}}
+
+
+def format_summary(s: dict) -> str:
+    lines = [f"montecarlo {s['scenario']}: {s['runs']} runs of {s['duration_s']:g} s; "
+             f"success {100 * s['success_rate']:.1f} % (fell {100 * s['fell_rate']:.1f} %, "
+             f"safe mode {100 * s['safe_mode_rate']:.1f} %, simulator errors "
+             f"{s['simulator_errors']}, torques finite: {s['all_torques_finite']})"]
+    for key, p in s["percentiles"].items():
+        if p:
+            lines.append(f"  {key:32s} " + "  ".join(f"{k} {v:.4g}" for k, v in p.items()))
+    return "\n".join(lines)
+
+
+def write_table(rows: list[dict], path: Path) -> None:
+    if path.suffix == ".parquet":
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        pq.write_table(pa.Table.from_pylist(rows), path)
+        return
+    with path.open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+def _client(workers: int | None, scheduler: str | None):
+    from dask.distributed import Client, LocalCluster
+
+    if scheduler:
+        return Client(scheduler), None
+    # One single-threaded process per core: the runs are Python- and plant-step bound.
+    cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, processes=True,
+                           threads_per_worker=1, dashboard_address=None)
+    return Client(cluster), cluster
+
+
+def run_campaign(scenario, n: int, *, first_seed: int = 0, duration_s: float | None = None,
+                 workers: int | None = None, scheduler: str | None = None,
+                 progress=None) -> tuple[list[dict], dict]:
+    """Rows (sorted by seed) and the summary of ``n`` runs, seeds first_seed.. ."""
+    from dask.distributed import as_completed
+
+    duration = float(scenario.duration_s if duration_s is None else duration_s)
+    client, cluster = _client(workers, scheduler)
+    try:
+        seeds = list(range(first_seed, first_seed + n))
+        futures = client.map(run_one, [scenario] * n, seeds, [duration] * n, pure=False)
+        rows, t0 = [], time.perf_counter()
+        for future in as_completed(futures):
+            rows.append(future.result())
+            if progress:
+                progress(len(rows), n, sum(not r["success"] for r in rows),
+                         time.perf_counter() - t0)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    rows.sort(key=lambda r: r["seed"])
+    return rows, summarize(rows, scenario.name, duration)
+
+
+def _progress_line(done, total, failed, elapsed):
+    width = 30
+    bar = "#" * round(width * done / total)
+    end = "\n" if done == total else ""
+    print(f"\rmontecarlo [{bar:<{width}s}] {done}/{total} runs, {failed} not successful, "
+          f"{elapsed:.0f} s", end=end, file=sys.stderr, flush=True)
+
+
+def cli_montecarlo(args) -> int:
+    from diablo_drake.cli import UsageError
+    from diablo_drake.scenarios.config import check_duration, load_scenario
+
+    if args.n < 1:
+        raise UsageError(f"--n={args.n}: must be >= 1")
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"--workers={args.workers}: must be >= 1")
+    if args.first_seed < 0 or args.first_seed + args.n > 2**32:
+        raise UsageError(f"--first-seed={args.first_seed}: seeds must lie in [0, 2**32)")
+    out = Path(args.out)
+    if not out.resolve().parent.is_dir():
+        raise UsageError(f"--out={out}: the directory {out.resolve().parent} does not exist")
+    if out.suffix == ".parquet":
+        try:
+            import pyarrow  # noqa: F401
+        except ImportError:
+            raise UsageError(f"--out={out}: Parquet needs pyarrow (pip install pyarrow); "
+                             "or write .csv") from None
+    scenario = load_scenario(args.scenario, warn=False)
+    duration = None if args.duration is None else check_duration(args.duration)
+    rows, summary = run_campaign(scenario, args.n, first_seed=args.first_seed,
+                                 duration_s=duration, workers=args.workers,
+                                 scheduler=args.scheduler, progress=_progress_line)
+    write_table(rows, out)
+    summary_path = out.with_name(out.name + ".summary.json")
+    summary["table"] = str(out)
+    summary_path.write_text(json.dumps(summary, indent=2) + "\n")
+    print(format_summary(summary))
+    print(f"wrote table: {out}\nwrote summary: {summary_path}", file=sys.stderr)
+    return 0

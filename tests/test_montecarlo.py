@@ -1,0 +1,144 @@
+"""Monte Carlo: the robot variations reach the plant, draws are reproducible from the seed
+alone, and a small campaign on a 2-worker LocalCluster writes a table and a summary that
+agree with each other; one seed rerun alone reproduces its row."""
+
+import csv
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from diablo_drake.analysis import montecarlo as mc
+
+DURATION = 1.0
+
+
+def _built(**fields):
+    from diablo_drake.analysis.closed_loop import standing_commands
+    from diablo_drake.diagram import DiagramConfig, build_diablo_diagram
+
+    return build_diablo_diagram(DiagramConfig(commands=standing_commands(0.2), **fields))
+
+
+def test_head_variation_changes_the_plant_as_asked():
+    from diablo_drake.diagram import set_head_variation
+
+    built = _built(head_mass_scale=1.2, head_com_offset_m=(0.02, -0.01, 0.0))
+    context = built.diagram.CreateDefaultContext()
+    plant_context = built.plant.GetMyContextFromRoot(context)
+    head = built.robot.head
+    m0, total0 = head.get_mass(plant_context), built.plant.CalcTotalMass(plant_context)
+    com0 = head.CalcCenterOfMassInBodyFrame(plant_context)
+    set_head_variation(built, context)
+    assert head.get_mass(plant_context) == pytest.approx(1.2 * m0)
+    assert built.plant.CalcTotalMass(plant_context) == pytest.approx(total0 + 0.2 * m0)
+    np.testing.assert_allclose(head.CalcCenterOfMassInBodyFrame(plant_context) - com0,
+                               [0.02, -0.01, 0.0], atol=1e-12)
+
+
+@pytest.mark.parametrize("mu", [0.3, 0.8, 1.2])
+def test_wheel_friction_is_the_pairs_combined_coefficient(mu):
+    from diablo_drake.model.robot import TERRAIN_FRICTION
+
+    built = _built(wheel_friction=mu)
+    inspector = built.scene_graph.model_inspector()
+    ground_s, ground_d = TERRAIN_FRICTION
+    for side in ("left", "right"):
+        for gid in built.plant.GetCollisionGeometriesForBody(built.robot.leg(side).wheel_link):
+            f = inspector.GetProximityProperties(gid).GetProperty("material",
+                                                                  "coulomb_friction")
+            # Drake's combination rule for a pair: 2 a b / (a + b)
+            d = f.dynamic_friction()
+            s = f.static_friction()
+            assert 2 * d * ground_d / (d + ground_d) == pytest.approx(mu)
+            assert 2 * s * ground_s / (s + ground_s) == pytest.approx(mu * ground_s / ground_d)
+
+
+def test_draws_are_deterministic_and_inside_the_ranges():
+    draws = [mc.draw(s, 2.0) for s in range(20)]
+    assert draws == [mc.draw(s, 2.0) for s in range(20)]
+    assert len({d.head_mass_scale for d in draws}) == 20
+    for d in draws:
+        lo, hi = mc.RANGES["head_mass_scale"]
+        assert lo <= d.head_mass_scale <= hi
+        assert all(abs(c) <= 0.02 for c in d.head_com_offset_m)
+        assert 0.3 <= d.wheel_friction <= 1.2 and 0.5 <= d.imu_noise_scale <= 3.0
+        assert 0.0 <= d.sensor_delay_s <= 0.010
+        assert all(0.9 <= s <= 1.1 for s in d.motor_torque_scale)
+        assert np.hypot(*d.push_force_n[:2]) <= 60.0 and 0.5 <= d.push_t_s <= 1.5
+
+
+def _read(path):
+    with open(path) as f:
+        return list(csv.DictReader(f))
+
+
+@pytest.fixture(scope="module")
+def campaign(tmp_path_factory):
+    out = tmp_path_factory.mktemp("mc") / "runs.csv"
+    run = subprocess.run([sys.executable, "-m", "diablo_drake", "montecarlo", "balance",
+                          "--n", "8", "--workers", "2", "--duration", str(DURATION),
+                          "--out", str(out)], capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stderr[-2000:]
+    return out, run
+
+
+def test_campaign_table_and_summary_agree(campaign):
+    out, run = campaign
+    rows = _read(out)
+    assert [int(r["seed"]) for r in rows] == list(range(8))
+    for r in rows:  # drawn columns are the draw of that seed
+        d = mc.draw(int(r["seed"]), DURATION).columns()
+        for key, value in d.items():
+            assert float(r[key]) == pytest.approx(value, rel=1e-12), key
+        success = r["fell"] == "False" and r["safe_mode_entered"] == "False" \
+            and r["simulator_error"] == ""
+        assert (r["success"] == "True") == success
+        assert r["torques_finite"] == "True"
+    summary = json.loads(out.with_name(out.name + ".summary.json").read_text())
+    assert summary["runs"] == 8
+    assert summary["success_rate"] == pytest.approx(
+        sum(r["success"] == "True" for r in rows) / 8)
+    for key in ("max_abs_pitch_rad", "max_abs_wheel_torque_nm"):
+        values = [float(r[key]) for r in rows]
+        for p in mc.PERCENTILES:
+            assert summary["percentiles"][key][f"p{p}"] == pytest.approx(
+                np.percentile(values, p))
+    assert "success" in run.stdout and "8/8 runs" in run.stderr
+
+
+def test_one_seed_alone_reproduces_its_row(campaign):
+    from diablo_drake.scenarios.config import load_scenario
+
+    out, _ = campaign
+    row = _read(out)[5]
+    again = mc.run_one(load_scenario("balance", warn=False), 5, DURATION)
+    for key, value in again.items():
+        if key == "wall_time_s":
+            continue
+        expected = "" if value is None else str(value)
+        if isinstance(value, float):
+            assert float(row[key]) == pytest.approx(value, rel=1e-12, abs=1e-15), key
+        else:
+            assert row[key] == expected, key
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--n", "0"], "--n=0"),
+    (["--n", "2", "--out", "x.parquet"], "pyarrow"),
+    (["--n", "2", "--out", "/no/such/dir/x.csv"], "does not exist"),
+])
+def test_bad_arguments_exit_2(args, message):
+    pytest.importorskip("dask.distributed")
+    if "pyarrow" in message:
+        try:
+            import pyarrow  # noqa: F401
+
+            pytest.skip("pyarrow is installed")
+        except ImportError:
+            pass
+    run = subprocess.run([sys.executable, "-m", "diablo_drake", "montecarlo", "balance", *args],
+                         capture_output=True, text=True, timeout=120)
+    assert run.returncode == 2 and message in run.stderr
