@@ -42,7 +42,8 @@ class Claim:
     lo: float
     hi: float
     measure: Callable
-    bound_source: str = "paper"  # "paper" or "ours" (the paper gives no number)
+    bound_source: str = "paper"  # "paper" or "ours..." (the paper gives no number)
+    note: str = ""  # what we found, printed under the table when the row fails
 
 
 def _window(cols, t0, t1=math.inf):
@@ -72,7 +73,7 @@ def _head_rise(cols, metrics):
 
 
 CLAIMS: tuple[Claim, ...] = (
-    Claim("balance_settles", "Sec. V (balance)", "balance",
+    Claim("balance_settles", "Sec. V-A (no figure)", "balance",
           "balances, recovering from an initial tilt",
           "pendulum deviation from its final value in the last second", "rad", 0.0, 0.01,
           lambda c, m: m["settled_pendulum_deviation_rad"], "ours"),
@@ -106,14 +107,23 @@ CLAIMS: tuple[Claim, ...] = (
           "max - min roll", "rad", 0.0, 0.1, lambda c, m: float(np.ptp(c["roll_rad"]))),
     Claim("spacewalk_split", "Fig. 10", "spacewalk", "split angle reaches 0.5 rad at 2 m/s",
           "max |split| during the wave (4.5 s on)", "rad", 0.475, math.inf,
-          lambda c, m: _max_abs(c["split_rad"][_window(c, 4.5)]), "ours (0.5 rad - 5 %)"),
+          lambda c, m: _max_abs(c["split_rad"][_window(c, 4.5)]), "ours: 0.5 rad less 5 %"),
     Claim("spacewalk_speed", "Fig. 10", "spacewalk", "... while maintaining 2 m/s",
           "max |speed - command| during the wave (4.5 s on)", "m/s", 0.0,
-          SPEED_TOLERANCE_MPS, lambda c, m: _speed_error(c, 4.5, math.inf), "ours"),
+          SPEED_TOLERANCE_MPS, lambda c, m: _speed_error(c, 4.5, math.inf), "ours",
+          "At 2 m/s the wheels turn at 93 % of the motors' no-load speed (2.15 m/s) and the "
+          "envelope leaves 1.2 N m per wheel for driving. The split costs more than that: "
+          "swinging it at 1 Hz moves each wheel +-0.31 m/s about the robot's speed (one would "
+          "need 2.3 m/s), and holding it at all leans each leg, an inverted pendulum under "
+          "half the robot, +-0.22 rad off its balance, which takes about "
+          "11 kg * 9.81 m/s^2 * 0.2 m * sin(0.22) = 4.7 N m of opposite wheel torque. Slower "
+          "waves fall at the same split, about 0.44 rad (0.5, 0.35 and 0.25 Hz, measured with "
+          "`simulate` on a copy of the YAML with a longer duration). At 1 m/s "
+          "(`spacewalk-1ms`) the same wave tracks."),
     Claim("spacewalk_1ms_split", "Fig. 10 (at 1 m/s)", "spacewalk-1ms",
           "split angle reaches 0.5 rad (at half the paper's speed)",
           "max |split| during the wave (3.5 s on)", "rad", 0.475, math.inf,
-          lambda c, m: _max_abs(c["split_rad"][_window(c, 3.5)]), "ours (0.5 rad - 5 %)"),
+          lambda c, m: _max_abs(c["split_rad"][_window(c, 3.5)]), "ours: 0.5 rad less 5 %"),
     Claim("spacewalk_1ms_speed", "Fig. 10 (at 1 m/s)", "spacewalk-1ms",
           "... while maintaining the speed (1 m/s)",
           "max |speed - command| during the wave (3.5 s on)", "m/s", 0.0,
@@ -128,17 +138,24 @@ CLAIMS: tuple[Claim, ...] = (
           "leg length down to the creeping range and back while balancing",
           "min leg length reached", "m", 0.0, 0.07,
           lambda c, m: float(np.min([c["leg_length_left_m"], c["leg_length_right_m"]])),
-          "ours (within 1 cm of 0.06 m)"),
+          "ours: within 1 cm of 0.06 m"),
     Claim("height_back", "Sec. V-B (no figure)", "height-change", "... and back",
           "|leg length - 0.20 m| at the end", "m", 0.0, 0.01,
           lambda c, m: abs(0.5 * (c["leg_length_left_m"][-1] + c["leg_length_right_m"][-1])
                            - 0.20), "ours"),
-    Claim("payload", "Sec. II", "payload", "carries 4 kg standing",
+    Claim("payload", "Sec. III-A", "payload", "carries 4 kg standing",
           "pendulum deviation in the last second (moving at 1 m/s)", "rad", 0.0, 0.05,
           lambda c, m: m["settled_pendulum_deviation_rad"], "ours"),
-    Claim("obstacle", "Sec. II", "obstacle", "easily traverses obstacles up to 8 cm",
+    Claim("obstacle", "Sec. III-A", "obstacle", "easily traverses obstacles up to 8 cm",
           "head's rise at the end (on top of the step: 0.08 m)", "m", 0.06, 0.10, _head_rise,
-          "ours (3/4 of the step)"),
+          "ours: 3/4 of the step",
+          "The wheel (R = 0.0935 m) meets an 8 cm edge at 82 deg from vertical. Rolling up it "
+          "quasi-statically needs each leg to push about 0.9 times its wheel load "
+          "horizontally into the edge, a lean of about 40 deg; the balance controller cannot "
+          "produce that, and momentum alone does not carry the robot up: approached at 1 m/s "
+          "it trips and falls forward, at 0.5 m/s it stops at the edge (`simulate obstacle` "
+          "with the speed edited). The real robot's claim likely uses its legs (a hop), "
+          "which is the jump controller's job (issue: stand-up, jump, recovery)."),
 )
 
 
@@ -182,7 +199,7 @@ def evaluate(claim: Claim, run: ScenarioRun) -> dict:
             "bound": [_json_number(claim.lo), _json_number(claim.hi)],
             "bound_source": claim.bound_source, "measured": value, "margin": float(margin),
             "fell": fell, "fell_time_s": run.metrics.get("fell_time_s"),
-            "pass": passed}
+            "pass": passed, "note": claim.note}
 
 
 def _json_number(x: float):
@@ -236,6 +253,9 @@ def write_report(rows: list[dict], runs: dict[str, ScenarioRun], out: Path) -> N
         "| result |",
         "|---|---|---|---|---|---|---|---|",
     ]
+    def cell(text):
+        return str(text).replace("|", "\\|")
+
     for r in rows:
         lo, hi = r["bound"]
         bound = (f"[{_fmt(lo)}, {_fmt(hi)}]" if hi is not None else f">= {_fmt(lo)}") \
@@ -243,8 +263,13 @@ def write_report(rows: list[dict], runs: dict[str, ScenarioRun], out: Path) -> N
                                  else "")
         result = "pass" if r["pass"] else (f"FAIL (fell at {r['fell_time_s']:.2f} s)"
                                            if r["fell"] else "FAIL")
-        lines.append(f"| {r['figure']} | `{r['scenario']}` | {r['claim']} | {r['quantity']} "
-                     f"| {bound} | {r['measured']:.3f} | {r['margin']:+.3f} | {result} |")
+        lines.append(f"| {r['figure']} | `{r['scenario']}` | {cell(r['claim'])} | "
+                     f"{cell(r['quantity'])} | {cell(bound)} | {r['measured']:.3f} | "
+                     f"{r['margin']:+.3f} | {result} |")
+    notes = [(r["key"], r["note"]) for r in rows if not r["pass"] and r["note"]]
+    if notes:
+        lines += ["", "## What fails and why", ""]
+        lines += [f"* **{key}**: {note}" for key, note in notes]
     lines += ["", "## Figures", ""]
     for name in runs:
         lines.append(f"![{name}]({name}.png)")
