@@ -75,6 +75,12 @@ def _cmd_roa(args) -> int:
     return cli_roa(args)
 
 
+def _cmd_jump_limit(args) -> int:
+    from diablo_drake.analysis.jump_limit import cli_jump_limit
+
+    return cli_jump_limit(args)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="diablo-drake",
@@ -141,6 +147,11 @@ def build_parser() -> argparse.ArgumentParser:
                      help=f"leg length in m (default {DEFAULT_LEG_LENGTH_M})")
     roa.add_argument("--json", action="store_true", help="print one JSON object")
     roa.set_defaults(func=_cmd_roa)
+
+    jump = sub.add_parser("jump-limit", help="the highest jump the motors' torque-speed "
+                                             "envelope allows (docs/jump.md)")
+    jump.add_argument("--json", action="store_true", help="print one JSON object")
+    jump.set_defaults(func=_cmd_jump_limit)
 
     render = sub.add_parser("render", help="write the diagram graphs (.dot, .svg)")
     render.add_argument("--out", default="diagrams", metavar="DIR",
