@@ -327,8 +327,12 @@ class JumpLimit:
         }
 
     def as_dict(self) -> dict:
+        """Plain JSON types; a retraction that never completes (inf) becomes None."""
         out = dc.asdict(self)
         out["envelope_cost"] = self.envelope_cost
+        for key in ("locked", "retracted", "stall_locked", "stall_retracted"):
+            out[key] = {k: None if isinstance(v, float) and not math.isfinite(v) else v
+                        for k, v in out[key].items()}
         return out
 
 
