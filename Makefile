@@ -3,7 +3,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test test-fast lint graphviz render
+.PHONY: demo test test-fast lint graphviz render bench
 
 $(STAMP): pyproject.toml
 	@test -x $(PY) || python3 -m venv $(VENV)
@@ -34,3 +34,8 @@ test-fast: $(STAMP)
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
+
+# Speed and scale, outside the test suite (about 10 min on 2 cores): the medians of several
+# runs -> benchmarks/results.json and benchmarks/results.md (see benchmarks/run.py).
+bench: $(STAMP)
+	$(PY) benchmarks/run.py

@@ -13,7 +13,10 @@ SCALARS = [float, AutoDiffXd]
 
 def value_of(x) -> float:
     """The float value of a float, AutoDiffXd or (constant) Expression."""
-    return float(x.value()) if hasattr(x, "value") else float(x)
+    try:  # a float or numpy scalar, the common case (hasattr costs an exception for them)
+        return float(x)
+    except TypeError:  # AutoDiffXd has no __float__
+        return float(x.value())
 
 
 def clamp(x, lo: float, hi: float):

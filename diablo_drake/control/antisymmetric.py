@@ -21,6 +21,7 @@ legs in the opposite direction, leading to a split"). So the two are designed to
 
 from __future__ import annotations
 
+import bisect
 import dataclasses as dc
 import functools
 import math
@@ -169,13 +170,32 @@ class AntisymmetricSchedule:
     def split_gains(self, leg_length_m: float) -> tuple[float, float]:
         """(kp, kd) of the split PD; the leg length is clamped to the grid."""
         L = float(leg_length_m)
-        return (float(np.interp(L, self.leg_lengths_m, self.split_kp)),
-                float(np.interp(L, self.leg_lengths_m, self.split_kd)))
+        return (_interp(L, self.leg_lengths_m, self.split_kp),
+                _interp(L, self.leg_lengths_m, self.split_kd))
 
     def yaw_gains(self, leg_length_m: float) -> tuple[float, float, float, float]:
         L = float(leg_length_m)
-        table = np.asarray(self.yaw_gain)
-        return tuple(float(np.interp(L, self.leg_lengths_m, table[:, i])) for i in range(4))
+        return tuple(_interp(L, self.leg_lengths_m, column) for column in self._yaw_columns)
+
+    @functools.cached_property
+    def _yaw_columns(self) -> tuple:
+        return tuple(zip(*self.yaw_gain, strict=True))
+
+
+def _interp(x: float, xp: tuple, fp: tuple) -> float:
+    """``float(np.interp(x, xp, fp))`` for one x, the same arithmetic as numpy's (bit for
+    bit, checked) without its array set-up: these run twice per controller tick."""
+    if x != x:  # NaN
+        return x
+    if x < xp[0]:
+        return float(fp[0])
+    if x >= xp[-1]:
+        return float(fp[-1])
+    j = bisect.bisect_right(xp, x) - 1
+    if xp[j] == x:
+        return float(fp[j])
+    slope = (fp[j + 1] - fp[j]) / (xp[j + 1] - xp[j])
+    return float(slope * (x - xp[j]) + fp[j])
 
 
 def measured_leg_length(estimate) -> float:
@@ -183,5 +203,7 @@ def measured_leg_length(estimate) -> float:
     constants of the linearisation (their slope multiplies a zero error at equilibrium)."""
     from diablo_drake.systems import value_of
 
-    return 0.5 * (value_of(estimate[ESTIMATE["leg_length_left"]])
-                  + value_of(estimate[ESTIMATE["leg_length_right"]]))
+    return 0.5 * (value_of(estimate[_LEG_LEFT]) + value_of(estimate[_LEG_RIGHT]))
+
+
+_LEG_LEFT, _LEG_RIGHT = ESTIMATE["leg_length_left"], ESTIMATE["leg_length_right"]

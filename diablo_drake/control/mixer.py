@@ -15,6 +15,8 @@ the head, so the rod feels -tau_H).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
@@ -23,20 +25,27 @@ from diablo_drake.params import Geometry
 from diablo_drake.signals import ACTUATORS, ESTIMATE, SIDES
 from diablo_drake.systems import SCALARS, as_array
 
+# Per side: its sign, the estimate's knee index and where its hip, knee and wheel go in
+# ACTUATORS order; looked up once (the mixer runs at 1 kHz).
+_SIDES = tuple((sign, ESTIMATE[f"knee_{side}"], ACTUATORS[f"{side}_hip"],
+                ACTUATORS[f"{side}_knee"], ACTUATORS[f"{side}_wheel"])
+               for side, sign in zip(SIDES, (-1.0, 1.0), strict=True))
+
 
 def mix(balance, leg_force, leg_force_delta, wheel_delta, rod_delta, estimate,
         link_length: float):
     """Six motor torques in ``ACTUATORS`` order."""
     tau_H, tau_w = balance[0], balance[1]
-    out = {}
-    for k, (side, sign) in enumerate(zip(SIDES, (-1.0, 1.0), strict=True)):
+    sin = math.sin if isinstance(tau_H, float) else np.sin  # same rounding; math's is faster
+    out = [None] * ACTUATORS.size
+    for k, (sign, i_knee, i_hip, i_knee_out, i_wheel) in enumerate(_SIDES):
         T = -0.5 * tau_H + sign * 0.5 * rod_delta[0]
         F = leg_force[k] + leg_force_delta[k]
-        knee = estimate[ESTIMATE[f"knee_{side}"]]
-        out[f"{side}_hip"] = T
-        out[f"{side}_knee"] = 0.5 * T - link_length * np.sin(0.5 * knee) * F
-        out[f"{side}_wheel"] = 0.5 * tau_w + sign * wheel_delta[0]
-    return as_array(out[name] for name in ACTUATORS.names)
+        knee = estimate[i_knee]
+        out[i_hip] = T
+        out[i_knee_out] = 0.5 * T - link_length * sin(0.5 * knee) * F
+        out[i_wheel] = 0.5 * tau_w + sign * wheel_delta[0]
+    return as_array(out)
 
 
 @TemplateSystem.define("Mixer_", T_list=SCALARS)
@@ -75,11 +84,12 @@ def Mixer_(T):
             Impl._construct(self, other.geometry, converter=converter)
 
         def _calc(self, context, output):
+            # Lists of Python floats (or AutoDiffXd): cheaper scalar work than numpy scalars.
             output.SetFromVector(mix(
-                self.balance_port.Eval(context), self.force_port.Eval(context),
-                self.roll_port.Eval(context), self.yaw_port.Eval(context),
-                self.split_port.Eval(context), self.estimate_port.Eval(context),
-                self.geometry.thigh_length_m,
+                self.balance_port.Eval(context).tolist(), self.force_port.Eval(context).tolist(),
+                self.roll_port.Eval(context).tolist(), self.yaw_port.Eval(context).tolist(),
+                self.split_port.Eval(context).tolist(),
+                self.estimate_port.Eval(context).tolist(), self.geometry.thigh_length_m,
             ))
 
     return Impl

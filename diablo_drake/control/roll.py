@@ -13,6 +13,9 @@ import dataclasses as dc
 from diablo_drake.signals import COMMAND, ESTIMATE
 from diablo_drake.systems import held_controller_system
 
+# Indices looked up once (the law runs at 1 kHz).
+_ROLL, _ROLL_RATE, _C_ROLL = ESTIMATE["roll"], ESTIMATE["roll_rate"], COMMAND["roll"]
+
 
 @dc.dataclass(frozen=True)
 class RollLaw:
@@ -30,8 +33,8 @@ class RollLaw:
     memory_size: int = 0
 
     def step(self, estimate, command, memory):
-        delta = (self.kp * (command[COMMAND["roll"]] - estimate[ESTIMATE["roll"]])
-                 - self.kd * estimate[ESTIMATE["roll_rate"]])
+        delta = (self.kp * (command[_C_ROLL] - estimate[_ROLL])
+                 - self.kd * estimate[_ROLL_RATE])
         return [delta, -delta], memory
 
 

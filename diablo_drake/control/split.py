@@ -14,6 +14,10 @@ from diablo_drake.control.antisymmetric import AntisymmetricSchedule, measured_l
 from diablo_drake.signals import COMMAND, ESTIMATE
 from diablo_drake.systems import held_controller_system
 
+# Indices looked up once (the law runs at 1 kHz).
+_SPLIT, _SPLIT_RATE = ESTIMATE["split"], ESTIMATE["split_rate"]
+_C_SPLIT, _C_SPLIT_RATE = COMMAND["split"], COMMAND["split_rate"]
+
 
 @dc.dataclass(frozen=True)
 class SplitLaw:
@@ -36,8 +40,8 @@ class SplitLaw:
     def step(self, estimate, command, memory):
         kp, kd = (self.kp, self.kd) if self.schedule is None else \
             self.schedule.split_gains(measured_leg_length(estimate))
-        delta = (kp * (command[COMMAND["split"]] - estimate[ESTIMATE["split"]])
-                 + kd * (command[COMMAND["split_rate"]] - estimate[ESTIMATE["split_rate"]]))
+        delta = (kp * (command[_C_SPLIT] - estimate[_SPLIT])
+                 + kd * (command[_C_SPLIT_RATE] - estimate[_SPLIT_RATE]))
         return [delta], memory
 
 

@@ -14,6 +14,11 @@ from diablo_drake.control.antisymmetric import AntisymmetricSchedule, measured_l
 from diablo_drake.signals import COMMAND, ESTIMATE
 from diablo_drake.systems import clamp, held_controller_system, value_of
 
+# Indices looked up once (the law runs at 1 kHz).
+_YAW, _YAW_RATE = ESTIMATE["yaw"], ESTIMATE["yaw_rate"]
+_SPLIT, _SPLIT_RATE = ESTIMATE["split"], ESTIMATE["split_rate"]
+_C_YAW_RATE, _C_SPLIT, _C_SPLIT_RATE = COMMAND["yaw_rate"], COMMAND["split"], COMMAND["split_rate"]
+
 
 @dc.dataclass(frozen=True)
 class YawLaw:
@@ -32,15 +37,15 @@ class YawLaw:
     memory_size: int = 1  # psi_d
 
     def step(self, estimate, command, memory):
-        yaw = estimate[ESTIMATE["yaw"]]
-        rate_d = command[COMMAND["yaw_rate"]]
+        yaw = estimate[_YAW]
+        rate_d = command[_C_YAW_RATE]
         lim = self.max_angle_error_rad
         yaw_d = clamp(memory[0] + self.dt_s * rate_d, value_of(yaw) - lim, value_of(yaw) + lim)
         error = (
             yaw_d - yaw,
-            command[COMMAND["split"]] - estimate[ESTIMATE["split"]],
-            rate_d - estimate[ESTIMATE["yaw_rate"]],
-            command[COMMAND["split_rate"]] - estimate[ESTIMATE["split_rate"]],
+            command[_C_SPLIT] - estimate[_SPLIT],
+            rate_d - estimate[_YAW_RATE],
+            command[_C_SPLIT_RATE] - estimate[_SPLIT_RATE],
         )
         gain = self.gain if self.schedule is None else \
             self.schedule.yaw_gains(measured_leg_length(estimate))

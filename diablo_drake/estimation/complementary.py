@@ -16,6 +16,7 @@ speed from the wheels, x = R (pitch + hip + wheel), averaged over the two legs (
 from __future__ import annotations
 
 import dataclasses as dc
+import math
 
 import numpy as np
 from pydrake.systems.framework import LeafSystem_
@@ -55,13 +56,31 @@ class EstimatorConfig:
         return geometry.wheel_radius_m - self.tyre_deflection_m
 
 
-def _cross(a, b):
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                     a[0] * b[1] - a[1] * b[0]])
+# Index constants, looked up once: the estimator runs at 1 kHz.
+_E = ESTIMATE.i
+_PITCH, _ROLL, _SPEED, _YAW_RATE = _E["pitch"], _E["roll"], _E["speed"], _E["yaw_rate"]
+_JOINT_INDEX = tuple(
+    tuple(JOINTS[f"{side}_{joint}"] for joint in ("hip_angle", "knee_angle", "wheel_angle",
+                                                   "hip_rate", "knee_rate", "wheel_rate"))
+    for side in SIDES)
+_LEG_KEYS = ("pendulum", "pendulum_rate", "leg_length", "knee", "leg_rate")
+_LEG_INDEX = tuple(tuple(_E[f"{key}_{side}"] for key in _LEG_KEYS) for side in SIDES)
+
+
+def _dot3(a, b, c):
+    """a^2 + b^2 + c^2 as numpy sums it (its dot product's rounding, so that the filter's
+    numbers stay those of the vector form it was written in)."""
+    v = np.array([a, b, c])
+    return v @ v
 
 
 @TemplateSystem.define("StateEstimator_", T_list=SCALARS)
 def StateEstimator_(T):
+    # Scalar maths: the math module's sin and cos for doubles (several times faster on a
+    # Python float than numpy's, and they round the same: checked bit for bit), numpy's for
+    # AutoDiffXd. tan and arctan2 stay numpy's: math's round differently.
+    sin, cos = (math.sin, math.cos) if T is float else (np.sin, np.cos)
+
     class Impl(LeafSystem_[T]):
         """Complementary-filter estimator, updated at the controller period.
 
@@ -107,78 +126,90 @@ def StateEstimator_(T):
             self._step(context, discrete_state, initializing=False)
 
         def _legs(self, pitch, pitch_rate, joints):
-            """Per side: rod angle and rate, leg length and rate, knee, wheel travel, speed."""
+            """Per side: (rod angle, its rate, leg length, knee, leg rate, wheel travel,
+            speed), from ``joints`` as a list."""
             geo = self.geometry
             L, R = geo.thigh_length_m, self.config.rolling_radius(geo)
-            out = {}
-            for k, side in enumerate(SIDES):
-                hip = joints[JOINTS[f"{side}_hip_angle"]]
-                knee = joints[JOINTS[f"{side}_knee_angle"]]
-                wheel = joints[JOINTS[f"{side}_wheel_angle"]]
-                hip_rate = joints[JOINTS[f"{side}_hip_rate"]]
-                knee_rate = joints[JOINTS[f"{side}_knee_rate"]]
-                wheel_rate = joints[JOINTS[f"{side}_wheel_rate"]]
-                out[k] = dict(
-                    pendulum=pitch + hip + 0.5 * knee,
-                    pendulum_rate=pitch_rate + hip_rate + 0.5 * knee_rate,
-                    leg_length=2.0 * L * np.cos(0.5 * knee),
-                    leg_rate=-L * np.sin(0.5 * knee) * knee_rate,
-                    knee=knee,
-                    x=R * (pitch + hip + wheel),
-                    speed=R * (pitch_rate + hip_rate + wheel_rate),
-                )
-            return out[0], out[1]
+            out = []
+            for i_hip, i_knee, i_wheel, i_hip_rate, i_knee_rate, i_wheel_rate in _JOINT_INDEX:
+                hip, knee, wheel = joints[i_hip], joints[i_knee], joints[i_wheel]
+                hip_rate, knee_rate = joints[i_hip_rate], joints[i_knee_rate]
+                wheel_rate = joints[i_wheel_rate]
+                out.append((
+                    pitch + hip + 0.5 * knee,
+                    pitch_rate + hip_rate + 0.5 * knee_rate,
+                    2.0 * L * cos(0.5 * knee),
+                    knee,
+                    -L * sin(0.5 * knee) * knee_rate,
+                    R * (pitch + hip + wheel),
+                    R * (pitch_rate + hip_rate + wheel_rate),
+                ))
+            return out
 
         def _step(self, context, discrete_state, initializing: bool):
+            # Lists of Python floats (AutoDiffXd objects when T is AutoDiffXd): scalar
+            # arithmetic on them is several times cheaper than on numpy scalars, and rounds
+            # the same.
             cfg = self.config
             dt = cfg.dt_s
-            imu = self.imu_port.Eval(context)
-            joints = self.joints_port.Eval(context)
-            f = context.get_discrete_state(self.filter_state).CopyToVector()
-            prev = context.get_discrete_state(self.estimate_state).CopyToVector()
-            gyro, accel = imu[0:3], imu[3:6]
+            imu = self.imu_port.Eval(context).tolist()
+            joints = self.joints_port.Eval(context).tolist()
+            f = context.get_discrete_state(self.filter_state).CopyToVector().tolist()
+            prev = context.get_discrete_state(self.estimate_state).CopyToVector().tolist()
+            gx, gy, gz = imu[0:3]
+            ax, ay, az = imu[3:6]
 
             if initializing:
-                up_pred = accel / np.sqrt(accel @ accel) if value_of(accel @ accel) > 1.0 \
-                    else np.array([0.0 * accel[0], 0.0 * accel[0], 1.0 + 0.0 * accel[0]])
-                a_fwd = 0.0 * accel[0]
+                a2 = _dot3(ax, ay, az)
+                if value_of(a2) > 1.0:
+                    n = np.sqrt(a2)
+                    up_pred = (ax / n, ay / n, az / n)
+                else:
+                    up_pred = (0.0 * ax, 0.0 * ax, 1.0 + 0.0 * ax)
+                a_fwd = 0.0 * ax
                 pitch0, roll0 = _tilt(up_pred)
             else:
-                up_pred = f[_UP] - dt * _cross(gyro, f[_UP])
+                u0, u1, u2 = f[_UP]
+                # u' = -w x u
+                up_pred = (u0 - dt * (gy * u2 - gz * u1), u1 - dt * (gz * u0 - gx * u2),
+                           u2 - dt * (gx * u1 - gy * u0))
                 a_fwd = f[_A_FWD]
-                pitch0, roll0 = prev[ESTIMATE["pitch"]], prev[ESTIMATE["roll"]]
+                pitch0, roll0 = prev[_PITCH], prev[_ROLL]
 
             # Accelerometer, less the head's horizontal acceleration (in the IMU frame).
             if cfg.accel_compensation and not initializing:
-                a_lat = prev[ESTIMATE["speed"]] * prev[ESTIMATE["yaw_rate"]]
-                sp, cp = np.sin(pitch0), np.cos(pitch0)
-                sr, cr = np.sin(roll0), np.cos(roll0)
-                forward_in_imu = np.array([cp, sp * sr, sp * cr])
-                lateral_in_imu = np.array([0.0 * cr, cr, -sr])
-                accel = accel - a_fwd * forward_in_imu - a_lat * lateral_in_imu
-            norm = np.sqrt(accel @ accel)
+                a_lat = prev[_SPEED] * prev[_YAW_RATE]
+                sp, cp = sin(pitch0), cos(pitch0)
+                sr, cr = sin(roll0), cos(roll0)
+                # forward in the IMU frame (cp, sp sr, sp cr); lateral (0, cr, -sr)
+                ax = ax - a_fwd * cp - a_lat * (0.0 * cr)
+                ay = ay - a_fwd * (sp * sr) - a_lat * cr
+                az = az - a_fwd * (sp * cr) - a_lat * -sr
+            norm = np.sqrt(_dot3(ax, ay, az))
             up = up_pred
             if not initializing and abs(value_of(norm) / GRAVITY - 1.0) < cfg.accel_trust_band:
-                up = up_pred + (dt / cfg.attitude_time_constant_s) * (accel / norm - up_pred)
-            up = up / np.sqrt(up @ up)
+                k = dt / cfg.attitude_time_constant_s
+                up = tuple(p + k * (a / norm - p)
+                           for p, a in zip(up_pred, (ax, ay, az), strict=True))
+            n_up = np.sqrt(_dot3(*up))
+            up = (up[0] / n_up, up[1] / n_up, up[2] / n_up)
             pitch, roll = _tilt(up)
 
             # Euler-angle (yaw-pitch-roll) rates from the body rates.
-            sr, cr = np.sin(roll), np.cos(roll)
-            cp = np.cos(pitch)
-            pitch_rate = cr * gyro[1] - sr * gyro[2]
-            roll_rate = gyro[0] + np.tan(pitch) * (sr * gyro[1] + cr * gyro[2])
-            yaw_rate = (sr * gyro[1] + cr * gyro[2]) / cp
+            sr, cr = sin(roll), cos(roll)
+            cp = cos(pitch)
+            pitch_rate = cr * gy - sr * gz
+            roll_rate = gx + np.tan(pitch) * (sr * gy + cr * gz)
+            yaw_rate = (sr * gy + cr * gz) / cp
             yaw = 0.0 * yaw_rate if initializing else f[_YAW] + dt * yaw_rate
 
             left, right = self._legs(pitch, pitch_rate, joints)
-            x_raw = 0.5 * (left["x"] + right["x"])
+            x_raw = 0.5 * (left[5] + right[5])
             x0 = x_raw if initializing else f[_X0]
-            speed = 0.5 * (left["speed"] + right["speed"])
+            speed = 0.5 * (left[6] + right[6])
             # Forward speed of the hips (the IMU): wheels plus the legs' swing.
             v_hip = speed + sum(
-                leg["leg_rate"] * np.sin(leg["pendulum"])
-                + leg["leg_length"] * np.cos(leg["pendulum"]) * leg["pendulum_rate"]
+                leg[4] * sin(leg[0]) + leg[2] * cos(leg[0]) * leg[1]
                 for leg in (left, right)) * 0.5
             if initializing:
                 a_fwd_new = a_fwd
@@ -186,29 +217,21 @@ def StateEstimator_(T):
                 k = dt / (cfg.accel_filter_time_constant_s + dt)
                 a_fwd_new = a_fwd + k * ((v_hip - f[_V_PREV]) / dt - a_fwd)
 
-            estimate = {
-                "pitch": pitch,
-                "pendulum": 0.5 * (left["pendulum"] + right["pendulum"]),
-                "x": x_raw - x0,
-                "pitch_rate": pitch_rate,
-                "pendulum_rate": 0.5 * (left["pendulum_rate"] + right["pendulum_rate"]),
-                "speed": speed,
-                "roll": roll,
-                "roll_rate": roll_rate,
-                "yaw": yaw,
-                "yaw_rate": yaw_rate,
-                "split": right["pendulum"] - left["pendulum"],
-                "split_rate": right["pendulum_rate"] - left["pendulum_rate"],
-            }
-            for side, leg in zip(SIDES, (left, right), strict=True):
-                for key in ("pendulum", "pendulum_rate", "leg_length", "knee"):
-                    estimate[f"{key}_{side}"] = leg[key]
-                estimate[f"leg_rate_{side}"] = leg["leg_rate"]
+            estimate = [None] * ESTIMATE.size
+            for name, value in (
+                    ("pitch", pitch), ("pendulum", 0.5 * (left[0] + right[0])),
+                    ("x", x_raw - x0), ("pitch_rate", pitch_rate),
+                    ("pendulum_rate", 0.5 * (left[1] + right[1])), ("speed", speed),
+                    ("roll", roll), ("roll_rate", roll_rate), ("yaw", yaw),
+                    ("yaw_rate", yaw_rate), ("split", right[0] - left[0]),
+                    ("split_rate", right[1] - left[1])):
+                estimate[_E[name]] = value
+            for leg, index in zip((left, right), _LEG_INDEX, strict=True):
+                for k, i in enumerate(index):  # _LEG_KEYS: the first five of a leg's tuple
+                    estimate[i] = leg[k]
+            discrete_state.set_value(self.estimate_state, as_array(estimate))
             discrete_state.set_value(
-                self.estimate_state, as_array(estimate[name] for name in ESTIMATE.names))
-            discrete_state.set_value(
-                self.filter_state,
-                as_array([up[0], up[1], up[2], yaw, x0, v_hip, a_fwd_new]))
+                self.filter_state, as_array([up[0], up[1], up[2], yaw, x0, v_hip, a_fwd_new]))
 
     return Impl
 

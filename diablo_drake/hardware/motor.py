@@ -46,6 +46,7 @@ def MotorModel_(T):
             LeafSystem_[T].__init__(self, converter)
             self.motor = motor or Motor()
             self.torque_scale = np.ones(6) if torque_scale is None else np.asarray(torque_scale)
+            self._scale = np.asarray(self.torque_scale, dtype=float).tolist()
             self.command_port = self.DeclareVectorInputPort("torque_command", ACTUATORS.size)
             self.rates_port = self.DeclareVectorInputPort("joint_rates", ACTUATORS.size)
             self.DeclareVectorOutputPort("torque", ACTUATORS.size, self._calc)
@@ -54,13 +55,14 @@ def MotorModel_(T):
             Impl._construct(self, other.motor, other.torque_scale, converter=converter)
 
         def _calc(self, context, output):
-            command = self.command_port.Eval(context)
-            rates = self.rates_port.Eval(context)
+            # Lists of Python floats (or AutoDiffXd): cheaper scalar work than numpy scalars.
+            command = self.command_port.Eval(context).tolist()
+            rates = self.rates_port.Eval(context).tolist()
             stall, no_load = self.motor.stall_torque_nm, self.motor.no_load_speed_radps
-            output.SetFromVector(as_array(
+            output.SetFromVector(as_array([
                 available_torque(tau, w, stall * s, no_load)
-                for tau, w, s in zip(command, rates, self.torque_scale, strict=True)
-            ))
+                for tau, w, s in zip(command, rates, self._scale, strict=True)
+            ]))
 
     return Impl
 

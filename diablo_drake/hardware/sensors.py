@@ -73,6 +73,9 @@ def JointEncoders_(T):
             self.velocity_indices = list(velocity_indices)
             self.state_size = state_size
             self.noise = noise or SensorNoise()
+            # Index arrays: one fancy-index per tick instead of a Python loop.
+            self._positions = np.array(self.position_indices, dtype=int)
+            self._velocities = np.array(self.velocity_indices, dtype=int)
             self.state_port = self.DeclareVectorInputPort("plant_state", state_size)
             self.noise_port = self.DeclareVectorInputPort("noise", ACTUATORS.size)
             self.DeclareVectorOutputPort("joints", JOINTS.size, self._calc)
@@ -83,12 +86,15 @@ def JointEncoders_(T):
 
         def _calc(self, context, output):
             x = self.state_port.Eval(context)
-            q = [x[i] for i in self.position_indices]
-            v = [x[i] for i in self.velocity_indices]
+            # Lists of Python floats (AutoDiffXd objects for T = AutoDiffXd): cheaper
+            # scalar arithmetic than numpy scalars, the same rounding.
+            q = x[self._positions].tolist()
+            v = x[self._velocities].tolist()
             if self.noise.enabled:
-                n = self.noise_port.Eval(context)
+                n = self.noise_port.Eval(context).tolist()
                 sigma = self.noise.joint_rate_sigma_radps * self.noise.scale
-                q = [quantize(a, self.noise.encoder_counts_per_rev) for a in q]
+                counts = self.noise.encoder_counts_per_rev
+                q = [quantize(a, counts) for a in q]
                 v = [w + sigma * e for w, e in zip(v, n, strict=True)]
             output.SetFromVector(as_array(q + v))
 
@@ -118,6 +124,9 @@ def ImuSensor_(T):
             LeafSystem_[T].__init__(self, converter)
             self.noise = noise or SensorNoise()
             self.bias = np.zeros(6) if bias is None else np.asarray(bias, dtype=float)
+            s = self.noise.scale
+            self._sigma = np.array([self.noise.gyro_sigma_radps * s] * 3
+                                   + [self.noise.accel_sigma_mps2 * s] * 3)
             self.gyro_port = self.DeclareVectorInputPort("angular_velocity", 3)
             self.accel_port = self.DeclareVectorInputPort("specific_force", 3)
             self.noise_port = self.DeclareVectorInputPort("noise", 6)
@@ -129,12 +138,8 @@ def ImuSensor_(T):
         def _calc(self, context, output):
             ideal = np.concatenate([self.gyro_port.Eval(context), self.accel_port.Eval(context)])
             if self.noise.enabled:
-                n = self.noise_port.Eval(context)
-                s = self.noise.scale
-                sigma = ([self.noise.gyro_sigma_radps * s] * 3
-                         + [self.noise.accel_sigma_mps2 * s] * 3)
-                ideal = as_array(y + b + k * e
-                                 for y, b, k, e in zip(ideal, self.bias, sigma, n, strict=True))
+                # (y + b) + k e per entry, as vectors: the same operations in the same order
+                ideal = ideal + self.bias + self._sigma * self.noise_port.Eval(context)
             output.SetFromVector(ideal)
 
     return Impl
