@@ -32,6 +32,7 @@ from diablo_drake.control.balance import BalanceController, BalanceLaw, BalanceS
 from diablo_drake.control.commands import CommandProfile, CommandSource
 from diablo_drake.control.height import HeightController, HeightLaw
 from diablo_drake.control.mixer import Mixer
+from diablo_drake.control.modes import CommandShaper, ModeConfig, ModeManager, ModeTorque
 from diablo_drake.control.roll import RollController, RollLaw
 from diablo_drake.control.split import SplitAngleController, SplitLaw
 from diablo_drake.control.supervisor import SafetySupervisor, SupervisorConfig
@@ -88,6 +89,8 @@ class DiagramConfig:
     # The safety supervisor between controller and motors; None: leave it out. The
     # linearisation build never has it (in normal mode it is the identity on the torques).
     supervisor: SupervisorConfig | None = dc.field(default_factory=SupervisorConfig)
+    # The mode manager (crawl, stand-up, sit-down, jump, recovery); None: balance only.
+    modes: ModeConfig | None = dc.field(default_factory=ModeConfig)
     # Variations of the robot (robustness studies; the controllers keep the nominal design):
     head_mass_scale: float = 1.0  # the head body's mass and rotational inertia
     head_com_offset_m: tuple[float, float, float] = (0.0, 0.0, 0.0)  # head frame
@@ -328,12 +331,40 @@ def build_diablo_diagram(config: DiagramConfig) -> DiabloDiagram:
         extra["sensor_delay"] = delay
     builder.Connect(imu_out, controller.GetInputPort("imu"))
     builder.Connect(joints_out, controller.GetInputPort("joints"))
-    builder.Connect(commands.GetOutputPort("command"), controller.GetInputPort("command"))
+    # Modes (control/modes.py): the manager's held mode reshapes the command the stack sees
+    # and picks the torques; in balance both maps are the identity. Not in the
+    # linearisation build, which is balance by definition.
+    command_out = commands.GetOutputPort("command")
+    stack_torque = controller.GetOutputPort("torque_command")
+    if config.modes is not None and not lin:
+        modes_config = dc.replace(config.modes, dt_s=dt)
+        lumped = planar.lumped_parameters(NOMINAL_LEG_LENGTH_M)
+        manager = builder.AddNamedSystem("mode_manager", ModeManager(
+            modes_config, params.geometry.thigh_length_m, 0.5 * lumped.m_wheel,
+            plant.CalcTotalMass(plant.CreateDefaultContext()) * lumped.g))
+        shaper = builder.AddNamedSystem("command_shaper", CommandShaper(modes_config))
+        mode_torque = builder.AddNamedSystem("mode_torque", ModeTorque(
+            modes_config, params.geometry.thigh_length_m, params.geometry.wheel_radius_m))
+        builder.Connect(command_out, shaper.GetInputPort("command"))
+        builder.Connect(manager.GetOutputPort("mode"), shaper.GetInputPort("mode"))
+        builder.Connect(command_out, manager.GetInputPort("command"))
+        builder.Connect(controller.GetOutputPort("estimate"), manager.GetInputPort("estimate"))
+        builder.Connect(imu_out, manager.GetInputPort("imu"))
+        for port, source in (("stack_torque", stack_torque),
+                             ("mode", manager.GetOutputPort("mode")),
+                             ("estimate", controller.GetOutputPort("estimate")),
+                             ("joints", joints_out),
+                             ("command", shaper.GetOutputPort("command"))):
+            builder.Connect(source, mode_torque.GetInputPort(port))
+        command_out = shaper.GetOutputPort("command")
+        stack_torque = mode_torque.GetOutputPort("torque_command")
+        extra.update(mode_manager=manager, command_shaper=shaper, mode_torque=mode_torque)
+    builder.Connect(command_out, controller.GetInputPort("command"))
 
     # Motors -> plant, by actuator name.
     motor = builder.AddNamedSystem(
         "motors", MotorModel(params.motor, np.asarray(config.motor_torque_scale, dtype=float)))
-    torque_command = controller.GetOutputPort("torque_command")
+    torque_command = stack_torque
     if config.supervisor is not None and not lin:
         supervisor_config = dc.replace(
             config.supervisor, dt_s=dt, check_stale=config.supervisor.check_stale
@@ -342,7 +373,7 @@ def build_diablo_diagram(config: DiagramConfig) -> DiabloDiagram:
             "supervisor", SafetySupervisor(supervisor_config, params.geometry))
         for port, source in (("torque_command", torque_command),
                              ("estimate", controller.GetOutputPort("estimate")),
-                             ("command", commands.GetOutputPort("command")),
+                             ("command", command_out),
                              ("joints", joints_out), ("imu", imu_out)):
             builder.Connect(source, supervisor.GetInputPort(port))
         torque_command = supervisor.GetOutputPort("torque_command")
@@ -366,6 +397,12 @@ def build_diablo_diagram(config: DiagramConfig) -> DiabloDiagram:
         torque = motor_faults.GetOutputPort("torque")
         extra["motor_faults"] = motor_faults
     builder.Connect(torque, actuation.get_input_port())
+    if "mode_manager" in extra:  # the manager's contact estimate reads the motors' torques
+        builder.Connect(torque, extra["mode_manager"].GetInputPort("torque"))
+        status = (extra["supervisor"].GetOutputPort("status") if "supervisor" in extra
+                  else builder.AddNamedSystem("no_supervisor",
+                                              ConstantVectorSource(np.zeros(3))).get_output_port())
+        builder.Connect(status, extra["mode_manager"].GetInputPort("supervisor_status"))
     builder.Connect(actuation.get_output_port(), plant.get_actuation_input_port())
 
     if config.pushes and not lin:
@@ -377,9 +414,13 @@ def build_diablo_diagram(config: DiagramConfig) -> DiabloDiagram:
         for name, port in (("state", plant.get_state_output_port()),
                            ("torque", torque),
                            ("estimate", controller.GetOutputPort("estimate")),
-                           ("command", commands.GetOutputPort("command"))):
+                           ("command", command_out)):
             loggers[name] = LogVectorOutput(port, builder, LOG_PERIOD_S)
             loggers[name].set_name(f"{name}_log")
+        if "mode_manager" in extra:
+            loggers["mode"] = LogVectorOutput(
+                extra["mode_manager"].GetOutputPort("mode"), builder, LOG_PERIOD_S)
+            loggers["mode"].set_name("mode_log")
         if "supervisor" in extra:
             loggers["supervisor"] = LogVectorOutput(
                 extra["supervisor"].GetOutputPort("status"), builder, LOG_PERIOD_S)
@@ -387,7 +428,7 @@ def build_diablo_diagram(config: DiagramConfig) -> DiabloDiagram:
 
     builder.ExportOutput(plant.get_state_output_port(), "plant_state")
     builder.ExportOutput(controller.GetOutputPort("estimate"), "estimate")
-    builder.ExportOutput(commands.GetOutputPort("command"), "command")
+    builder.ExportOutput(command_out, "command")
     builder.ExportOutput(torque, "torque")
     diagram = builder.Build()
     diagram.set_name("diablo")

@@ -49,8 +49,10 @@ ESTIMATE = Layout(
     "roll", "roll_rate", "yaw", "yaw_rate", "split", "split_rate",
 )
 
-# The scenario's reference signals.
+# The scenario's reference signals. The last three are the modes' (control/modes.py):
+# the scenario's requested mode (a MODES code, -1: none), the current mode (written by the
+# command shaper; -1 without a mode manager) and the balance law's reset flag.
 COMMAND = Layout(
     "speed", "yaw_rate", "leg_length", "leg_rate", "leg_accel", "pitch", "roll", "split",
-    "split_rate", "speed_accel",
+    "split_rate", "speed_accel", "mode_request", "mode", "hold",
 )

@@ -158,6 +158,10 @@ class BalanceLaw:
         # x_d follows the speed command but never runs further ahead of the robot than the
         # error clamp: a robot that cannot keep up is not pulled ever harder.
         x = value_of(estimate[ESTIMATE["x"]])
+        if value_of(command[COMMAND["hold"]]) > 0.5:
+            # another mode drives the motors (control/modes.py): start afresh when balance
+            # takes over, with no wound-up integrals and the robot where it is
+            return u, [0.0 * int_pitch, 0.0 * int_x, estimate[ESTIMATE["x"]]]
         x_d = clamp(memory[_X_D] + dt * command[COMMAND["speed"]],
                     x - lim.max_position_error_m, x + lim.max_position_error_m)
         return u, [int_pitch, int_x, x_d]

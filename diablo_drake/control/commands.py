@@ -39,6 +39,8 @@ class CommandProfile:
     split_amplitude_rad: float = 0.0
     split_frequency_hz: float = 1.0
     split_start_s: float = 0.0
+    # (t, MODES code) mode requests, piecewise constant from t on; none: -1 throughout
+    mode_requests: tuple = ()
 
     def evaluate(self, t: float):
         """Command vector (``COMMAND`` layout) at time t, floats."""
@@ -80,7 +82,15 @@ class CommandProfile:
         return np.array([
             out["speed_mps"], out["yaw_rate_radps"], out["leg_length_m"], leg_rate, leg_accel,
             out["pitch_rad"], out["roll_rad"], split, split_rate, speed_accel,
+            self.mode_request(t), -1.0, 0.0,
         ])
+
+    def mode_request(self, t: float) -> float:
+        code = -1.0
+        for t_k, mode in self.mode_requests:
+            if t >= t_k:
+                code = float(mode)
+        return code
 
 
 @TemplateSystem.define("CommandSource_", T_list=SCALARS)

@@ -29,6 +29,7 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
+from diablo_drake.control.modes import MODE
 from diablo_drake.params import Geometry
 from diablo_drake.signals import ACTUATORS, COMMAND, ESTIMATE, IMU, JOINTS, SIDES
 from diablo_drake.systems import SCALARS, as_array, clamp, value_of
@@ -102,8 +103,12 @@ def estimated_clearance(estimate, geometry: Geometry) -> float:
 
 
 def fall_reason(estimate, command, config: SupervisorConfig, geometry: Geometry) -> str:
-    """The first fall test the estimate fails ('' if none)."""
+    """The first fall test the estimate fails ('' if none). Only while balancing: the crawl,
+    stand-up, sit-down and the jump put the head near the ground or the rods far over on
+    purpose (``COMMAND["mode"]``, written by the mode manager's shaper; -1: none)."""
     e, c = ESTIMATE, COMMAND
+    if value_of(command[c["mode"]]) not in (-1.0, float(MODE["balance"])):
+        return ""
     if max(abs(value_of(estimate[e[f"pendulum_{s}"]])) for s in SIDES) \
             > config.max_pendulum_rad:
         return "pendulum beyond its limit"
@@ -210,7 +215,12 @@ def SafetySupervisor_(T):
                 new[_N_EST] = old[_N_EST] + 1 if np.array_equal(est_v, old[_EST]) else 0
                 new[_N_IMU] = old[_N_IMU] + 1 if np.array_equal(imu_v, old[_IMU]) else 0
             new[_EST], new[_IMU] = est_v, imu_v
-            if old[_SAFE] == 0.0:
+            if old[_SAFE] == 1.0 and value_of(self.command_port.Eval(context)[
+                    COMMAND["mode"]]) == MODE["recovery"]:
+                # the mode manager found the robot at rest, level on its rollers, and takes
+                # it from here (fold, stand up); the watchdog stays on
+                new[_SAFE] = 0.0
+            elif old[_SAFE] == 0.0:
                 reason = self._check(context, estimate, new)
                 if reason:
                     new[_SAFE], new[_REASON] = 1.0, _CODE[reason]

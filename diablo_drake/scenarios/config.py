@@ -56,18 +56,25 @@ MAX_PAYLOAD_KG = 30.0
 MAX_SENSOR_DELAY_S = 0.1  # 100 ms: far beyond what balance survives, still a short buffer
 
 
+POSES = ("standing", "crawl")
+REQUESTABLE_MODES = ("balance", "crawl", "stand_up", "sit_down", "jump")
+
+
 class ScenarioWarning(UserWarning):
     """A scenario is valid but asks for something the robot cannot do (e.g. too fast)."""
 
 
 @dc.dataclass
 class Initial:
-    """Initial pose: both legs at ``leg_length_m`` with rod angle ``pendulum_rad`` (rad,
-    about +y, positive: hips ahead of the wheels), head pitch ``pitch_rad``; at rest."""
+    """Initial pose, at rest. ``pose: standing`` (default): both legs at ``leg_length_m``
+    with rod angle ``pendulum_rad`` (rad, about +y, positive: hips ahead of the wheels),
+    head pitch ``pitch_rad``, balancing. ``pose: crawl``: head level on its rollers, legs
+    folded (the other fields are ignored), in crawl mode."""
 
     pendulum_rad: float = 0.0
     pitch_rad: float = 0.0
     leg_length_m: float = 0.20
+    pose: str = "standing"
 
 
 @dc.dataclass
@@ -81,6 +88,9 @@ class CommandPoint:
     pitch_rad: float | None = None
     roll_rad: float | None = None
     split_rad: float | None = None
+    # A mode request from t on (control/modes.py): stand_up (from crawl), sit_down and
+    # jump (from balance); the robot changes mode when the request changes.
+    mode: str | None = None
 
 
 @dc.dataclass
@@ -339,6 +349,12 @@ def validate(scenario: Scenario) -> list[str]:
     _check(src, "initial.pendulum_rad", ini.pendulum_rad, -tilt, tilt, True, True)
     _check(src, "initial.pitch_rad", ini.pitch_rad, -tilt, tilt, True, True)
     _check(src, "initial.leg_length_m", ini.leg_length_m, leg_min, leg_max)
+    if ini.pose not in POSES:
+        raise ConfigError(f"{src}: initial.pose={ini.pose!r}: allowed {list(POSES)}")
+    for k, point in enumerate(scenario.commands):
+        if point.mode is not None and point.mode not in REQUESTABLE_MODES:
+            raise ConfigError(f"{src}: commands[{k}].mode={point.mode!r}: allowed "
+                              f"{list(REQUESTABLE_MODES)}")
 
     ranges = {"speed_mps": (-10.0, 10.0), "yaw_rate_radps": (-50.0, 50.0),
               "leg_length_m": (leg_min, leg_max), "pitch_rad": (-tilt, tilt),
@@ -425,10 +441,14 @@ def command_profile(scenario: Scenario) -> CommandProfile:
                     current[name] = max(-limits[name], min(limits[name], current[name]))
             values[name].append(current[name])
     wave = scenario.split_wave
+    from diablo_drake.control.modes import MODE
+
+    requests = tuple((float(p.t), MODE[p.mode]) for p in points if p.mode is not None)
     return CommandProfile(
         times=tuple(times), values={k: tuple(v) for k, v in values.items()},
         split_amplitude_rad=float(wave.amplitude_rad),
-        split_frequency_hz=float(wave.frequency_hz), split_start_s=float(wave.start_s))
+        split_frequency_hz=float(wave.frequency_hz), split_start_s=float(wave.start_s),
+        mode_requests=requests)
 
 
 def to_diagram_config(scenario: Scenario, duration: float | None = None):
@@ -437,6 +457,7 @@ def to_diagram_config(scenario: Scenario, duration: float | None = None):
     ``duration`` (default ``scenario.duration_s``) is validated; pushes that start after
     it are dropped (they would never act).
     """
+    from diablo_drake.control.modes import ModeConfig
     from diablo_drake.diagram import DiagramConfig, Push
     from diablo_drake.hardware.sensors import SensorNoise
 
@@ -453,4 +474,6 @@ def to_diagram_config(scenario: Scenario, duration: float | None = None):
         seed=int(scenario.seed),
         sensor_delay_s=float(scenario.sensors.delay_s),
         faults=tuple(spec.to_fault() for spec in scenario.faults if spec.t < end),
+        modes=ModeConfig(initial_mode="crawl" if scenario.initial.pose == "crawl"
+                         else "balance"),
     )

@@ -77,6 +77,8 @@ class TruthEvaluator:
                     self.points.append((body, X_BG.translation(), shape.radius()))
         for side in robot.SIDES:
             self.points.append((handles.head, robot.hip_position_in_head(handles, side), 0.0))
+        roller_bodies = set(b.index() for b in handles.roller_links.values())
+        self.is_roller = [body.index() in roller_bodies for body, _, _ in self.points]
 
     def evaluate(self, state: np.ndarray) -> dict[str, np.ndarray]:
         """``state``: plant [q; v] per column (the state log). Returns arrays per sample."""
@@ -85,7 +87,9 @@ class TruthEvaluator:
         plant, ctx, h = self.plant, self.context, self.handles
         n = state.shape[1]
         keys = ("roll", "pitch", "yaw", "roll_rate", "pitch_rate", "yaw_rate", "x", "y",
-                "speed", "head_height", "clearance", "pendulum_left", "pendulum_right",
+                "speed", "head_height", "clearance", "body_clearance", "wheel_clearance",
+                "pendulum_left",
+                "pendulum_right",
                 "leg_length_left", "leg_length_right", "loop_closure_left",
                 "loop_closure_right")
         out = {k: np.empty(n) for k in keys}
@@ -112,12 +116,17 @@ class TruthEvaluator:
                 out[f"leg_length_{side}"][k], out[f"pendulum_{side}"][k] = \
                     robot.leg_from_plant(plant, ctx, h, side)
                 out[f"loop_closure_{side}"][k] = robot.loop_closure_error(plant, ctx, h, side)
-            clearance = math.inf
-            for body, p_B, radius in self.points:
-                p_W = plant.EvalBodyPoseInWorld(ctx, body).multiply(p_B)
+            clearance = body = math.inf
+            for (link, p_B, radius), roller in zip(self.points, self.is_roller, strict=True):
+                p_W = plant.EvalBodyPoseInWorld(ctx, link).multiply(p_B)
                 ground = float(terrain_height(self.terrain, geometry, p_W[0], p_W[1]))
                 clearance = min(clearance, p_W[2] - radius - ground)
-            out["clearance"][k] = clearance
+                if not roller:
+                    body = min(body, p_W[2] - radius - ground)
+            out["clearance"][k], out["body_clearance"][k] = clearance, body
+            out["wheel_clearance"][k] = min(  # lowest tyre point over the ground under it
+                p[2] - geometry.wheel_radius_m
+                - float(terrain_height(self.terrain, geometry, p[0], p[1])) for p in p_wheels)
         out["pendulum"] = 0.5 * (out["pendulum_left"] + out["pendulum_right"])
         out["split"] = out["pendulum_right"] - out["pendulum_left"]
         return out
@@ -131,15 +140,18 @@ def _rmse(a):
     return float(np.sqrt(np.mean(np.square(a)))) if len(a) else None
 
 
-def fall_check(times, truth, failure=None):
+def fall_check(times, truth, failure=None, seated=None):
     """(fell, time, reason). Fallen: head box, a roller or a hip axis within
-    ``CONTACT_CLEARANCE_M`` of the terrain; |pitch| or a rod's |angle| beyond
-    ``FALL_ANGLE_RAD``; the simulator failed; or the run ended beyond recovery: the rods'
-    divergent component theta + theta' / omega (omega = sqrt(g / L), the linear inverted
-    pendulum's) beyond ``FALL_ANGLE_RAD``."""
+    ``CONTACT_CLEARANCE_M`` of the terrain (the rollers may touch where ``seated``: the
+    crawl, stand-up, sit-down and recovery modes); |pitch| or a rod's |angle| beyond
+    ``FALL_ANGLE_RAD``; the simulator failed; or the run ended balancing beyond recovery:
+    the rods' divergent component theta + theta' / omega (omega = sqrt(g / L), the linear
+    inverted pendulum's) beyond ``FALL_ANGLE_RAD``."""
+    seated = np.zeros(len(times), bool) if seated is None else np.asarray(seated, bool)
+    clearance = (np.where(seated, truth["body_clearance"], truth["clearance"])
+                 if seated.any() else truth["clearance"])
     tests = (
-        ("the head, a roller or a hip touched the ground",
-         truth["clearance"] < CONTACT_CLEARANCE_M),
+        ("the head, a roller or a hip touched the ground", clearance < CONTACT_CLEARANCE_M),
         (f"|pitch| > {FALL_ANGLE_RAD} rad", np.abs(truth["pitch"]) > FALL_ANGLE_RAD),
         (f"|pendulum| > {FALL_ANGLE_RAD} rad",
          np.maximum(np.abs(truth["pendulum_left"]), np.abs(truth["pendulum_right"]))
@@ -155,7 +167,7 @@ def fall_check(times, truth, failure=None):
         return first
     if failure is not None:
         return True, failure[0], f"the simulator failed: {failure[1]}"
-    if len(times) >= 2:
+    if len(times) >= 2 and not seated[-1]:
         dt = times[-1] - times[-2]
         rate = (truth["pendulum"][-1] - truth["pendulum"][-2]) / dt
         L = 0.5 * (truth["leg_length_left"][-1] + truth["leg_length_right"][-1])
@@ -188,7 +200,11 @@ def compute_metrics(name, times, truth, torque, estimate, command, *, duration_s
     ``ACTUATORS``/``ESTIMATE``/``COMMAND``), sampled at ``times`` like ``truth``;
     ``status``: the supervisor's log, if any."""
     times = np.asarray(times)
-    fell, fell_time, reason = fall_check(times, truth, failure)
+    from diablo_drake.control.modes import MODE
+
+    seated_modes = [MODE[m] for m in ("crawl", "stand_up", "sit_down", "recovery")]
+    seated = np.isin(np.round(command[COMMAND["mode"]]), seated_modes)
+    fell, fell_time, reason = fall_check(times, truth, failure, seated)
     simulated = float(times[-1]) if len(times) else 0.0
     if failure is not None:
         simulated = float(failure[0])
@@ -241,6 +257,7 @@ def compute_metrics(name, times, truth, torque, estimate, command, *, duration_s
         "max_estimation_error_pitch_all_rad": _max_abs(est_pitch_err),
         "max_loop_closure_error_m": _max_abs(loop),
         "min_clearance_m": float(np.min(truth["clearance"])),
+        "max_wheel_clearance_m": float(np.max(truth["wheel_clearance"])),
         "torques_finite": bool(np.all(np.isfinite(torque))),
         **safe_mode_metrics(times, status),
     }
@@ -265,6 +282,7 @@ def log_columns(times, truth, torque, estimate, command) -> dict[str, np.ndarray
         "head_height_m": truth["head_height"],
         "x_m": truth["x"], "y_m": truth["y"],
         "clearance_m": truth["clearance"],
+        "wheel_clearance_m": truth["wheel_clearance"],
         "loop_closure_left_m": truth["loop_closure_left"],
         "loop_closure_right_m": truth["loop_closure_right"],
     }

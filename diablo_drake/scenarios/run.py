@@ -92,9 +92,12 @@ def run_scenario(scenario: Scenario, *, duration: float | None = None,
     built.diagram.SetRandomContext(context, RandomGenerator(int(scenario.seed)))
     plant_context = built.plant.GetMyMutableContextFromRoot(context)
     ini = scenario.initial
-    robot.standing_state(built.plant, plant_context, built.robot,
-                         leg_length_m=ini.leg_length_m, pendulum_rad=ini.pendulum_rad,
-                         pitch_rad=ini.pitch_rad)
+    if ini.pose == "crawl":
+        robot.crawling_state(built.plant, plant_context, built.robot)
+    else:
+        robot.standing_state(built.plant, plant_context, built.robot,
+                             leg_length_m=ini.leg_length_m, pendulum_rad=ini.pendulum_rad,
+                             pitch_rad=ini.pitch_rad)
     prime(built, context)
     simulator.Initialize()
     build_time = time.perf_counter() - t0

@@ -1,0 +1,485 @@
+"""DIABLO's modes beside balance: crawl, stand-up, sit-down, jump, fall recovery, and the
+ground-contact estimate that the jump (and a robot lifted off the ground) relies on.
+
+Three systems, so that one held state drives two memoryless maps and the graph has no
+algebraic loop:
+
+* :class:`ModeManager` (held, at the controller period): the mode and its phase, the time
+  they began, and the ground-contact estimate. Its output is its state.
+* :class:`CommandShaper` (memoryless): the scenario's command, reshaped for the current
+  phase (the leg-length ramps of stand-up, sit-down and the jump's crouch and thrust;
+  speed and yaw rate zeroed while the robot is not balancing) with the current mode
+  written into ``COMMAND["mode"]`` and the balance law's reset flag ``COMMAND["hold"]``.
+* :class:`ModeTorque` (memoryless): the balance stack's torques where the stack is in
+  charge, and joint-space laws where it is not (crawl, the jump's flight, recovery).
+
+**Ground contact from the leg force** (no contact truth): the motors' torques give the
+virtual leg force, ``F = (tau_hip / 2 - tau_knee) / (l sin(knee / 2))`` (the mixer's
+VMC map inverted), with which the leg pushes its wheel down. The wheel's own balance gives
+the ground's push, ``N = F + m_u (f_z - L'' cos(theta))``: ``f_z`` the IMU's vertical
+specific force (g at rest, 0 in free fall) and ``L''`` the leg's acceleration from the
+encoders. Standing, each wheel carries F (its share of the body) plus its own weight; in
+the air N falls to zero whatever the legs do. Off the ground when both legs together
+carry less than ``airborne_fraction`` of the robot's weight for ``airborne_s``; back on
+it when they carry more than ``touchdown_fraction`` for ``touchdown_s``.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+import math
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem_
+from pydrake.systems.scalar_conversion import TemplateSystem
+
+from diablo_drake.signals import ACTUATORS, COMMAND, ESTIMATE, IMU, JOINTS, SIDES, Layout
+from diablo_drake.systems import SCALARS, as_array, clamp, value_of
+
+MODES = ("balance", "crawl", "stand_up", "sit_down", "jump", "recovery", "safe")
+MODE = {name: k for k, name in enumerate(MODES)}
+#: Phases of the jump (and of a robot lifted off the ground: flight, then landing).
+JUMP_PHASES = ("crouch", "thrust", "flight", "landing")
+PHASE = {name: k for k, name in enumerate(JUMP_PHASES)}
+#: Modes in which the balance stack drives the motors (with the shaped command).
+STACK_MODES = {MODE["balance"], MODE["stand_up"], MODE["sit_down"]}
+
+# The manager's state (and output): mode, phase, when each began, the leg length when the
+# phase began (the ramps start there), the contact estimate and its filter memory.
+MODE_STATE = Layout(
+    "mode", "phase", "mode_start_s", "phase_start_s", "phase_start_leg_m", "airborne",
+    "air_ticks", "ground_ticks", "force_left", "force_right", "leg_accel_left",
+    "leg_accel_right", "leg_rate_left", "leg_rate_right", "last_request", "hip_hold_left",
+    "hip_hold_right", "flown",
+)
+
+
+def smoothstep(u):
+    u = min(max(u, 0.0), 1.0)
+    return 3 * u**2 - 2 * u**3, 6 * u - 6 * u**2, 6 - 12 * u
+
+
+@dc.dataclass(frozen=True)
+class ModeConfig:
+    """Timings and thresholds of the modes; each number says where it comes from."""
+
+    dt_s: float = 0.001
+    initial_mode: str = "balance"
+    # Crawl pose: knees on their folded stop, rods at the crawl lean (model/robot.py
+    # crawling_state: the folded leg is 0.4 mm longer than the hip's height over the axle).
+    crawl_leg_m: float = 0.0375
+    crawl_pendulum_rad: float = -0.147
+    # Stand-up and sit-down ramp the leg length between the crawl and the standing length
+    # with the balance stack in charge (2 s [est]: the head leaves the rollers at 0.06 m,
+    # a quarter of the way, slowly enough for the balance to take the weight).
+    stand_up_s: float = 2.0
+    sit_down_s: float = 2.0
+    standing_leg_m: float = 0.20
+    # Head resting on the rollers when the estimated roller clearance is below this.
+    seated_clearance_m: float = 0.003
+    # Jump [est]: crouch to 0.10 m in 0.5 s, thrust with the knees at the envelope until the
+    # legs reach takeoff_leg_m, legs pulled in to flight_leg_m in the air, land there with
+    # the height PD as the damper and rise back to standing in landing_s.
+    crouch_leg_m: float = 0.07
+    crouch_s: float = 0.5
+    takeoff_leg_m: float = 0.25
+    thrust_accel: float = 200.0  # m/s^2 leg-acceleration demand: saturates the knees
+    max_thrust_s: float = 0.4
+    flight_leg_m: float = 0.10
+    # ... for this long (about the envelope-limited retraction time, docs/jump.md), then out
+    # again to the landing length: the longest stroke the knees' 17 N m can brake the
+    # landing over (at 1.5 m/s the body brings ~19 J; ~140 N of net braking force needs
+    # ~0.14 m of stroke) while the rollers stay clear at the shortest leg.
+    flight_retract_s: float = 0.09
+    landing_leg_m: float = 0.22
+    # In the air the knees pull the legs in as fast as the envelope allows (stiff PD: it
+    # saturates at the 17 N m stall), the hips hold the rods as at takeoff.
+    flight_kp: float = 150.0
+    flight_kd: float = 3.0
+    # A thrust that never left the ground (contact estimate) lands after this long.
+    max_flight_s: float = 0.3
+    landing_s: float = 1.0
+    # Contact [est]: below 25 % of the weight for 10 ms is airborne (a running robot's legs
+    # never unload that far: the built-in scenarios' minimum is above 60 %), above 50 %
+    # for 5 ms is back on the ground.
+    airborne_fraction: float = 0.25
+    touchdown_fraction: float = 0.5
+    airborne_s: float = 0.010
+    touchdown_s: float = 0.005
+    force_filter_s: float = 0.01  # low-pass on the ground-force estimate (encoder noise)
+    # Joint-space PD for the crawl, the flight and recovery [est]: stiff enough to hold the
+    # folded legs against their weight (about 1 N m), soft enough not to kick.
+    joint_kp: float = 30.0
+    joint_kd: float = 1.5
+    wheel_speed_gain: float = 8.0  # N m per m/s of wheel speed error in crawl
+    wheel_damping: float = 0.3  # N m s/rad: the wheels stop in the air
+    # Recovery: after a fall, if the head lies level on its rollers, fold the legs
+    # (recovery_s) and stand up; on its side or nose it stays safe.
+    recovery_s: float = 1.5
+    recovery_max_tilt_rad: float = 0.35
+
+
+def leg_forces(estimate, torque, link_length: float) -> list:
+    """The virtual leg force per side from the motors' torques (VMC map inverted)."""
+    out = []
+    for side in SIDES:
+        knee = estimate[ESTIMATE[f"knee_{side}"]]
+        T = torque[ACTUATORS[f"{side}_hip"]]
+        lever = link_length * math.sin(0.5 * value_of(knee))
+        lever = lever if abs(lever) > 1e-3 else -1e-3  # the knee never straightens fully
+        out.append((0.5 * T - torque[ACTUATORS[f"{side}_knee"]]) / lever)
+    return out
+
+
+@TemplateSystem.define("ModeManager_", T_list=SCALARS)
+def ModeManager_(T):
+    class Impl(LeafSystem_[T]):
+        """The mode and phase, transitions, and the ground-contact estimate (held).
+
+        .. pydrake_system::
+
+            name: ModeManager
+            input_ports:
+            - estimate
+            - command
+            - torque
+            - supervisor_status
+            - imu
+            output_ports:
+            - mode
+
+        ``estimate``: ``ESTIMATE``; ``command``: the scenario's ``COMMAND`` (its
+        ``mode_request``, a ``MODES`` code or -1); ``torque``: the motors' torques
+        (``ACTUATORS``, N m); ``supervisor_status``: the supervisor's ``[safe, reason,
+        since]`` (zeros if there is none); ``imu``: ``IMU`` (the contact estimate's vertical
+        specific force); ``mode``: ``MODE_STATE``.
+        """
+
+        def _construct(self, config: ModeConfig = None, link_length_m: float = 0.14,
+                       unsprung_mass_kg: float = 2.95, weight_n: float = 224.6,
+                       converter=None):
+            LeafSystem_[T].__init__(self, converter)
+            self.config = config or ModeConfig()
+            self.link_length_m = link_length_m
+            self.unsprung_mass_kg = unsprung_mass_kg
+            self.weight_n = weight_n
+            self.estimate_port = self.DeclareVectorInputPort("estimate", ESTIMATE.size)
+            self.command_port = self.DeclareVectorInputPort("command", COMMAND.size)
+            self.torque_port = self.DeclareVectorInputPort("torque", ACTUATORS.size)
+            self.status_port = self.DeclareVectorInputPort("supervisor_status", 3)
+            self.imu_port = self.DeclareVectorInputPort("imu", IMU.size)
+            initial = np.zeros(MODE_STATE.size)
+            initial[MODE_STATE["mode"]] = MODE[self.config.initial_mode]
+            initial[MODE_STATE["last_request"]] = -1.0
+            initial[MODE_STATE["force_left"]] = initial[MODE_STATE["force_right"]] = \
+                0.5 * weight_n
+            self.state = self.DeclareDiscreteState(initial)
+            self.DeclarePeriodicDiscreteUpdateEvent(self.config.dt_s, 0.0, self._update)
+            self.DeclareStateOutputPort("mode", self.state)
+
+        def _construct_copy(self, other, converter=None):
+            Impl._construct(self, other.config, other.link_length_m, other.unsprung_mass_kg,
+                            other.weight_n, converter=converter)
+
+        def _update(self, context, discrete_state):
+            s = context.get_discrete_state(self.state).CopyToVector()
+            new = self.step(value_of(context.get_time()), s,
+                            self.estimate_port.Eval(context), self.command_port.Eval(context),
+                            self.torque_port.Eval(context), self.status_port.Eval(context),
+                            self.imu_port.Eval(context))
+            discrete_state.get_mutable_vector(self.state).SetFromVector(new)
+
+        # The transitions are decisions on doubles (their derivatives are zero almost
+        # everywhere); the force estimate and its filter carry the scalar type.
+        def step(self, t, s, estimate, command, torque, status, imu):
+            cfg, M = self.config, MODE_STATE
+            s = np.array(s, dtype=object)
+            dt = cfg.dt_s
+            # ---- contact estimate
+            forces = leg_forces(estimate, torque, self.link_length_m)
+            pitch = value_of(estimate[ESTIMATE["pitch"]])  # + tips the nose down, about +y
+            f_z = (-math.sin(pitch) * imu[IMU["accel_x"]]
+                   + math.cos(pitch) * imu[IMU["accel_z"]])
+            a = dt / (cfg.force_filter_s + dt)
+            ground = []
+            for k, side in enumerate(SIDES):
+                rate = estimate[ESTIMATE[f"leg_rate_{side}"]]
+                accel = (rate - s[M[f"leg_rate_{side}"]]) / dt
+                s[M[f"leg_accel_{side}"]], s[M[f"leg_rate_{side}"]] = accel, rate
+                theta = value_of(estimate[ESTIMATE[f"pendulum_{side}"]])
+                raw = forces[k] + self.unsprung_mass_kg * (f_z - accel * math.cos(theta))
+                # one low-pass on the whole balance: F and L'' stay consistent (a filter on
+                # L'' alone lags the motors' F and reads a retracting leg as a landing)
+                ground.append(s[M[f"force_{side}"]] + a * (raw - s[M[f"force_{side}"]]))
+                s[M[f"force_{side}"]] = ground[-1]
+            load = value_of(ground[0] + ground[1]) / self.weight_n
+            airborne = value_of(s[M["airborne"]]) > 0.5
+            if int(value_of(s[M["mode"]])) not in (MODE["balance"], MODE["jump"]):
+                # seated or fallen: the rollers or the head carry the weight, not the legs
+                s[M["airborne"]] = s[M["air_ticks"]] = s[M["ground_ticks"]] = 0.0
+            elif airborne:
+                s[M["ground_ticks"]] = s[M["ground_ticks"]] + 1 \
+                    if load > cfg.touchdown_fraction else 0
+                if value_of(s[M["ground_ticks"]]) * dt >= cfg.touchdown_s:
+                    s[M["airborne"]], s[M["ground_ticks"]] = 0.0, 0.0
+            else:
+                s[M["air_ticks"]] = s[M["air_ticks"]] + 1 \
+                    if load < cfg.airborne_fraction else 0
+                if value_of(s[M["air_ticks"]]) * dt >= cfg.airborne_s:
+                    s[M["airborne"]], s[M["air_ticks"]] = 1.0, 0.0
+            self._transition(t, s, estimate, command, status)
+            return [v if not isinstance(v, float) else T(v) for v in s]
+
+        def _enter(self, t, s, mode, phase, estimate):
+            M = MODE_STATE
+            L = 0.5 * (value_of(estimate[ESTIMATE["leg_length_left"]])
+                       + value_of(estimate[ESTIMATE["leg_length_right"]]))
+            if mode != value_of(s[M["mode"]]):
+                s[M["mode_start_s"]] = t
+            s[M["mode"]], s[M["phase"]] = float(mode), float(phase)
+            s[M["phase_start_s"]], s[M["phase_start_leg_m"]] = t, L
+            s[M["flown"]] = 0.0  # set once the contact estimate sees this phase airborne
+            for side in SIDES:  # the hips hold the rods where they are (flight)
+                s[M[f"hip_hold_{side}"]] = value_of(estimate[ESTIMATE[f"pendulum_{side}"]]) \
+                    - value_of(estimate[ESTIMATE["pitch"]])
+
+        def _transition(self, t, s, estimate, command, status):
+            cfg, M = self.config, MODE_STATE
+            mode, phase = int(value_of(s[M["mode"]])), int(value_of(s[M["phase"]]))
+            in_phase = t - value_of(s[M["phase_start_s"]])
+            leg = 0.5 * (value_of(estimate[ESTIMATE["leg_length_left"]])
+                         + value_of(estimate[ESTIMATE["leg_length_right"]]))
+            airborne = value_of(s[M["airborne"]]) > 0.5
+            if airborne:
+                s[M["flown"]] = 1.0
+            request = int(round(value_of(command[COMMAND["mode_request"]])))
+            new_request = request != int(value_of(s[M["last_request"]]))
+            s[M["last_request"]] = float(request)
+            safe = value_of(status[0]) > 0.5
+            # ---- a fall (the supervisor latched): recovery if the head lies level
+            if safe and mode not in (MODE["recovery"], MODE["safe"], MODE["crawl"]):
+                self._enter(t, s, MODE["safe"], 0, estimate)
+                return
+            if mode == MODE["safe"]:
+                level = (abs(value_of(estimate[ESTIMATE["pitch"]])) < cfg.recovery_max_tilt_rad
+                         and abs(value_of(estimate[ESTIMATE["roll"]]))
+                         < cfg.recovery_max_tilt_rad)
+                rates = max(abs(value_of(estimate[ESTIMATE[k]]))
+                            for k in ("pitch_rate", "roll_rate", "speed"))
+                if level and rates < 0.05 and t - value_of(s[M["mode_start_s"]]) > 0.5:
+                    self._enter(t, s, MODE["recovery"], 0, estimate)
+                return
+            # ---- requests from the scenario
+            if new_request and request >= 0:
+                allowed = {MODE["stand_up"]: (MODE["crawl"],),
+                           MODE["sit_down"]: (MODE["balance"],),
+                           MODE["jump"]: (MODE["balance"],),
+                           MODE["crawl"]: (MODE["crawl"],),
+                           MODE["balance"]: (MODE["balance"],)}
+                if mode in allowed.get(request, ()):
+                    self._enter(t, s, request, PHASE["crouch"], estimate)
+                    return
+            # ---- automatic transitions
+            if mode == MODE["stand_up"] and in_phase >= cfg.stand_up_s:
+                self._enter(t, s, MODE["balance"], 0, estimate)
+            elif mode == MODE["sit_down"] and in_phase >= cfg.sit_down_s:
+                self._enter(t, s, MODE["crawl"], 0, estimate)
+            elif mode == MODE["recovery"] and in_phase >= cfg.recovery_s:
+                self._enter(t, s, MODE["stand_up"], 0, estimate)
+            elif mode == MODE["balance"] and airborne:
+                # lifted (or thrown): stop the wheels, hold the legs, land
+                self._enter(t, s, MODE["jump"], PHASE["flight"], estimate)
+            elif mode == MODE["jump"]:
+                if phase == PHASE["crouch"] and in_phase >= cfg.crouch_s:
+                    self._enter(t, s, MODE["jump"], PHASE["thrust"], estimate)
+                elif phase == PHASE["thrust"] and (airborne or leg >= cfg.takeoff_leg_m
+                                                   or in_phase >= cfg.max_thrust_s):
+                    self._enter(t, s, MODE["jump"], PHASE["flight"], estimate)
+                elif phase == PHASE["flight"] and not airborne and (
+                        value_of(s[M["flown"]]) > 0.5 or in_phase > cfg.max_flight_s):
+                    self._enter(t, s, MODE["jump"], PHASE["landing"], estimate)
+                elif phase == PHASE["landing"] and in_phase >= cfg.landing_s:
+                    self._enter(t, s, MODE["balance"], 0, estimate)
+
+    return Impl
+
+
+ModeManager = ModeManager_[None]
+
+
+def shaped_command(command, mode_state, config: ModeConfig):
+    """The command the balance stack sees in this mode (``COMMAND`` layout)."""
+    M, c = MODE_STATE, list(command)
+    mode = int(value_of(mode_state[M["mode"]]))
+    phase = int(value_of(mode_state[M["phase"]]))
+    t_phase = value_of(mode_state[M["phase_start_s"]])
+    L0 = value_of(mode_state[M["phase_start_leg_m"]])
+    c[COMMAND["mode"]] = float(mode)
+    c[COMMAND["hold"]] = 0.0 if mode in STACK_MODES or (
+        mode == MODE["jump"] and phase in (PHASE["crouch"], PHASE["thrust"],
+                                           PHASE["landing"])) else 1.0
+    target, duration = None, None
+    if mode == MODE["stand_up"]:
+        target, duration = value_of(command[COMMAND["leg_length"]]), config.stand_up_s
+    elif mode == MODE["sit_down"]:
+        target, duration = config.crawl_leg_m, config.sit_down_s
+    elif mode == MODE["jump"] and phase == PHASE["crouch"]:
+        target, duration = config.crouch_leg_m, config.crouch_s
+    elif mode == MODE["jump"] and phase == PHASE["landing"]:
+        target, duration = value_of(command[COMMAND["leg_length"]]), config.landing_s
+    if mode != MODE["balance"]:  # only balance drives and turns as commanded
+        for name in ("speed", "yaw_rate", "speed_accel", "split", "split_rate"):
+            c[COMMAND[name]] = 0.0
+    if target is not None:
+        return c, (target, duration, L0, t_phase)
+    if mode == MODE["jump"] and phase == PHASE["thrust"]:
+        # full extension demand: the height PD's feed-forward saturates the knees
+        c[COMMAND["leg_length"]] = config.takeoff_leg_m
+        c[COMMAND["leg_rate"]], c[COMMAND["leg_accel"]] = 0.0, config.thrust_accel
+    return c, None
+
+
+def _ramp(c, t, ramp):
+    target, duration, L0, t0 = ramp
+    u, du, ddu = smoothstep((t - t0) / duration)
+    c[COMMAND["leg_length"]] = L0 + (target - L0) * u
+    c[COMMAND["leg_rate"]] = (target - L0) * du / duration
+    c[COMMAND["leg_accel"]] = (target - L0) * ddu / duration**2 if u < 1.0 else 0.0
+    return c
+
+
+@TemplateSystem.define("CommandShaper_", T_list=SCALARS)
+def CommandShaper_(T):
+    class Impl(LeafSystem_[T]):
+        """The scenario's command reshaped for the current mode (memoryless).
+
+        .. pydrake_system::
+
+            name: CommandShaper
+            input_ports:
+            - command
+            - mode
+            output_ports:
+            - command
+
+        ``command`` in and out: ``COMMAND``; ``mode``: ``MODE_STATE``. In balance mode the
+        command passes unchanged (with ``mode`` written in).
+        """
+
+        def _construct(self, config: ModeConfig = None, converter=None):
+            LeafSystem_[T].__init__(self, converter)
+            self.config = config or ModeConfig()
+            self.command_port = self.DeclareVectorInputPort("command", COMMAND.size)
+            self.mode_port = self.DeclareVectorInputPort("mode", MODE_STATE.size)
+            self.DeclareVectorOutputPort("command", COMMAND.size, self._calc)
+
+        def _construct_copy(self, other, converter=None):
+            Impl._construct(self, other.config, converter=converter)
+
+        def _calc(self, context, output):
+            c, ramp = shaped_command(self.command_port.Eval(context),
+                                     self.mode_port.Eval(context), self.config)
+            if ramp is not None:
+                c = _ramp(c, value_of(context.get_time()), ramp)
+            output.SetFromVector(as_array(c))
+
+    return Impl
+
+
+CommandShaper = CommandShaper_[None]
+
+
+def joint_space_torque(mode_state, estimate, joints, command, config: ModeConfig,
+                       stack_torque, link_length: float, wheel_radius: float,
+                       estimate_time: float = 0.0):
+    """Six motor torques for the modes the balance stack does not run."""
+    M = MODE_STATE
+    mode = int(value_of(mode_state[M["mode"]]))
+    phase = int(value_of(mode_state[M["phase"]]))
+    if mode in STACK_MODES or (mode == MODE["jump"] and phase != PHASE["flight"]):
+        return list(stack_torque)
+    if mode == MODE["safe"]:
+        return list(stack_torque)  # the supervisor's safe torques take over downstream
+    kp, kd = config.joint_kp, config.joint_kd
+    if mode == MODE["jump"]:
+        kp, kd = config.flight_kp, config.flight_kd
+    pitch = estimate[ESTIMATE["pitch"]]
+    out = {}
+    for side in SIDES:
+        hip = joints[JOINTS[f"{side}_hip_angle"]]
+        knee = joints[JOINTS[f"{side}_knee_angle"]]
+        if mode == MODE["jump"]:  # flight: rods held to the head as at takeoff, legs in
+            in_flight = value_of(estimate_time) - value_of(mode_state[M["phase_start_s"]])
+            leg = config.flight_leg_m if in_flight < config.flight_retract_s \
+                else config.landing_leg_m
+            knee_target = -2.0 * math.acos(min(1.0, leg / (2 * link_length)))
+            rod = value_of(mode_state[M[f"hip_hold_{side}"]])
+            hip_target = rod - 0.5 * knee_target
+        else:  # crawl, recovery: the folded crawl pose, rods at the crawl lean
+            knee_target = -2.0 * math.acos(min(1.0, config.crawl_leg_m / (2 * link_length)))
+            hip_target = config.crawl_pendulum_rad - value_of(pitch) - 0.5 * knee_target
+        out[f"{side}_hip"] = kp * (hip_target - hip) - kd * joints[JOINTS[f"{side}_hip_rate"]]
+        out[f"{side}_knee"] = kp * (knee_target - knee) \
+            - kd * joints[JOINTS[f"{side}_knee_rate"]]
+    for side, sign in zip(SIDES, (-1.0, 1.0), strict=True):
+        rate = joints[JOINTS[f"{side}_wheel_rate"]]
+        if mode == MODE["crawl"]:  # drive on the wheels and rollers as commanded
+            v = command[COMMAND["speed"]] + sign * 0.27 * command[COMMAND["yaw_rate"]]
+            out[f"{side}_wheel"] = config.wheel_speed_gain * (
+                v - wheel_radius * (estimate[ESTIMATE["pitch_rate"]] + rate
+                                    + joints[JOINTS[f"{side}_hip_rate"]]))
+        else:  # in the air and in recovery the wheels stop
+            out[f"{side}_wheel"] = -config.wheel_damping * rate
+    return [clamp(out[n], -17.0, 17.0) for n in ACTUATORS.names]
+
+
+@TemplateSystem.define("ModeTorque_", T_list=SCALARS)
+def ModeTorque_(T):
+    class Impl(LeafSystem_[T]):
+        """The motor torques of the current mode (memoryless).
+
+        .. pydrake_system::
+
+            name: ModeTorque
+            input_ports:
+            - stack_torque
+            - mode
+            - estimate
+            - joints
+            - command
+            output_ports:
+            - torque_command
+
+        ``stack_torque``, ``torque_command``: ``ACTUATORS`` (N m); ``mode``:
+        ``MODE_STATE``; ``estimate``, ``joints``, ``command``: ``ESTIMATE``, ``JOINTS`` and
+        the scenario's ``COMMAND``.
+        """
+
+        def _construct(self, config: ModeConfig = None, link_length_m: float = 0.14,
+                       wheel_radius_m: float = 0.0935, converter=None):
+            LeafSystem_[T].__init__(self, converter)
+            self.config = config or ModeConfig()
+            self.link_length_m, self.wheel_radius_m = link_length_m, wheel_radius_m
+            self.stack_port = self.DeclareVectorInputPort("stack_torque", ACTUATORS.size)
+            self.mode_port = self.DeclareVectorInputPort("mode", MODE_STATE.size)
+            self.estimate_port = self.DeclareVectorInputPort("estimate", ESTIMATE.size)
+            self.joints_port = self.DeclareVectorInputPort("joints", JOINTS.size)
+            self.command_port = self.DeclareVectorInputPort("command", COMMAND.size)
+            self.DeclareVectorOutputPort("torque_command", ACTUATORS.size, self._calc)
+
+        def _construct_copy(self, other, converter=None):
+            Impl._construct(self, other.config, other.link_length_m, other.wheel_radius_m,
+                            converter=converter)
+
+        def _calc(self, context, output):
+            out = joint_space_torque(
+                self.mode_port.Eval(context), self.estimate_port.Eval(context),
+                self.joints_port.Eval(context), self.command_port.Eval(context), self.config,
+                self.stack_port.Eval(context), self.link_length_m, self.wheel_radius_m,
+                value_of(context.get_time()))
+            output.SetFromVector(as_array(out))
+
+    return Impl
+
+
+ModeTorque = ModeTorque_[None]
