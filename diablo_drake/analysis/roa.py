@@ -1,0 +1,441 @@
+"""Region of attraction of the balance loop: certified on the 2D model, measured on the 3D one.
+
+**Certified** (:func:`certify`). The 2D closed loop ``z' = f(z) + G(z) du`` in deviations
+``z = X - X_trim`` of the 8-state design model, with the deployed LQR ``du = -K z`` and the
+motors' torque envelope. Its pieces:
+
+* the dynamics: the Kane EoM of :mod:`diablo_drake.model.planar` (affine in u), Taylor-expanded
+  in Drake's symbolic engine about the trim, ``f`` to degree 3 and ``G`` to degree 2, so the
+  closed-loop field is a cubic polynomial. The certificate is for that polynomial (the
+  Taylor remainder of sin/cos at 0.3 rad is below 2e-4 rad); the tests check the true model
+  by simulation from the certified boundary;
+* the Lyapunov function ``V = z' S z``, S from the continuous Lyapunov equation of the deployed
+  gain, ``(A - BK)' S + S (A - BK) = -(Q + K' R K)`` (the CARE solution if K were the
+  continuous LQR gain; ours is the 1 ms DARE gain, so this is its continuous-time cost);
+* saturation, honestly: the envelope leaves at least ``c_i = 34 (1 - w_i / w_0) - |u_trim_i|``
+  N m of deviation torque when every state of the set ``{V <= rho}`` has joint speed below
+  ``w_i``. Inside the polytope ``|h_i' z| <= c_i`` of an auxiliary gain H (a decision variable)
+  the saturated input lies in the convex hull of the four mixes of ``-K z`` and ``H z``
+  (Hu and Lin's generalised sector), so V must decrease for each of the four vertex fields;
+* the S-procedure: ``-V'_j - lambda_j (rho - V) - eps |y|^2`` is SOS with ``lambda_j`` SOS (degree 4
+  in 8 scaled variables), and the ellipsoid must lie inside the polytope of H (an LMI) and inside
+  the controller's own clamps (integrals, position error). For a fixed rho that is one convex
+  program (Clarabel); rho is bisected.
+
+The certified pendulum range is the set's extent along theta with the other states at trim:
+``theta_trim +- sqrt(rho / S_theta,theta)``.
+
+**Measured** (:func:`simulated_range`): the full 3D diagram started at rest with the rods at an
+initial angle (and optionally the head pitched), noise off so the boundary is the
+controller's and not a noise draw's; fell / did not fall from the scenario's ``fell`` metric;
+bisection on the angle, forward (positive: hips ahead) and backward.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+import json
+import math
+import time
+
+import numpy as np
+import scipy.linalg
+
+from diablo_drake.control import design
+from diablo_drake.model import planar
+from diablo_drake.params import DiabloParams
+
+#: Leg lengths of the default report: short, the paper's stance, and near standing.
+LEG_LENGTHS_M = (0.10, 0.20, 0.26)
+#: Scaling of the 8 states for the SOS program (Bryson bounds of the design, params.py): keeps
+#: the Gram matrices well conditioned; rho does not depend on it.
+STATE_SCALE = np.array([0.05, 0.5, 0.5, 1.0, 2.0, 1.0, 0.1, 1.0])
+TAYLOR_DEGREE = 3  # cubic: sin/cos to their first neglected term, theta^5/120
+EPSILON = 1e-6  # strictness of V' < 0, in the scaled variables
+RHO_BISECTION_STEPS = 5  # log-bisection between bounds ~10x apart: 8 % in rho, 4 % in width
+SIM_DURATION_S = 2.5  # enough for a recoverable tilt to come back or a fall to show
+SIM_TOLERANCE_RAD = 0.02  # bisection stops when the bracket is this narrow
+SIM_PITCH_RAD = 0.1  # the "with an initial pitch" runs: head nose-down 0.1 rad (5.7 deg)
+SIM_MAX_RAD = 1.2  # the fall bound of the metrics (scenarios.config.TILT_LIMIT_RAD)
+
+
+# --------------------------------------------------------------------------------------------
+# The polynomial closed loop
+# --------------------------------------------------------------------------------------------
+@dc.dataclass
+class PolynomialModel:
+    """Closed-loop pieces in the scaled variables y (z = diag(STATE_SCALE) y)."""
+
+    y: np.ndarray  # 8 indeterminates
+    drift: list  # f(z) / scale as Polynomials in y (input at trim)
+    input_columns: list  # per input j: G(z) e_j / scale as Polynomials in y
+    S: np.ndarray  # Lyapunov matrix in z
+    K: np.ndarray
+    u_trim: np.ndarray
+    design: design.BalanceDesignResult
+
+
+def lyapunov_matrix(result: design.BalanceDesignResult) -> np.ndarray:
+    """S of ``V = z' S z``: continuous Lyapunov equation of the deployed gain and LQR cost."""
+    Acl = result.A - result.B @ result.K
+    if np.max(np.linalg.eigvals(Acl).real) >= 0:
+        raise ValueError("the continuous-time closed loop A - BK is not stable")
+    S = scipy.linalg.solve_continuous_lyapunov(Acl.T, -(result.Q + result.K.T @ result.R
+                                                        @ result.K))
+    return 0.5 * (S + S.T)
+
+
+def polynomial_model(result: design.BalanceDesignResult) -> PolynomialModel:
+    from pydrake.symbolic import Expression, Polynomial, TaylorExpand, Variable, Variables
+
+    p, eq = result.parameters, result.trim
+    z = np.array([Variable(f"z{i}") for i in range(8)])
+    q, v = eq.q + z[:3], z[3:6]
+    base = planar.forward_dynamics(q, v, eq.u, p)
+    at_zero = {zi: 0.0 for zi in z}
+    y = np.array([Variable(f"y{i}") for i in range(8)])
+    to_y = {z[i]: STATE_SCALE[i] * y[i] for i in range(8)}
+
+    def poly(expr, i, degree):
+        expr = Expression(expr) if isinstance(expr, Variable) else expr
+        if degree is not None:
+            expr = TaylorExpand(expr, at_zero, degree)
+        return Polynomial(expr.Substitute(to_y) / STATE_SCALE[i], Variables(y))
+
+    kinematic = [z[3], z[4], z[5]]
+    drift = ([poly(e, i, None) for i, e in enumerate(kinematic)]
+             + [poly(e, 3 + i, TAYLOR_DEGREE) for i, e in enumerate(base)]
+             + [poly(z[0], 6, None), poly(z[2], 7, None)])  # integrals of gamma and x
+    columns = []
+    for j in range(2):
+        # q'' is affine in u: its column for u_j is M(q)^-1 B e_j, a function of q only
+        column = planar._solve3(planar.mass_matrix(q, p), planar.input_matrix(p)[:, j])
+        columns.append([Polynomial(0.0)] * 3
+                       + [poly(e, 3 + i, TAYLOR_DEGREE - 1) for i, e in enumerate(column)]
+                       + [Polynomial(0.0)] * 2)
+    return PolynomialModel(y, drift, columns, lyapunov_matrix(result), result.K,
+                           np.asarray(eq.u, dtype=float), result)
+
+
+# --------------------------------------------------------------------------------------------
+# Limits: the motor envelope and the controller's clamps
+# --------------------------------------------------------------------------------------------
+@dc.dataclass(frozen=True)
+class Limits:
+    torque_nm: float  # lumped: two motors at stall
+    no_load_radps: float
+    speed_rows: np.ndarray  # (2, 8): joint speed of each input's motors, from z
+    clamp_rows: np.ndarray  # (k, 8) rows r with |r' z| <= clamp_values in the controller
+    clamp_values: np.ndarray
+
+
+def limits(params: DiabloParams, p: planar.PlanarParameters) -> Limits:
+    from diablo_drake.control.balance import BalanceLimits
+
+    rows = np.zeros((2, 8))
+    rows[0, 3], rows[0, 4] = 1.0, -1.0  # hip: head relative to the rod
+    rows[1, 5], rows[1, 4] = 1.0 / p.R, -1.0  # wheel: wheel spin relative to the rod
+    lim = BalanceLimits()
+    clamps = np.zeros((3, 8))
+    clamps[0, 6], clamps[1, 7], clamps[2, 2] = 1.0, 1.0, 1.0
+    values = np.array([lim.max_integral_pitch, lim.max_integral_x, lim.max_position_error_m])
+    return Limits(2.0 * params.motor.stall_torque_nm, params.motor.no_load_speed_radps, rows,
+                  clamps, values)
+
+
+def ellipsoid_extent(S_inv: np.ndarray, rho: float, row: np.ndarray) -> float:
+    """max of r' z over z' S z <= rho."""
+    return math.sqrt(rho * float(row @ S_inv @ row))
+
+
+def deviation_torque(model: PolynomialModel, lim: Limits, rho: float) -> np.ndarray:
+    """The deviation torque c_i the envelope leaves everywhere in the set (<= 0: none)."""
+    S_inv = np.linalg.inv(model.S)
+    speeds = np.array([ellipsoid_extent(S_inv, rho, r) for r in lim.speed_rows])
+    available = lim.torque_nm * np.maximum(0.0, 1.0 - speeds / lim.no_load_radps)
+    return available - np.abs(model.u_trim)
+
+
+def unsaturated_rho(model: PolynomialModel, lim: Limits) -> float:
+    """Largest rho whose set never saturates: |u_trim - k'z| + T |w'z| / w0 <= T (4 half
+    spaces per input, the envelope's driving side taken for both signs)."""
+    S_inv = np.linalg.inv(model.S)
+    best = math.inf
+    for i in range(2):
+        for s1 in (1.0, -1.0):
+            for s2 in (1.0, -1.0):
+                a = -s1 * model.K[i] + s2 * lim.torque_nm / lim.no_load_radps * lim.speed_rows[i]
+                b = lim.torque_nm - s1 * model.u_trim[i]
+                best = min(best, b * b / float(a @ S_inv @ a))
+    return min(best, clamp_rho(model, lim))
+
+
+def clamp_rho(model: PolynomialModel, lim: Limits) -> float:
+    """Largest rho whose set stays inside the controller's clamps."""
+    S_inv = np.linalg.inv(model.S)
+    return min(c * c / float(r @ S_inv @ r)
+               for r, c in zip(lim.clamp_rows, lim.clamp_values, strict=True))
+
+
+# --------------------------------------------------------------------------------------------
+# The SOS program
+# --------------------------------------------------------------------------------------------
+def _vertex_inputs(model: PolynomialModel, H):
+    """Deviation torques (in z-linear form, as rows) of the four sector vertices."""
+    out = []
+    for mix in ((0, 0), (0, 1), (1, 0), (1, 1)):  # 0: the LQR's -K z, 1: the auxiliary H z
+        out.append([H[i] if m else -model.K[i] for i, m in enumerate(mix)])
+    return out
+
+
+def sos_feasible(model: PolynomialModel, lim: Limits, rho: float, solver=None):
+    """Is {V <= rho} certified (with saturation)? Returns (ok, H or None)."""
+    from pydrake.solvers import ClarabelSolver, MathematicalProgram
+    from pydrake.symbolic import Polynomial, Variables
+
+    c = deviation_torque(model, lim, rho)
+    if np.any(c <= 0.0) or rho > clamp_rho(model, lim):
+        return False, None
+    D = np.diag(STATE_SCALE)
+    Sy = D @ model.S @ D
+    prog = MathematicalProgram()
+    y = model.y
+    prog.AddIndeterminates(y)
+    H = prog.NewContinuousVariables(2, 8, "H")
+    V = Polynomial(y @ Sy @ y)
+    grad = [V.Differentiate(yi) for yi in y]
+    margin = Polynomial(EPSILON * (y @ y))
+    for rows in _vertex_inputs(model, H):
+        du = [Polynomial(np.asarray(r) @ D @ y, Variables(y)) for r in rows]
+        field = [model.drift[k] + model.input_columns[0][k] * du[0]
+                 + model.input_columns[1][k] * du[1] for k in range(8)]
+        Vdot = sum((g * f for g, f in zip(grad, field, strict=True)), Polynomial(0.0))
+        lam, _ = prog.NewSosPolynomial(Variables(y), 2)
+        prog.AddSosConstraint(-Vdot - lam * (Polynomial(rho) - V) - margin)
+    for i in range(2):  # {V <= rho} inside |h_i' z| <= c_i:  c_i^2 - rho h' S^-1 h >= 0
+        hy = H[i] @ D
+        block = np.empty((9, 9), dtype=object)
+        block[0, 0] = c[i] ** 2 + 0.0 * hy[0]
+        block[0, 1:] = block[1:, 0] = hy
+        block[1:, 1:] = Sy / rho + 0.0 * hy[0]
+        prog.AddPositiveSemidefiniteConstraint(block)
+    result = (solver or ClarabelSolver()).Solve(prog)
+    if not result.is_success():
+        return False, None
+    return True, result.GetSolution(H)
+
+
+def unsaturated_sos_rho(model: PolynomialModel, solver=None) -> float:
+    """Largest rho of V' < 0 for the unsaturated field: one program, Lagrange form
+    ``|y|^2 (V - rho) + lambda V'`` SOS (constant lambda: degrees match at 4)."""
+    from pydrake.solvers import ClarabelSolver, MathematicalProgram
+    from pydrake.symbolic import Polynomial, Variables
+
+    D = np.diag(STATE_SCALE)
+    Sy = D @ model.S @ D
+    prog = MathematicalProgram()
+    y = model.y
+    prog.AddIndeterminates(y)
+    V = Polynomial(y @ Sy @ y)
+    du = [Polynomial(-model.K[i] @ D @ y, Variables(y)) for i in range(2)]
+    field = [model.drift[k] + model.input_columns[0][k] * du[0]
+             + model.input_columns[1][k] * du[1] for k in range(8)]
+    Vdot = sum((V.Differentiate(yi) * f for yi, f in zip(y, field, strict=True)),
+               Polynomial(0.0))
+    rho = prog.NewContinuousVariables(1, "rho")[0]
+    lam = prog.NewContinuousVariables(1, "lambda")[0]
+    prog.AddSosConstraint(Polynomial(y @ y) * (V - Polynomial(rho)) + Polynomial(lam) * Vdot)
+    prog.AddLinearCost(-rho)
+    result = (solver or ClarabelSolver()).Solve(prog)
+    if not result.is_success():
+        raise RuntimeError(f"unsaturated SOS program failed: {result.get_solution_result()}")
+    return float(result.GetSolution(rho))
+
+
+@dc.dataclass
+class Certificate:
+    leg_length_m: float
+    rho: float  # certified sublevel set {z' S z <= rho}
+    rho_unsaturated: float  # set that never saturates (the floor of the bisection)
+    rho_unsaturated_sos: float  # V' < 0 without any saturation (the ceiling)
+    S: np.ndarray
+    theta_trim_rad: float
+    pendulum_half_width_rad: float
+    H: np.ndarray | None
+    solver: str
+    solve_time_s: float
+
+    @property
+    def pendulum_range_rad(self) -> list[float]:
+        w = self.pendulum_half_width_rad
+        return [self.theta_trim_rad - w, self.theta_trim_rad + w]
+
+    def half_width(self, rho: float) -> float:
+        return math.sqrt(rho / self.S[1, 1])
+
+
+def certify(leg_length_m: float, params: DiabloParams | None = None,
+            steps: int = RHO_BISECTION_STEPS) -> Certificate:
+    """The certified set at one leg length: log-bisection of rho between the set that
+    never saturates (certified by :func:`sos_feasible` with H = -K) and the unsaturated
+    SOS bound (no saturated set can exceed it: the all-LQR vertex is one of the four)."""
+    from pydrake.solvers import ClarabelSolver
+
+    params = params or DiabloParams()
+    t0 = time.perf_counter()
+    result = design.design_balance(leg_length_m, params)
+    model = polynomial_model(result)
+    lim = limits(params, result.parameters)
+    solver = ClarabelSolver()
+    lo = unsaturated_rho(model, lim)
+    hi = min(unsaturated_sos_rho(model, solver), clamp_rho(model, lim))
+    ok, H = sos_feasible(model, lim, lo, solver)
+    if not ok:  # the floor must hold: shrink until it does (polynomial field too weak)
+        for _ in range(steps):
+            lo *= 0.5
+            ok, H = sos_feasible(model, lim, lo, solver)
+            if ok:
+                break
+        else:
+            lo, H = 0.0, None
+    rho = lo
+    if lo > 0.0 and hi > lo:
+        a, b = math.log(lo), math.log(hi)
+        for _ in range(steps):
+            mid = 0.5 * (a + b)
+            ok, H_mid = sos_feasible(model, lim, math.exp(mid), solver)
+            if ok:
+                a, H = mid, H_mid
+            else:
+                b = mid
+        rho = math.exp(a)
+    S = model.S
+    return Certificate(leg_length_m, rho, unsaturated_rho(model, lim), hi, S,
+                       float(result.trim.q[1]), math.sqrt(rho / S[1, 1]), H,
+                       solver.solver_id().name(), time.perf_counter() - t0)
+
+
+# --------------------------------------------------------------------------------------------
+# Measured on the 3D diagram
+# --------------------------------------------------------------------------------------------
+def survives(leg_length_m: float, pendulum_rad: float, pitch_rad: float = 0.0,
+             duration_s: float = SIM_DURATION_S, noise: bool = False) -> bool:
+    """One 3D run from rest at this tilt: did the robot not fall?"""
+    from diablo_drake.scenarios.config import Initial, Scenario, Sensors
+    from diablo_drake.scenarios.run import run_scenario
+
+    scenario = Scenario(name="roa", duration_s=duration_s,
+                        initial=Initial(pendulum_rad=pendulum_rad, pitch_rad=pitch_rad,
+                                        leg_length_m=leg_length_m),
+                        sensors=Sensors(noise=noise))
+    return not run_scenario(scenario).metrics["fell"]
+
+
+def bisect_tilt(holds, direction: float, tol: float = SIM_TOLERANCE_RAD,
+                limit: float = SIM_MAX_RAD) -> float:
+    """Largest |tilt| along ``direction`` (+1 or -1) that ``holds(tilt)``, to ``tol``; the
+    boundary is assumed to be one crossing (a star-shaped region along the line)."""
+    good, bad = 0.0, limit
+    if not holds(0.0):
+        return math.nan
+    while bad - good > tol:
+        mid = 0.5 * (good + bad)
+        if holds(direction * mid):
+            good = mid
+        else:
+            bad = mid
+    return direction * good
+
+
+def simulated_range(leg_length_m: float, pitch_rad: float = 0.0,
+                    tol: float = SIM_TOLERANCE_RAD) -> list[float]:
+    """[lo, hi] initial pendulum angles (rad) that the 3D diagram recovers from."""
+    def holds(theta):
+        return survives(leg_length_m, theta, pitch_rad)
+
+    return [bisect_tilt(holds, -1.0, tol), bisect_tilt(holds, +1.0, tol)]
+
+
+# --------------------------------------------------------------------------------------------
+# `diablo-drake roa`
+# --------------------------------------------------------------------------------------------
+def check_leg_length_flag(leg_length_m: float, params: DiabloParams) -> None:
+    lo, hi = params.balance.leg_length_min_m, params.balance.leg_length_max_m
+    if not (math.isfinite(leg_length_m) and lo <= leg_length_m <= hi):
+        raise ValueError(f"--leg-length={leg_length_m}: must be in [{lo}, {hi}] m")
+
+
+def roa_report(leg_length_m: float, params: DiabloParams | None = None,
+               simulate: bool = True) -> dict:
+    params = params or DiabloParams()
+    cert = certify(leg_length_m, params)
+    out = {
+        "leg_length_m": leg_length_m,
+        "method": "certified: SOS on the cubic Taylor model of the 2D closed loop, V = z'Sz "
+                  "(continuous Lyapunov of the deployed LQR), generalised-sector saturation "
+                  "with the motor envelope, S-procedure, rho bisected; simulated: 3D diagram "
+                  f"from rest, noise off, {SIM_DURATION_S} s runs, fell metric, bisection",
+        "certified_pendulum_rad": cert.pendulum_range_rad,
+        "certified_half_width_rad": cert.pendulum_half_width_rad,
+        "theta_trim_rad": cert.theta_trim_rad,
+        "rho": cert.rho,
+        "rho_unsaturated": cert.rho_unsaturated,
+        "rho_unsaturated_sos": cert.rho_unsaturated_sos,
+        "unsaturated_half_width_rad": cert.half_width(cert.rho_unsaturated),
+        "unsaturated_sos_half_width_rad": cert.half_width(cert.rho_unsaturated_sos),
+        "S": cert.S.tolist(),
+        "solver": cert.solver,
+        "certify_time_s": cert.solve_time_s,
+    }
+    if simulate:
+        t0 = time.perf_counter()
+        out["simulated_pendulum_rad"] = simulated_range(leg_length_m)
+        out["simulated_pitch_rad"] = SIM_PITCH_RAD
+        out["simulated_pendulum_with_pitch_rad"] = simulated_range(leg_length_m, SIM_PITCH_RAD)
+        out["sim_tolerance_rad"] = SIM_TOLERANCE_RAD
+        out["sim_duration_s"] = SIM_DURATION_S
+        out["sim_noise"] = False
+        out["simulate_time_s"] = time.perf_counter() - t0
+    return out
+
+
+def format_roa(rows: list[dict]) -> str:
+    lines = [
+        "Region of attraction of the balance loop (initial pendulum angle, rad; absolute)",
+        f"{'leg m':>6} {'trim':>7} {'certified [lo, hi]':>20} {'rho':>9} "
+        f"{'simulated [lo, hi]':>18} {'pitch 0.1: [lo, hi]':>20}",
+    ]
+    for r in rows:
+        c, s, w = r["certified_pendulum_rad"], r["simulated_pendulum_rad"], \
+            r["simulated_pendulum_with_pitch_rad"]
+        lines.append(f"{r['leg_length_m']:6.3f} {r['theta_trim_rad']:+7.3f} "
+                     f"[{c[0]:+.3f}, {c[1]:+.3f}]    {r['rho']:9.3e} "
+                     f"[{s[0]:+.2f}, {s[1]:+.2f}]     [{w[0]:+.2f}, {w[1]:+.2f}]")
+    lines.append(f"certified: {rows[0]['solver']}; floor (never saturates) and ceiling (no "
+                 "saturation) half-widths: " + ", ".join(
+                     f"{r['unsaturated_half_width_rad']:.3f}/"
+                     f"{r['unsaturated_sos_half_width_rad']:.3f}" for r in rows))
+    lines.append(f"simulated: 3D diagram, noise off, {SIM_DURATION_S} s per run, bisection "
+                 f"to {SIM_TOLERANCE_RAD} rad")
+    return "\n".join(lines)
+
+
+def cli_roa(args) -> int:
+    params = DiabloParams()
+    if args.leg_length is not None:
+        check_leg_length_flag(args.leg_length, params)
+        legs = [float(args.leg_length)]
+    else:
+        legs = list(LEG_LENGTHS_M)
+    rows = [roa_report(L, params) for L in legs]
+    if args.json:
+        if len(rows) == 1:
+            print(json.dumps(rows[0]))
+        else:  # the same keys, one list entry per leg length, and the full rows
+            keys = ("leg_length_m", "certified_pendulum_rad", "simulated_pendulum_rad", "rho")
+            out = {k: [r[k] for r in rows] for k in keys}
+            print(json.dumps(dict(out, method=rows[0]["method"], solver=rows[0]["solver"],
+                                  results=rows)))
+    else:
+        print(format_roa(rows))
+    return 0
