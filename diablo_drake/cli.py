@@ -32,7 +32,8 @@ def _cmd_analyze(args) -> int:
         return 0
     from diablo_drake.analysis.planar_report import analyze_planar, format_planar
 
-    report = analyze_planar(params, leg_length, args.pitch)
+    report = analyze_planar(params, leg_length, args.pitch,
+                            measure_delay=getattr(args, "delay_margin", False))
     print(json.dumps(report) if args.json else format_planar(report))
     return 0
 
@@ -101,6 +102,9 @@ def build_parser() -> argparse.ArgumentParser:
     analyze.add_argument("--params", default=None, metavar="YAML",
                          help="parameter overrides, e.g. balance: {Q_diag: [...]}")
     analyze.add_argument("--json", action="store_true", help="print one JSON object")
+    analyze.add_argument("--delay-margin", action="store_true",
+                         help="2d: also bisect the sensor delay the 3D diagram survives "
+                              "(about 10 balance runs)")
     analyze.set_defaults(func=_cmd_analyze)
 
     simulate = sub.add_parser("simulate", help="simulate a scenario (built-in name or YAML)")

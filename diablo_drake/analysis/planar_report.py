@@ -17,8 +17,15 @@ def _eig_pairs(values) -> list[list[float]]:
     return [[float(z.real), float(z.imag)] for z in values]
 
 
-def analyze_planar(params: DiabloParams, leg_length_m: float, pitch_rad: float = 0.0) -> dict:
+def analyze_planar(params: DiabloParams, leg_length_m: float, pitch_rad: float = 0.0,
+                   measure_delay: bool = False) -> dict:
+    from diablo_drake.analysis import margins
+
     result = design.design_balance(leg_length_m, params, pitch_rad=pitch_rad)
+    loop_margins = margins.design_margins(leg_length_m, params).as_dict()
+    if measure_delay:  # 3D bisection of the sensor delay: ~10 runs of 3 s
+        loop_margins["measured_delay_s"], loop_margins["measured_delay_fell_s"] = \
+            margins.measured_delay_margin(leg_length_m=leg_length_m)
     a, b, c, _ = design.planar.linearize_second_order(result.parameters, pitch_rad)
     schedule = design.gain_schedule(params)
     p = result.parameters.as_dict()
@@ -54,6 +61,7 @@ def analyze_planar(params: DiabloParams, leg_length_m: float, pitch_rad: float =
             "fit_degree": int(schedule.coefficients.shape[0] - 1),
             "max_fit_error": float(schedule.max_fit_error),
         },
+        "margins": loop_margins,
     }
 
 
@@ -92,4 +100,8 @@ def format_planar(report: dict) -> str:
         f"{report['gain_schedule']['fit_degree']} fit, worst error "
         f"{report['gain_schedule']['max_fit_error']:.2e} of max |K|",
     ]
+    if "margins" in report:
+        from diablo_drake.analysis.margins import format_margins
+
+        lines += ["", format_margins(report["margins"])]
     return "\n".join(lines)
