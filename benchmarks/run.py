@@ -329,6 +329,7 @@ def machine() -> dict:
                                 text=True, cwd=ROOT).stdout.strip()
     except OSError:
         commit = ""
+    commit = commit or os.environ.get("BENCH_COMMIT", "")  # a tree outside git (ab.py)
     return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
             "drake": getattr(pydrake, "__version__", ""), "commit": commit,
             "numpy": np.__version__}
