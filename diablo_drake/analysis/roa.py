@@ -204,7 +204,7 @@ def sos_feasible(model: PolynomialModel, lim: Limits, rho: float, solver=None):
     H = prog.NewContinuousVariables(2, 8, "H")
     V = Polynomial(y @ Sy @ y)
     grad = [V.Differentiate(yi) for yi in y]
-    margin = Polynomial(EPSILON * (y @ y))
+    margin = Polynomial(EPSILON * sum(yi * yi for yi in y))
     for rows in _vertex_inputs(model, H):
         du = [Polynomial(np.asarray(r) @ D @ y, Variables(y)) for r in rows]
         field = [model.drift[k] + model.input_columns[0][k] * du[0]
@@ -244,7 +244,8 @@ def unsaturated_sos_rho(model: PolynomialModel, solver=None) -> float:
                Polynomial(0.0))
     rho = prog.NewContinuousVariables(1, "rho")[0]
     lam = prog.NewContinuousVariables(1, "lambda")[0]
-    prog.AddSosConstraint(Polynomial(y @ y) * (V - Polynomial(rho)) + Polynomial(lam) * Vdot)
+    prog.AddSosConstraint(Polynomial(sum(yi * yi for yi in y)) * (V - Polynomial(rho))
+                          + Polynomial(lam) * Vdot)
     prog.AddLinearCost(-rho)
     result = (solver or ClarabelSolver()).Solve(prog)
     if not result.is_success():
