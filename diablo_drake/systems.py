@@ -31,6 +31,8 @@ def clamp(x, lo: float, hi: float):
 
 def as_array(values) -> np.ndarray:
     """An array of the values' own scalar type (object for AutoDiffXd)."""
+    if isinstance(values, np.ndarray):  # a copy as it is: no round trip through a list
+        return np.array(values)
     return np.array(list(values))
 
 
