@@ -314,7 +314,7 @@ def bench_montecarlo(repeat: int, n: int, duration_s: float) -> dict:
 # Report
 # --------------------------------------------------------------------------------------------
 def machine() -> dict:
-    import pydrake
+    from importlib.metadata import version
 
     cpu = ""
     try:
@@ -331,7 +331,7 @@ def machine() -> dict:
         commit = ""
     commit = commit or os.environ.get("BENCH_COMMIT", "")  # a tree outside git (ab.py)
     return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
-            "drake": getattr(pydrake, "__version__", ""), "commit": commit,
+            "drake": version("drake"), "commit": commit,
             "numpy": np.__version__}
 
 
@@ -357,6 +357,8 @@ def _rows(r: dict) -> list[tuple[str, float | None, str]]:
     if pt:
         out.append(("our Python systems, sum", pt["python_systems_us_per_tick"], "µs/tick"))
         for name, e in sorted(pt["systems"].items(), key=lambda kv: -kv[1]["total_us"]):
+            if e["total_us"] <= 0.0:  # loggers: they publish every 5 ms, not at the tick
+                continue
             kind = "Python" if e["python"] else "C++"
             out.append((f"&nbsp;&nbsp;`{name}` ({kind})", e["total_us"], "µs/tick"))
     an = r.get("analysis")
@@ -391,6 +393,13 @@ def markdown(r: dict, baseline: dict | None) -> str:
             f"shared with other jobs (1-min load average {lo['start'][0]} at the start, "
             f"{lo['end'][0]} at the end), Python {m['python']}, Drake {m['drake']}. Each "
             f"figure is the median of {r['repeat']} runs; ratios are taken within a run.\n\n")
+    if baseline:
+        lo_b = baseline["load"]
+        head += (f"The before column is another session ({baseline['date']}, load "
+                 f"{lo_b['start'][0]} .. {lo_b['end'][0]}): across sessions the load moves "
+                 "the figures as much as the code does (see the plant alone, which did not "
+                 "change); the ratios within a column and `benchmarks/ab.py` (both trees "
+                 "interleaved in one session) are the comparisons to read.\n\n")
     base = {name: v for name, v, _ in _rows(baseline)} if baseline else {}
     lines = []
     if base:
@@ -425,7 +434,15 @@ def main(argv=None) -> int:
     parser.add_argument("--only", nargs="+", choices=SECTIONS, default=list(SECTIONS))
     parser.add_argument("--out", default=str(HERE / "results"), help="path stem of the output")
     parser.add_argument("--baseline", default=None, help="results JSON to compare against")
+    parser.add_argument("--render", default=None, metavar="JSON",
+                        help="only rewrite the markdown of an existing results JSON")
     args = parser.parse_args(argv)
+    baseline_path = Path(args.baseline) if args.baseline else HERE / "baseline.json"
+    baseline = json.loads(baseline_path.read_text()) if baseline_path.is_file() else None
+    if args.render:
+        r = json.loads(Path(args.render).read_text())
+        Path(args.out).with_suffix(".md").write_text(markdown(r, baseline))
+        return 0
     quiet()
     quick = args.quick
     r = {"date": time.strftime("%Y-%m-%d %H:%M"), "argv": ["benchmarks/run.py",
@@ -452,8 +469,6 @@ def main(argv=None) -> int:
                   f"{load()}", file=sys.stderr, flush=True)
     r["load"]["end"] = load()
     r["total_s"] = time.perf_counter() - t_start
-    baseline_path = Path(args.baseline) if args.baseline else HERE / "baseline.json"
-    baseline = json.loads(baseline_path.read_text()) if baseline_path.is_file() else None
     out = Path(args.out)
     out.with_suffix(".json").write_text(json.dumps(r, indent=2) + "\n")
     out.with_suffix(".md").write_text(markdown(r, baseline))
