@@ -86,6 +86,11 @@ def lyapunov_matrix(result: design.BalanceDesignResult) -> np.ndarray:
 
 
 def polynomial_model(result: design.BalanceDesignResult) -> PolynomialModel:
+    with np.errstate(all="ignore"):  # numpy's object loops flag symbolic entries "invalid"
+        return _polynomial_model(result)
+
+
+def _polynomial_model(result: design.BalanceDesignResult) -> PolynomialModel:
     from pydrake.symbolic import Expression, Polynomial, TaylorExpand, Variable, Variables
 
     p, eq = result.parameters, result.trim
@@ -180,6 +185,11 @@ def clamp_rho(model: PolynomialModel, lim: Limits) -> float:
 # --------------------------------------------------------------------------------------------
 # The SOS program
 # --------------------------------------------------------------------------------------------
+def _dot(a, b):
+    """a . b for symbolic entries (numpy's matmul on objects warns on Expressions)."""
+    return sum((ai * bi for ai, bi in zip(a, b, strict=True)), 0.0)
+
+
 def _vertex_inputs(model: PolynomialModel, H):
     """Deviation torques (in z-linear form, as rows) of the four sector vertices."""
     out = []
@@ -202,18 +212,18 @@ def sos_feasible(model: PolynomialModel, lim: Limits, rho: float, solver=None):
     y = model.y
     prog.AddIndeterminates(y)
     H = prog.NewContinuousVariables(2, 8, "H")
-    V = Polynomial(y @ Sy @ y)
+    V = Polynomial(_dot(y, Sy @ y))
     grad = [V.Differentiate(yi) for yi in y]
     margin = Polynomial(EPSILON * sum(yi * yi for yi in y))
     for rows in _vertex_inputs(model, H):
-        du = [Polynomial(np.asarray(r) @ D @ y, Variables(y)) for r in rows]
+        du = [Polynomial(_dot(np.asarray(r) * STATE_SCALE, y), Variables(y)) for r in rows]
         field = [model.drift[k] + model.input_columns[0][k] * du[0]
                  + model.input_columns[1][k] * du[1] for k in range(8)]
         Vdot = sum((g * f for g, f in zip(grad, field, strict=True)), Polynomial(0.0))
         lam, _ = prog.NewSosPolynomial(Variables(y), 2)
         prog.AddSosConstraint(-Vdot - lam * (Polynomial(rho) - V) - margin)
     for i in range(2):  # {V <= rho} inside |h_i' z| <= c_i:  c_i^2 - rho h' S^-1 h >= 0
-        hy = H[i] @ D
+        hy = H[i] * STATE_SCALE
         block = np.empty((9, 9), dtype=object)
         block[0, 0] = c[i] ** 2 + 0.0 * hy[0]
         block[0, 1:] = block[1:, 0] = hy
@@ -236,8 +246,8 @@ def unsaturated_sos_rho(model: PolynomialModel, solver=None) -> float:
     prog = MathematicalProgram()
     y = model.y
     prog.AddIndeterminates(y)
-    V = Polynomial(y @ Sy @ y)
-    du = [Polynomial(-model.K[i] @ D @ y, Variables(y)) for i in range(2)]
+    V = Polynomial(_dot(y, Sy @ y))
+    du = [Polynomial(_dot(-model.K[i] * STATE_SCALE, y), Variables(y)) for i in range(2)]
     field = [model.drift[k] + model.input_columns[0][k] * du[0]
              + model.input_columns[1][k] * du[1] for k in range(8)]
     Vdot = sum((V.Differentiate(yi) * f for yi, f in zip(y, field, strict=True)),
