@@ -330,8 +330,11 @@ def certify(leg_length_m: float, params: DiabloParams | None = None,
 # Measured on the 3D diagram
 # --------------------------------------------------------------------------------------------
 def survives(leg_length_m: float, pendulum_rad: float, pitch_rad: float = 0.0,
-             duration_s: float = SIM_DURATION_S, noise: bool = False) -> bool:
-    """One 3D run from rest at this tilt: did the robot not fall?"""
+             duration_s: float = SIM_DURATION_S, noise: bool = False,
+             supervisor: bool = True) -> bool:
+    """One 3D run from rest at this tilt: did the robot not fall? ``supervisor=False``
+    leaves the safety supervisor out (its 0.8 rad tilt trip), to see the controller's own
+    limit."""
     from diablo_drake.scenarios.config import Initial, Scenario, Sensors
     from diablo_drake.scenarios.run import run_scenario
 
@@ -339,7 +342,39 @@ def survives(leg_length_m: float, pendulum_rad: float, pitch_rad: float = 0.0,
                         initial=Initial(pendulum_rad=pendulum_rad, pitch_rad=pitch_rad,
                                         leg_length_m=leg_length_m),
                         sensors=Sensors(noise=noise))
-    return not run_scenario(scenario).metrics["fell"]
+    if supervisor:
+        return not run_scenario(scenario).metrics["fell"]
+    return not _fell_without_supervisor(scenario)
+
+
+def _fell_without_supervisor(scenario) -> bool:
+    """run_scenario's start and fall check, on the diagram without the supervisor."""
+    from pydrake.systems.analysis import Simulator
+
+    from diablo_drake.diagram import build_diablo_diagram, prime
+    from diablo_drake.model import robot
+    from diablo_drake.scenarios import metrics as mx
+    from diablo_drake.scenarios.config import to_diagram_config
+
+    config = dc.replace(to_diagram_config(scenario, scenario.duration_s), supervisor=None)
+    built = build_diablo_diagram(config)
+    simulator = Simulator(built.diagram)
+    context = simulator.get_mutable_context()
+    ini = scenario.initial
+    robot.standing_state(built.plant, built.plant.GetMyMutableContextFromRoot(context),
+                         built.robot, leg_length_m=ini.leg_length_m,
+                         pendulum_rad=ini.pendulum_rad, pitch_rad=ini.pitch_rad)
+    prime(built, context)
+    simulator.Initialize()
+    failure = None
+    try:
+        simulator.AdvanceTo(scenario.duration_s)
+    except (Exception, SystemExit) as err:  # Drake reports some failures as SystemExit
+        failure = (float(context.get_time()), str(err)[:200])
+    log = built.loggers["state"].FindLog(context)
+    truth = mx.TruthEvaluator(built.plant, built.scene_graph, built.robot,
+                              config.terrain).evaluate(np.array(log.data()))
+    return bool(mx.fall_check(np.array(log.sample_times()), truth, failure)[0])
 
 
 def bisect_tilt(holds, direction: float, tol: float = SIM_TOLERANCE_RAD,
@@ -359,10 +394,10 @@ def bisect_tilt(holds, direction: float, tol: float = SIM_TOLERANCE_RAD,
 
 
 def simulated_range(leg_length_m: float, pitch_rad: float = 0.0,
-                    tol: float = SIM_TOLERANCE_RAD) -> list[float]:
+                    tol: float = SIM_TOLERANCE_RAD, supervisor: bool = True) -> list[float]:
     """[lo, hi] initial pendulum angles (rad) that the 3D diagram recovers from."""
     def holds(theta):
-        return survives(leg_length_m, theta, pitch_rad)
+        return survives(leg_length_m, theta, pitch_rad, supervisor=supervisor)
 
     return [bisect_tilt(holds, -1.0, tol), bisect_tilt(holds, +1.0, tol)]
 
@@ -403,6 +438,9 @@ def roa_report(leg_length_m: float, params: DiabloParams | None = None,
         out["simulated_pendulum_rad"] = simulated_range(leg_length_m)
         out["simulated_pitch_rad"] = SIM_PITCH_RAD
         out["simulated_pendulum_with_pitch_rad"] = simulated_range(leg_length_m, SIM_PITCH_RAD)
+        # the supervisor trips at 0.8 rad of tilt: without it, the controller's own limit
+        out["simulated_pendulum_no_supervisor_rad"] = simulated_range(leg_length_m,
+                                                                      supervisor=False)
         out["sim_tolerance_rad"] = SIM_TOLERANCE_RAD
         out["sim_duration_s"] = SIM_DURATION_S
         out["sim_noise"] = False
@@ -414,14 +452,16 @@ def format_roa(rows: list[dict]) -> str:
     lines = [
         "Region of attraction of the balance loop (initial pendulum angle, rad; absolute)",
         f"{'leg m':>6} {'trim':>7} {'certified [lo, hi]':>20} {'rho':>9} "
-        f"{'simulated [lo, hi]':>18} {'pitch 0.1: [lo, hi]':>20}",
+        f"{'simulated [lo, hi]':>18} {'pitch 0.1: [lo, hi]':>20} {'no supervisor':>16}",
     ]
     for r in rows:
-        c, s, w = r["certified_pendulum_rad"], r["simulated_pendulum_rad"], \
-            r["simulated_pendulum_with_pitch_rad"]
+        c, s, w, n = (r["certified_pendulum_rad"], r["simulated_pendulum_rad"],
+                      r["simulated_pendulum_with_pitch_rad"],
+                      r["simulated_pendulum_no_supervisor_rad"])
         lines.append(f"{r['leg_length_m']:6.3f} {r['theta_trim_rad']:+7.3f} "
                      f"[{c[0]:+.3f}, {c[1]:+.3f}]    {r['rho']:9.3e} "
-                     f"[{s[0]:+.2f}, {s[1]:+.2f}]     [{w[0]:+.2f}, {w[1]:+.2f}]")
+                     f"[{s[0]:+.2f}, {s[1]:+.2f}]     [{w[0]:+.2f}, {w[1]:+.2f}]"
+                     f"     [{n[0]:+.2f}, {n[1]:+.2f}]")
     lines.append(f"certified: {rows[0]['solver']}; floor (never saturates) and ceiling (no "
                  "saturation) half-widths: " + ", ".join(
                      f"{r['unsaturated_half_width_rad']:.3f}/"
