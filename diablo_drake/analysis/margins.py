@@ -42,6 +42,10 @@ MAX_EXTRA_TICKS = 200  # search bound of the simultaneous delay margin (0.2 s)
 DELAY_TOL_S = 0.0005  # 3D bisection: half a controller period
 DELAY_MAX_S = 0.05  # bracket top; the design margin is a few ms
 DELAY_RUN_S = 3.0  # each 3D run (the balance scenario's 0.1 rad start, noise on)
+#: "Held": not fallen and |pitch| within the design's pitch bound (params.BalanceDesign, Q):
+#: past the linear delay margin the head limit-cycles against the torque limits long
+#: before the robot falls, so "did not fall" alone overstates the margin.
+PITCH_BOUND_RAD = 0.05
 
 
 @dc.dataclass
@@ -298,8 +302,9 @@ def format_margins(m: dict) -> str:
                  f"{m['simultaneous_delay_margin_ticks']} extra ticks "
                  f"({m['simultaneous_delay_margin_s'] * 1e3:.0f} ms)")
     if m.get("measured_delay_s") is not None:
-        lines.append(f"  3D diagram survives a sensor delay of "
-                     f"{m['measured_delay_s'] * 1e3:.1f} ms")
+        lines.append(f"  3D diagram (balance, noise on, 3 s): does not fall up to a sensor delay "
+                     f"of {m['measured_delay_s'] * 1e3:.1f} ms; keeps |pitch| <= "
+                     f"{PITCH_BOUND_RAD} rad up to {m['measured_delay_held_s'] * 1e3:.1f} ms")
     return "\n".join(lines)
 
 
@@ -307,26 +312,29 @@ def format_margins(m: dict) -> str:
 # Measured on the 3D diagram
 # --------------------------------------------------------------------------------------------
 def survives_delay(delay_s: float, duration_s: float = DELAY_RUN_S,
-                   leg_length_m: float = 0.20) -> bool:
-    """The balance scenario (0.1 rad start, noise on) with a sensor delay: did it not fall?"""
+                   leg_length_m: float = 0.20, pitch_bound: float | None = None) -> bool:
+    """The balance scenario (0.1 rad start, noise on) with a sensor delay: did it not fall
+    (and, with ``pitch_bound``, keep |pitch| within it)?"""
     from diablo_drake.scenarios.config import Initial, Scenario, Sensors
     from diablo_drake.scenarios.run import run_scenario
 
     scenario = Scenario(name="delay", duration_s=duration_s,
                         initial=Initial(pendulum_rad=0.1, leg_length_m=leg_length_m),
                         sensors=Sensors(noise=True, delay_s=float(delay_s)))
-    return not run_scenario(scenario).metrics["fell"]
+    m = run_scenario(scenario).metrics
+    return not m["fell"] and (pitch_bound is None or m["max_abs_pitch_rad"] <= pitch_bound)
 
 
 def measured_delay_margin(tol_s: float = DELAY_TOL_S, max_s: float = DELAY_MAX_S,
-                          leg_length_m: float = 0.20) -> tuple[float, float]:
+                          leg_length_m: float = 0.20, pitch_bound: float | None = None
+                          ) -> tuple[float, float]:
     """[survived, fell] sensor delays (s) bracketing the 3D diagram's delay margin."""
     good, bad = 0.0, max_s
-    if survives_delay(max_s, leg_length_m=leg_length_m):
+    if survives_delay(max_s, leg_length_m=leg_length_m, pitch_bound=pitch_bound):
         return max_s, math.inf
     while bad - good > tol_s:
         mid = 0.5 * (good + bad)
-        if survives_delay(mid, leg_length_m=leg_length_m):
+        if survives_delay(mid, leg_length_m=leg_length_m, pitch_bound=pitch_bound):
             good = mid
         else:
             bad = mid

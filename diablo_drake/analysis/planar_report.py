@@ -23,9 +23,12 @@ def analyze_planar(params: DiabloParams, leg_length_m: float, pitch_rad: float =
 
     result = design.design_balance(leg_length_m, params, pitch_rad=pitch_rad)
     loop_margins = margins.design_margins(leg_length_m, params).as_dict()
-    if measure_delay:  # 3D bisection of the sensor delay: ~10 runs of 3 s
+    if measure_delay:  # 3D bisections of the sensor delay: ~2 x 7 runs of 3 s
         loop_margins["measured_delay_s"], loop_margins["measured_delay_fell_s"] = \
             margins.measured_delay_margin(leg_length_m=leg_length_m)
+        loop_margins["measured_delay_held_s"], loop_margins["measured_delay_not_held_s"] = \
+            margins.measured_delay_margin(leg_length_m=leg_length_m,
+                                          pitch_bound=margins.PITCH_BOUND_RAD)
     a, b, c, _ = design.planar.linearize_second_order(result.parameters, pitch_rad)
     schedule = design.gain_schedule(params)
     p = result.parameters.as_dict()
