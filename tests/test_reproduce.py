@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from diablo_drake.scenarios.config import list_scenarios
-from diablo_drake.scenarios.reproduce import CLAIMS, paper_scenarios, reproduce
+from diablo_drake.scenarios.reproduce import ALL_CLAIMS, bounds, paper_scenarios, reproduce
 
 ROOT = Path(__file__).resolve().parents[1]
 COMMITTED = ROOT / "docs" / "reproduction"
@@ -25,7 +25,7 @@ KNOWN_FAILURES = {
                 "the robot trips and falls; at 0.5 m/s it stops at the edge",
 }
 
-pytestmark = pytest.mark.slow  # ~1 min: ten scenarios, two processes
+pytestmark = pytest.mark.slow  # ~1.5 min: fifteen scenarios, two processes
 
 
 @pytest.fixture(scope="module")
@@ -35,7 +35,7 @@ def report(tmp_path_factory):
     return out, {r["key"]: r for r in rows}
 
 
-@pytest.mark.parametrize("claim", CLAIMS, ids=[c.key for c in CLAIMS])
+@pytest.mark.parametrize("claim", ALL_CLAIMS, ids=[c.key for c in ALL_CLAIMS])
 def test_claim_on_the_simulated_truth(report, claim):
     _, rows = report
     row = rows[claim.key]
@@ -43,7 +43,8 @@ def test_claim_on_the_simulated_truth(report, claim):
         pytest.xfail(f"measured {row['measured']:.3f} {row['unit']} (fell: {row['fell']}): "
                      f"{KNOWN_FAILURES[claim.key]}")
     assert not row["fell"], f"{claim.scenario} fell at {row['fell_time_s']} s"
-    assert claim.lo <= row["measured"] <= claim.hi, row
+    lo, hi = bounds(claim)
+    assert lo <= row["measured"] <= hi, row
 
 
 def test_report_matches_the_committed_one(report):
@@ -53,9 +54,9 @@ def test_report_matches_the_committed_one(report):
         {k: r["pass"] for k, r in rows.items()}, \
         "regenerate: diablo-drake reproduce --out docs/reproduction"
     generated = json.loads((out / "report.json").read_text())
-    assert generated["summary"]["rows"] == len(CLAIMS)
+    assert generated["summary"]["rows"] == len(ALL_CLAIMS)
     md = (out / "report.md").read_text()
-    for claim in CLAIMS:
+    for claim in ALL_CLAIMS:
         assert claim.quantity in md
     for name in paper_scenarios():
         png = out / f"{name}.png"

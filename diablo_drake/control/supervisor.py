@@ -34,6 +34,8 @@ from diablo_drake.params import Geometry
 from diablo_drake.signals import ACTUATORS, COMMAND, ESTIMATE, IMU, JOINTS, SIDES
 from diablo_drake.systems import SCALARS, as_array, clamp, value_of
 
+SEATED_MODES = tuple(MODE[m] for m in ("crawl", "stand_up", "sit_down", "recovery"))
+
 #: Why safe mode was entered (the ``status`` output's code; 0: still normal).
 REASONS = (
     "",
@@ -103,11 +105,14 @@ def estimated_clearance(estimate, geometry: Geometry) -> float:
 
 
 def fall_reason(estimate, command, config: SupervisorConfig, geometry: Geometry) -> str:
-    """The first fall test the estimate fails ('' if none). Only while balancing: the crawl,
-    stand-up, sit-down and the jump put the head near the ground or the rods far over on
-    purpose (``COMMAND["mode"]``, written by the mode manager's shaper; -1: none)."""
+    """The first fall test the estimate fails ('' if none). Not while seated: the crawl,
+    stand-up, sit-down and recovery put the head on its rollers and the rods far over on
+    purpose (``COMMAND["mode"]``, written by the mode manager's shaper; -1: none). The
+    jump stays watched (its flight and landing keep well inside these limits), so motors
+    that die and let the legs fold, which the contact estimate reads as a lift-off, still
+    end in safe mode."""
     e, c = ESTIMATE, COMMAND
-    if value_of(command[c["mode"]]) not in (-1.0, float(MODE["balance"])):
+    if round(value_of(command[c["mode"]])) in SEATED_MODES:
         return ""
     if max(abs(value_of(estimate[e[f"pendulum_{s}"]])) for s in SIDES) \
             > config.max_pendulum_rad:

@@ -258,6 +258,7 @@ def compute_metrics(name, times, truth, torque, estimate, command, *, duration_s
         "max_loop_closure_error_m": _max_abs(loop),
         "min_clearance_m": float(np.min(truth["clearance"])),
         "max_wheel_clearance_m": float(np.max(truth["wheel_clearance"])),
+        "min_body_clearance_m": float(np.min(truth["body_clearance"])),
         "torques_finite": bool(np.all(np.isfinite(torque))),
         **safe_mode_metrics(times, status),
     }
@@ -283,6 +284,7 @@ def log_columns(times, truth, torque, estimate, command) -> dict[str, np.ndarray
         "x_m": truth["x"], "y_m": truth["y"],
         "clearance_m": truth["clearance"],
         "wheel_clearance_m": truth["wheel_clearance"],
+        "body_clearance_m": truth["body_clearance"],
         "loop_closure_left_m": truth["loop_closure_left"],
         "loop_closure_right_m": truth["loop_closure_right"],
     }

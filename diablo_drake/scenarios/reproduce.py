@@ -11,6 +11,7 @@ so. Each scenario runs once; rows share its run.
 from __future__ import annotations
 
 import dataclasses as dc
+import functools
 import json
 import math
 import sys
@@ -44,6 +45,7 @@ class Claim:
     measure: Callable
     bound_source: str = "paper"  # "paper" or "ours..." (the paper gives no number)
     note: str = ""  # what we found, printed under the table when the row fails
+    allow_fall: bool = False  # the scenario falls on purpose (recovery)
 
 
 def _window(cols, t0, t1=math.inf):
@@ -159,15 +161,74 @@ CLAIMS: tuple[Claim, ...] = (
 )
 
 
+@functools.cache
+def jump_target_m() -> float:
+    """70 % of the envelope's best wheel clearance at the apex, legs pulled in during the
+    flight (:func:`diablo_drake.analysis.jump_limit.jump_limit`, docs/jump.md)."""
+    from diablo_drake.analysis.jump_limit import jump_limit
+
+    return 0.7 * jump_limit().retracted.clearance_retracted_m
+
+
+def _final_mode(cols, name):
+    from diablo_drake.control.modes import MODE
+
+    return 1.0 if "mode" in cols and round(cols["mode"][-1]) == MODE[name] else 0.0
+
+
+def _settled(cols, window_s=1.0):
+    """Largest deviation of the mean rod angle from its final value in the last second."""
+    w = cols["t"] >= cols["t"][-1] - window_s
+    pend = 0.5 * (cols["pendulum_left_rad"][w] + cols["pendulum_right_rad"][w])
+    return float(np.max(np.abs(pend - pend[-1])))
+
+
+def _balanced_at_end(cols, m):
+    """The settled deviation if the run ends balancing, else infinity (fails the bound)."""
+    return _settled(cols) if _final_mode(cols, "balance") else math.inf
+
+
+BEYOND = "beyond the paper"
+
+BEYOND_CLAIMS: tuple[Claim, ...] = (
+    Claim("stand_up_balanced", BEYOND, "stand-up", "stands up from crawling and balances",
+          "rod deviation in the last second, balancing at the end", "rad", 0.0, 0.01,
+          _balanced_at_end, "ours"),
+    Claim("stand_up_head_clear", BEYOND, "stand-up", "... without the head striking the ground",
+          "lowest point of the head box and hips over the ground", "m", 0.0, math.inf,
+          lambda c, m: m["min_body_clearance_m"], "ours"),
+    Claim("sit_down_crawl", BEYOND, "sit-down", "sits down onto its rollers and crawls",
+          "1 if the run ends in crawl mode", "-", 1.0, 1.0,
+          lambda c, m: _final_mode(c, "crawl"), "ours"),
+    Claim("sit_down_head_clear", BEYOND, "sit-down", "... without the head striking the ground",
+          "lowest point of the head box and hips over the ground", "m", 0.0, math.inf,
+          lambda c, m: m["min_body_clearance_m"], "ours"),
+    Claim("jump_clearance", BEYOND, "jump",
+          "jumps: >= 70 % of the envelope's best wheel clearance (docs/jump.md)",
+          "highest wheel clearance over the ground", "m", jump_target_m, math.inf,
+          lambda c, m: m["max_wheel_clearance_m"], "ours: 0.7 x jump-limit"),
+    Claim("jump_landing", BEYOND, "jump", "... and lands balanced",
+          "rod deviation in the last second, balancing at the end", "rad", 0.0, 0.02,
+          _balanced_at_end, "ours"),
+    Claim("recovery", BEYOND, "recovery",
+          "after a fall onto the rollers: fold, stand up, balance",
+          "rod deviation in the last second, balancing at the end", "rad", 0.0, 0.01,
+          _balanced_at_end, "ours", allow_fall=True),
+)
+
+
 def _rms_yaw(cols, t0, t1):
     w = _window(cols, t0, t1)
     e = cols["yaw_rate_radps"][w] - cols["yaw_rate_cmd_radps"][w]
     return float(np.sqrt(np.mean(e**2)))
 
 
+ALL_CLAIMS = CLAIMS + BEYOND_CLAIMS
+
+
 def paper_scenarios() -> list[str]:
-    """The scenarios the claims use, in the claims' order."""
-    return list(dict.fromkeys(c.scenario for c in CLAIMS))
+    """The scenarios the claims use (the paper's, then beyond it), in the claims' order."""
+    return list(dict.fromkeys(c.scenario for c in ALL_CLAIMS))
 
 
 @dc.dataclass
@@ -189,14 +250,20 @@ def run_one(name: str) -> ScenarioRun:
     return ScenarioRun(name, result.metrics, cols, time.perf_counter() - t0)
 
 
+def bounds(claim: Claim) -> tuple[float, float]:
+    """(lo, hi); a bound may be a function (computed, e.g. from the jump's envelope limit)."""
+    return tuple(b() if callable(b) else b for b in (claim.lo, claim.hi))
+
+
 def evaluate(claim: Claim, run: ScenarioRun) -> dict:
     value = float(claim.measure(run.columns, run.metrics))
-    fell = bool(run.metrics["fell"])
-    margin = min(value - claim.lo, claim.hi - value)
-    passed = bool(np.isfinite(value) and claim.lo <= value <= claim.hi and not fell)
+    fell = bool(run.metrics["fell"]) and not claim.allow_fall
+    lo, hi = bounds(claim)
+    margin = min(value - lo, hi - value)
+    passed = bool(np.isfinite(value) and lo <= value <= hi and not fell)
     return {"key": claim.key, "figure": claim.figure, "scenario": claim.scenario,
             "claim": claim.claim, "quantity": claim.quantity, "unit": claim.unit,
-            "bound": [_json_number(claim.lo), _json_number(claim.hi)],
+            "bound": [_json_number(lo), _json_number(hi)],
             "bound_source": claim.bound_source, "measured": value, "margin": float(margin),
             "fell": fell, "fell_time_s": run.metrics.get("fell_time_s"),
             "pass": passed, "note": claim.note}
@@ -316,7 +383,7 @@ def reproduce(out: str | Path, workers: int = 2, progress=sys.stderr) -> list[di
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out={out}: exists and is not a folder")
     runs = run_all(paper_scenarios(), workers, progress)
-    rows = [evaluate(claim, runs[claim.scenario]) for claim in CLAIMS]
+    rows = [evaluate(claim, runs[claim.scenario]) for claim in ALL_CLAIMS]
     ordered = {name: runs[name] for name in paper_scenarios()}
     write_report(rows, ordered, out)
     for name, run in ordered.items():

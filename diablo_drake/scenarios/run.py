@@ -60,6 +60,9 @@ class SimulationResult:
                               self.logs["estimate"].data, self.logs["command"].data)
         if "supervisor" in self.logs:
             cols["safe_mode"] = self.logs["supervisor"].data[0]
+        if "mode" in self.logs:  # control/modes.py MODES code, and the jump's phase
+            cols["mode"] = self.logs["mode"].data[0]
+            cols["mode_phase"] = self.logs["mode"].data[1]
         return cols
 
 

@@ -1,0 +1,197 @@
+"""The mode machinery (control/modes.py): the contact estimate against the mixer's own
+forward map and against physics (weight at rest, zero in free fall), the transitions, the
+shaper's identity in balance, and AutoDiff conversion. The scenarios themselves (stand-up,
+sit-down, jump, recovery) are asserted in tests/test_reproduce.py."""
+
+import math
+
+import numpy as np
+import pytest
+from pydrake.autodiffutils import AutoDiffXd
+
+from diablo_drake.control.mixer import mix
+from diablo_drake.control.modes import (
+    MODE,
+    MODE_STATE,
+    PHASE,
+    CommandShaper,
+    ModeConfig,
+    ModeManager,
+    ModeTorque,
+    leg_forces,
+    shaped_command,
+)
+from diablo_drake.signals import ACTUATORS, COMMAND, ESTIMATE, IMU, JOINTS
+
+L_LINK = 0.14
+WEIGHT = 22.9 * 9.81
+M_U = 2.95
+
+
+def _estimate(leg=0.2, **fields):
+    e = np.zeros(ESTIMATE.size)
+    knee = -2.0 * math.acos(leg / (2 * L_LINK))
+    for side in ("left", "right"):
+        e[ESTIMATE[f"leg_length_{side}"]] = leg
+        e[ESTIMATE[f"knee_{side}"]] = knee
+    for name, value in fields.items():
+        e[ESTIMATE[name]] = value
+    return e
+
+
+def _command(request=-1.0):
+    c = np.zeros(COMMAND.size)
+    c[COMMAND["leg_length"]], c[COMMAND["mode_request"]], c[COMMAND["mode"]] = 0.2, request, -1
+    return c
+
+
+def test_leg_forces_invert_the_mixer():
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        leg = rng.uniform(0.07, 0.26)
+        e = _estimate(leg)
+        F = rng.uniform(-50, 150, 2)
+        tau_H = rng.uniform(-5, 5)
+        torque = mix([tau_H, 0.0], F, [0.0, 0.0], [0.0], [0.0], e, L_LINK)
+        np.testing.assert_allclose(leg_forces(e, torque, L_LINK), F, rtol=1e-9, atol=1e-9)
+
+
+def _manager_step(manager, state, estimate, command, torque, imu, status=(0, 0, -1), t=0.0):
+    return np.array([float(v) for v in manager.step(t, state, estimate, command, torque,
+                                                      np.asarray(status, float), imu)])
+
+
+def _initial(manager):
+    return manager.CreateDefaultContext().get_discrete_state(0).CopyToVector()
+
+
+def _standing_torque(leg, share_n):
+    """Knee torques that push each leg with share_n (what the height controller does)."""
+    return mix([0.0, 0.0], [share_n, share_n], [0.0, 0.0], [0.0], [0.0], _estimate(leg), L_LINK)
+
+
+def test_contact_estimate_reads_the_weight_at_rest_and_zero_in_free_fall():
+    manager = ModeManager(ModeConfig(), L_LINK, M_U, WEIGHT)
+    body_share = 0.5 * (WEIGHT - 2 * M_U * 9.81)  # each leg carries half of what it lifts
+    rest_imu = np.zeros(IMU.size)
+    rest_imu[IMU["accel_z"]] = 9.81
+    state = _initial(manager)
+    for _ in range(100):  # the 10 ms low-pass settles
+        state = _manager_step(manager, state, _estimate(), _command(),
+                              _standing_torque(0.2, body_share), rest_imu)
+    ground = state[MODE_STATE["force_left"]] + state[MODE_STATE["force_right"]]
+    assert ground == pytest.approx(WEIGHT, rel=1e-6)  # body share + the wheels' own weight
+    assert state[MODE_STATE["airborne"]] == 0.0
+    # free fall: the accelerometer reads 0 and the legs push nothing
+    fall_imu = np.zeros(IMU.size)
+    airborne_at = None
+    for k in range(60):
+        state = _manager_step(manager, state, _estimate(), _command(), np.zeros(6), fall_imu,
+                              t=0.001 * k)
+        if state[MODE_STATE["airborne"]] and airborne_at is None:
+            airborne_at = k
+    assert airborne_at is not None and 5 <= airborne_at <= 40  # filter + 10 ms dwell
+    assert abs(state[MODE_STATE["force_left"]]) < 1.0
+    # a lifted robot in balance goes to the jump's flight (wheels stopped)
+    assert state[MODE_STATE["mode"]] == MODE["jump"]
+    assert state[MODE_STATE["phase"]] == PHASE["flight"]
+
+
+def test_after_a_fall_it_recovers_only_from_a_level_rest():
+    manager = ModeManager(ModeConfig(), L_LINK, M_U, WEIGHT)
+    imu = np.zeros(IMU.size)
+    imu[IMU["accel_z"]] = 9.81
+    state = _initial(manager)
+    state = _manager_step(manager, state, _estimate(0.04), _command(), np.zeros(6), imu,
+                          status=(1, 1, 0.0), t=1.0)
+    assert state[MODE_STATE["mode"]] == MODE["safe"]
+    on_side = _estimate(0.04, roll=1.2)
+    for k in range(2000):
+        side = _manager_step(manager, state, on_side, _command(), np.zeros(6), imu,
+                             status=(1, 1, 0.0), t=1.001 + 0.001 * k)
+    assert side[MODE_STATE["mode"]] == MODE["safe"]  # on its side: it stays safe
+    level = state
+    for k in range(2000):
+        level = _manager_step(manager, level, _estimate(0.04), _command(), np.zeros(6), imu,
+                              status=(1, 1, 0.0), t=1.001 + 0.001 * k)
+        if level[MODE_STATE["mode"]] == MODE["recovery"]:
+            break
+    assert level[MODE_STATE["mode"]] == MODE["recovery"]
+    assert 0.5 <= 0.001 * k <= 0.6  # after half a second at rest
+
+
+def test_requests_are_taken_only_from_the_modes_that_allow_them():
+    manager = ModeManager(ModeConfig(), L_LINK, M_U, WEIGHT)
+    imu = np.zeros(IMU.size)
+    imu[IMU["accel_z"]] = 9.81
+    torque = _standing_torque(0.2, 0.5 * (WEIGHT - 2 * M_U * 9.81))
+    state = _initial(manager)
+    state = _manager_step(manager, state, _estimate(), _command(MODE["stand_up"]), torque, imu)
+    assert state[MODE_STATE["mode"]] == MODE["balance"]  # stand-up only from crawl
+    state = _manager_step(manager, state, _estimate(), _command(MODE["sit_down"]), torque, imu,
+                          t=0.001)
+    assert state[MODE_STATE["mode"]] == MODE["sit_down"]
+
+
+def test_shaper_is_the_identity_in_balance_and_ramps_elsewhere():
+    config = ModeConfig()
+    state = np.zeros(MODE_STATE.size)
+    c = _command()
+    c[COMMAND["speed"]] = 1.3
+    out, ramp = shaped_command(c, state, config)
+    expected = c.copy()
+    expected[COMMAND["mode"]], expected[COMMAND["hold"]] = MODE["balance"], 0.0
+    np.testing.assert_array_equal(out, expected)
+    assert ramp is None
+    state[MODE_STATE["mode"]] = MODE["crawl"]
+    out, _ = shaped_command(c, state, config)
+    assert out[COMMAND["hold"]] == 1.0 and out[COMMAND["speed"]] == 0.0
+    state[MODE_STATE["mode"]], state[MODE_STATE["phase_start_leg_m"]] = MODE["stand_up"], 0.04
+    shaper = CommandShaper(config)
+    context = shaper.CreateDefaultContext()
+    shaper.get_input_port(0).FixValue(context, c)
+    shaper.get_input_port(1).FixValue(context, state)
+    for t, leg in ((0.0, 0.04), (1.0, 0.12), (2.0, 0.2), (3.0, 0.2)):  # smoothstep, 2 s
+        context.SetTime(t)
+        assert shaper.get_output_port(0).Eval(context)[COMMAND["leg_length"]] == \
+            pytest.approx(leg)
+
+
+@pytest.mark.parametrize("make", [
+    lambda: ModeManager(ModeConfig(), L_LINK, M_U, WEIGHT),
+    lambda: CommandShaper(ModeConfig()),
+    lambda: ModeTorque(ModeConfig()),
+])
+def test_autodiff_conversion(make):
+    system = make()
+    ad = system.ToAutoDiffXd()
+    context = ad.CreateDefaultContext()
+    for k in range(ad.num_input_ports()):
+        n = ad.get_input_port(k).size()
+        value = np.zeros(n)
+        if ad.get_input_port(k).get_name() == "estimate":
+            value = _estimate()
+        ad.get_input_port(k).FixValue(context, np.array([AutoDiffXd(v, [1.0]) for v in value]))
+    if ad.num_discrete_state_groups():
+        ad.EvalUniquePeriodicDiscreteUpdate(context)
+    ad.get_output_port(0).Eval(context)
+
+
+def test_crawl_torques_hold_the_folded_pose():
+    config = ModeConfig()
+    state = np.zeros(MODE_STATE.size)
+    state[MODE_STATE["mode"]] = MODE["crawl"]
+    knee = -2.0 * math.acos(config.crawl_leg_m / (2 * L_LINK))
+    joints = np.zeros(JOINTS.size)
+    for side in ("left", "right"):
+        joints[JOINTS[f"{side}_knee_angle"]] = knee
+        joints[JOINTS[f"{side}_hip_angle"]] = config.crawl_pendulum_rad - 0.5 * knee
+    torque = ModeTorque(config)
+    context = torque.CreateDefaultContext()
+    for port, value in (("stack_torque", np.full(6, 9.0)), ("mode", state),
+                        ("estimate", _estimate(config.crawl_leg_m)), ("joints", joints),
+                        ("command", _command())):
+        torque.GetInputPort(port).FixValue(context, value)
+    out = torque.get_output_port(0).Eval(context)
+    np.testing.assert_allclose(out, 0.0, atol=1e-9)  # in the pose, at rest: no torque
+    assert ACTUATORS.size == 6
