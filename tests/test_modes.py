@@ -195,3 +195,26 @@ def test_crawl_torques_hold_the_folded_pose():
     out = torque.get_output_port(0).Eval(context)
     np.testing.assert_allclose(out, 0.0, atol=1e-9)  # in the pose, at rest: no torque
     assert ACTUATORS.size == 6
+
+
+def test_a_lifted_robot_stops_its_wheels(tmp_path):
+    """Lifted by a hand on the head (250 N up, more than its weight), the contact estimate
+    notices within 50 ms of the wheels leaving the ground (true clearance > 5 mm) and the
+    wheels are only damped: the balance law would spin them up chasing the swinging rods."""
+    from diablo_drake.scenarios.config import load_scenario
+    from diablo_drake.scenarios.run import run_scenario
+
+    path = tmp_path / "lifted.yaml"
+    path.write_text(
+        "name: lifted\nduration_s: 1.4\ninitial: {leg_length_m: 0.20}\n"
+        "commands:\n  - {t: 0.0, speed_mps: 0.0, leg_length_m: 0.20}\n"
+        "pushes: [{t: 1.0, duration_s: 0.4, force_n: [0.0, 0.0, 250.0]}]\n")
+    result = run_scenario(load_scenario(path))
+    cols, t = result.columns(), result.times
+    off = t[np.argmax(cols["wheel_clearance_m"] > 0.005)]
+    flight = (cols["mode"] == MODE["jump"]) & (cols["mode_phase"] == PHASE["flight"])
+    assert flight.any()
+    detected = t[np.argmax(flight)]
+    assert detected - off < 0.05, (off, detected)
+    assert np.max(np.abs(cols["tau_left_wheel"][flight])) < 5.0
+    assert np.max(np.abs(cols["tau_right_wheel"][flight])) < 5.0

@@ -57,7 +57,7 @@ def test_report_matches_the_committed_one(report):
     assert generated["summary"]["rows"] == len(ALL_CLAIMS)
     md = (out / "report.md").read_text()
     for claim in ALL_CLAIMS:
-        assert claim.quantity in md
+        assert claim.quantity.replace("|", "\\|") in md  # table cells escape the bar
     for name in paper_scenarios():
         png = out / f"{name}.png"
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
