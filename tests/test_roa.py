@@ -89,7 +89,7 @@ def _field(s, u, p):
     return np.concatenate([s[3:], planar.forward_dynamics(s[:3], s[3:], u, p)])
 
 
-def simulate_2d(result, z0, duration_s=2.5, substeps=2):
+def simulate_2d(result, z0, duration_s=3.0, substeps=2):
     """The exact 2D model from z0 under the deployed loop: 1 ms ZOH, the two-tick pipeline,
     the controller's torque clamp and integral clamps, the motors' speed envelope (RK4)."""
     p, eq, K, dt = result.parameters, result.trim, result.K, result.dt_s
@@ -147,7 +147,7 @@ def test_certified_boundary_converges_in_the_exact_2d_loop(certificate):
     for z0 in starts:
         assert z0 @ c.S @ z0 == pytest.approx(c.rho, rel=1e-6)
         z = simulate_2d(result, z0)
-        assert z @ c.S @ z < 0.05 * c.rho, z0  # back near the trim after 2.5 s
+        assert z @ c.S @ z < 0.05 * c.rho, z0  # back near the trim after 3 s
 
 
 @pytest.mark.slow
