@@ -77,8 +77,7 @@ class TruthEvaluator:
                     self.points.append((body, X_BG.translation(), shape.radius()))
         for side in robot.SIDES:
             self.points.append((handles.head, robot.hip_position_in_head(handles, side), 0.0))
-        roller_bodies = set(b.index() for b in handles.roller_links.values())
-        self.is_roller = [body.index() in roller_bodies for body, _, _ in self.points]
+        self.roller_bodies = {b.index() for b in handles.roller_links.values()}
 
     def evaluate(self, state: np.ndarray) -> dict[str, np.ndarray]:
         """``state``: plant [q; v] per column (the state log). Returns arrays per sample."""
@@ -117,11 +116,11 @@ class TruthEvaluator:
                     robot.leg_from_plant(plant, ctx, h, side)
                 out[f"loop_closure_{side}"][k] = robot.loop_closure_error(plant, ctx, h, side)
             clearance = body = math.inf
-            for (link, p_B, radius), roller in zip(self.points, self.is_roller, strict=True):
+            for link, p_B, radius in self.points:
                 p_W = plant.EvalBodyPoseInWorld(ctx, link).multiply(p_B)
                 ground = float(terrain_height(self.terrain, geometry, p_W[0], p_W[1]))
                 clearance = min(clearance, p_W[2] - radius - ground)
-                if not roller:
+                if link.index() not in self.roller_bodies:
                     body = min(body, p_W[2] - radius - ground)
             out["clearance"][k], out["body_clearance"][k] = clearance, body
             out["wheel_clearance"][k] = min(  # lowest tyre point over the ground under it
