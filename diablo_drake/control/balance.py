@@ -45,7 +45,22 @@ class BalanceSchedule:
 
     @staticmethod
     def from_params(params: DiabloParams | None = None) -> BalanceSchedule:
+        """The schedule designed for ``params``, once per process: a diagram build would
+        otherwise spend most of its time on the same LQR designs (Monte Carlo campaigns
+        build hundreds). ``DiabloParams`` is mutable and unhashable, so its repr (every
+        field, recursively) is the key."""
         params = params or DiabloParams()
+        key = repr(params)
+        if key not in _SCHEDULES:
+            schedule = BalanceSchedule._design(params)
+            for array in (schedule.gain_coefficients, schedule.lever_coefficients,
+                          schedule.accel_coefficients):
+                array.setflags(write=False)  # shared by every diagram of this process
+            _SCHEDULES[key] = schedule
+        return _SCHEDULES[key]
+
+    @staticmethod
+    def _design(params: DiabloParams) -> BalanceSchedule:
         schedule = design.gain_schedule(params)
         grid = schedule.leg_lengths_m
         lumped = [planar.lumped_parameters(L) for L in grid]
@@ -88,6 +103,9 @@ class BalanceSchedule:
             lever = lever * L + c
         head_moment = self.m_head * self.l * np.cos(pitch - self.phi)
         return np.arcsin(clamp(-head_moment / lever, -0.99, 0.99)), -self.g * head_moment
+
+
+_SCHEDULES: dict[str, BalanceSchedule] = {}
 
 
 def acceleration_feedforward(p: planar.PlanarParameters, pitch_rad: float = 0.0) -> np.ndarray:

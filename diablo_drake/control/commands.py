@@ -15,6 +15,7 @@ a wheel in ``spacewalk-1ms`` before this).
 
 from __future__ import annotations
 
+import bisect
 import dataclasses as dc
 import math
 
@@ -45,7 +46,9 @@ class CommandProfile:
     def evaluate(self, t: float):
         """Command vector (``COMMAND`` layout) at time t, floats."""
         times = self.times
-        k = int(np.searchsorted(times, t, side="right")) - 1
+        # bisect_right is searchsorted(side="right") without converting the tuple to an
+        # array at every call (once per tick)
+        k = bisect.bisect_right(times, t) - 1
         out = {}
         for name in COMMAND_FIELDS:
             v = self.values[name]

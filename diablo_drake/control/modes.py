@@ -389,17 +389,24 @@ def CommandShaper_(T):
 CommandShaper = CommandShaper_[None]
 
 
+def passes_stack_torque(mode_state) -> bool:
+    """Whether the balance stack's torques go to the motors unchanged in this mode (in
+    safe mode the supervisor's safe torques take over downstream)."""
+    mode = int(value_of(mode_state[MODE_STATE["mode"]]))
+    if mode in STACK_MODES or mode == MODE["safe"]:
+        return True
+    return mode == MODE["jump"] and int(value_of(mode_state[MODE_STATE["phase"]])) \
+        != PHASE["flight"]
+
+
 def joint_space_torque(mode_state, estimate, joints, command, config: ModeConfig,
                        stack_torque, link_length: float, wheel_radius: float,
                        estimate_time: float = 0.0):
     """Six motor torques for the modes the balance stack does not run."""
     M = MODE_STATE
-    mode = int(value_of(mode_state[M["mode"]]))
-    phase = int(value_of(mode_state[M["phase"]]))
-    if mode in STACK_MODES or (mode == MODE["jump"] and phase != PHASE["flight"]):
+    if passes_stack_torque(mode_state):
         return list(stack_torque)
-    if mode == MODE["safe"]:
-        return list(stack_torque)  # the supervisor's safe torques take over downstream
+    mode = int(value_of(mode_state[M["mode"]]))
     kp, kd = config.joint_kp, config.joint_kd
     if mode == MODE["jump"]:
         kp, kd = config.flight_kp, config.flight_kd
@@ -472,8 +479,12 @@ def ModeTorque_(T):
                             converter=converter)
 
         def _calc(self, context, output):
+            mode_state = self.mode_port.Eval(context)
+            if passes_stack_torque(mode_state):  # most ticks: read no other input
+                output.SetFromVector(self.stack_port.Eval(context))
+                return
             out = joint_space_torque(
-                self.mode_port.Eval(context), self.estimate_port.Eval(context),
+                mode_state, self.estimate_port.Eval(context),
                 self.joints_port.Eval(context), self.command_port.Eval(context), self.config,
                 self.stack_port.Eval(context), self.link_length_m, self.wheel_radius_m,
                 value_of(context.get_time()))

@@ -129,7 +129,15 @@ def fall_reason(estimate, command, config: SupervisorConfig, geometry: Geometry)
 
 
 def _finite(values) -> bool:
+    if isinstance(values, np.ndarray):  # Python scalars iterate faster than numpy's
+        values = values.tolist()
     return all(math.isfinite(value_of(v)) for v in values)
+
+
+def _same(a, b) -> bool:
+    """np.array_equal of two float lists (a NaN never equals itself: no identity shortcut
+    as list == has)."""
+    return all(x == y for x, y in zip(a, b, strict=True))
 
 
 @TemplateSystem.define("SafetySupervisor_", T_list=SCALARS)
@@ -209,16 +217,18 @@ def SafetySupervisor_(T):
 
         def _update(self, context, discrete_state):
             cfg = self.config
-            old = np.array([value_of(v) for v in
-                            context.get_discrete_state(self.status_state).CopyToVector()])
-            new = old.copy()
+            # Lists of Python floats: this runs every tick, and elementwise list work is
+            # several times cheaper than small numpy arrays (same values, same tests).
+            old = [value_of(v) for v in
+                   context.get_discrete_state(self.status_state).CopyToVector().tolist()]
+            new = list(old)
             estimate = self.estimate_port.Eval(context)
             imu = self.imu_port.Eval(context)
-            est_v = np.array([value_of(v) for v in estimate])
-            imu_v = np.array([value_of(v) for v in imu])
+            est_v = [value_of(v) for v in estimate.tolist()]
+            imu_v = [value_of(v) for v in imu.tolist()]
             if cfg.check_stale:
-                new[_N_EST] = old[_N_EST] + 1 if np.array_equal(est_v, old[_EST]) else 0
-                new[_N_IMU] = old[_N_IMU] + 1 if np.array_equal(imu_v, old[_IMU]) else 0
+                new[_N_EST] = old[_N_EST] + 1.0 if _same(est_v, old[_EST]) else 0.0
+                new[_N_IMU] = old[_N_IMU] + 1.0 if _same(imu_v, old[_IMU]) else 0.0
             new[_EST], new[_IMU] = est_v, imu_v
             if old[_SAFE] == 1.0 and value_of(self.command_port.Eval(context)[
                     COMMAND["mode"]]) == MODE["recovery"]:
@@ -226,7 +236,7 @@ def SafetySupervisor_(T):
                 # it from here (fold, stand up); the watchdog stays on
                 new[_SAFE] = 0.0
             elif old[_SAFE] == 0.0:
-                reason = self._check(context, estimate, new)
+                reason = self._check(context, est_v, new)
                 if reason:
                     new[_SAFE], new[_REASON] = 1.0, _CODE[reason]
                     new[_T_SAFE] = context.get_time()
@@ -243,7 +253,8 @@ def SafetySupervisor_(T):
                 return "estimate stale"
             if new[_N_IMU] >= cfg.stale_ticks:
                 return "imu stale"
-            return fall_reason(estimate, self.command_port.Eval(context), cfg, self.geometry)
+            return fall_reason(estimate, self.command_port.Eval(context).tolist(), cfg,
+                               self.geometry)
 
     return Impl
 
