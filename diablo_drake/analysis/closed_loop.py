@@ -638,9 +638,11 @@ def modal_analysis(built, lin: ClosedLoopLinearization) -> ModalAnalysis:
 SLOW_MODE_MAGNITUDE = 0.9
 #: Relative tolerance on a slow mode (continuous time) when the estimator's attitude filter is
 #: taken out of the 3D loop: computed shifts are 0.6 % (pipeline delay, design model) and at
-#: most 3 % (each lumped parameter off by 3 %); the measured 3D residual is up to 20 % on the
-#: position-loop cluster (-2.1 +- 0.9j, -3.8 rad/s), which this leaves 5 % above. See
-#: ``analyze_3d``'s ``design_sagittal_modes`` and the report in the commit.
+#: most 3 % (each lumped parameter off by 3 %). The 3D robot adds what the rigid design
+#: model lacks (compliant legs under the height PD, tyres, two legs): the measured residual
+#: is up to 11 % on the position-loop cluster (-2.1 +- 0.9j, -3.8 rad/s; 20 % before the
+#: odometry used the tyre's rolling radius). 25 % was set when that residual was 20 %, and
+#: kept. See ``analyze_3d``'s ``design_sagittal_modes``.
 RELATIVE_TOLERANCE = 0.25
 
 
