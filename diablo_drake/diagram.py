@@ -11,6 +11,7 @@ graph that is rendered. Python systems update at the controller period; the memo
 from __future__ import annotations
 
 import dataclasses as dc
+import functools
 
 import numpy as np
 from pydrake.common import RandomDistribution
@@ -197,6 +198,10 @@ def set_head_variation(built, context) -> None:
     head.SetSpatialInertiaInBodyFrame(built.plant.GetMyMutableContextFromRoot(context), new)
 
 
+# Once per process (a third of a build's time once the balance schedule is cached).
+_nominal_antisymmetric = functools.lru_cache(maxsize=8)(design_antisymmetric)
+
+
 def build_controller(config: DiagramConfig):
     """The controller subdiagram and its systems by name.
 
@@ -220,7 +225,7 @@ def build_controller(config: DiagramConfig):
     # leg-length range like the balance gains (the fixed gains are the 0.20 m design's).
     b = params.balance
     anti = AntisymmetricSchedule.design(dt, b.leg_length_min_m, b.leg_length_max_m)
-    nominal = design_antisymmetric(NOMINAL_LEG_LENGTH_M, dt)
+    nominal = _nominal_antisymmetric(NOMINAL_LEG_LENGTH_M, dt)
     yaw_law = YawLaw(gain=nominal.yaw_gain, dt_s=dt, schedule=anti)
     split_law = config.split or SplitLaw(kp=nominal.split_kp, kd=nominal.split_kd,
                                          schedule=anti)

@@ -127,6 +127,7 @@ def ImuSensor_(T):
             s = self.noise.scale
             self._sigma = np.array([self.noise.gyro_sigma_radps * s] * 3
                                    + [self.noise.accel_sigma_mps2 * s] * 3)
+            self._bias, self._sigma_list = self.bias.tolist(), self._sigma.tolist()
             self.gyro_port = self.DeclareVectorInputPort("angular_velocity", 3)
             self.accel_port = self.DeclareVectorInputPort("specific_force", 3)
             self.noise_port = self.DeclareVectorInputPort("noise", 6)
@@ -136,11 +137,14 @@ def ImuSensor_(T):
             Impl._construct(self, other.noise, other.bias, converter=converter)
 
         def _calc(self, context, output):
-            ideal = np.concatenate([self.gyro_port.Eval(context), self.accel_port.Eval(context)])
+            ideal = self.gyro_port.Eval(context).tolist() + self.accel_port.Eval(context).tolist()
             if self.noise.enabled:
-                # (y + b) + k e per entry, as vectors: the same operations in the same order
-                ideal = ideal + self.bias + self._sigma * self.noise_port.Eval(context)
-            output.SetFromVector(ideal)
+                # (y + b) + k e per entry on Python scalars (cheaper than 6-vectors; the
+                # same operations in the same order as the vector form)
+                ideal = [(y + b) + k * e for y, b, k, e in zip(
+                    ideal, self._bias, self._sigma_list,
+                    self.noise_port.Eval(context).tolist(), strict=True)]
+            output.SetFromVector(as_array(ideal))
 
     return Impl
 
