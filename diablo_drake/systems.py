@@ -66,10 +66,13 @@ def held_controller_system(name: str):
                 Impl._construct(self, other.law, converter=converter)
 
             def _update(self, context, discrete_state):
-                memory = context.get_discrete_state(self.memory_state).CopyToVector()
+                # The law reads entries one by one: lists of Python floats (AutoDiffXd for
+                # that T) make those reads and the scalar arithmetic cheaper than numpy
+                # scalars do, with the same rounding.
+                memory = context.get_discrete_state(self.memory_state).CopyToVector().tolist()
                 output, memory = self.law.step(
-                    self.estimate_port.Eval(context), self.command_port.Eval(context),
-                    memory[: self.law.memory_size])
+                    self.estimate_port.Eval(context).tolist(),
+                    self.command_port.Eval(context).tolist(), memory[: self.law.memory_size])
                 discrete_state.set_value(self.output_state, as_array(output))
                 if self.law.memory_size:
                     discrete_state.set_value(self.memory_state, as_array(memory))

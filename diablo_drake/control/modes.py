@@ -183,10 +183,14 @@ def ModeManager_(T):
 
         def _update(self, context, discrete_state):
             s = context.get_discrete_state(self.state).CopyToVector()
+            # Lists of Python floats (AutoDiffXd for that T): cheaper entry reads and
+            # scalar arithmetic than numpy scalars, the same rounding.
             new = self.step(value_of(context.get_time()), s,
-                            self.estimate_port.Eval(context), self.command_port.Eval(context),
-                            self.torque_port.Eval(context), self.status_port.Eval(context),
-                            self.imu_port.Eval(context))
+                            self.estimate_port.Eval(context).tolist(),
+                            self.command_port.Eval(context).tolist(),
+                            self.torque_port.Eval(context).tolist(),
+                            self.status_port.Eval(context).tolist(),
+                            self.imu_port.Eval(context).tolist())
             discrete_state.get_mutable_vector(self.state).SetFromVector(new)
 
         # The transitions are decisions on doubles (their derivatives are zero almost
