@@ -131,7 +131,15 @@ def fall_reason(estimate, command, config: SupervisorConfig, geometry: Geometry)
 def _finite(values) -> bool:
     if isinstance(values, np.ndarray):  # Python scalars iterate faster than numpy's
         values = values.tolist()
-    return all(math.isfinite(value_of(v)) for v in values)
+    try:  # floats, the common case
+        return all(map(math.isfinite, values))
+    except TypeError:  # AutoDiffXd
+        return all(math.isfinite(value_of(v)) for v in values)
+
+
+def _values(array) -> list:
+    """A double array's entries as Python floats."""
+    return array.tolist()
 
 
 def _same(a, b) -> bool:
@@ -219,13 +227,12 @@ def SafetySupervisor_(T):
             cfg = self.config
             # Lists of Python floats: this runs every tick, and elementwise list work is
             # several times cheaper than small numpy arrays (same values, same tests).
-            old = [value_of(v) for v in
-                   context.get_discrete_state(self.status_state).CopyToVector().tolist()]
+            values = _values if T is float else lambda a: [value_of(v) for v in a.tolist()]
+            old = values(context.get_discrete_state(self.status_state).CopyToVector())
             new = list(old)
             estimate = self.estimate_port.Eval(context)
-            imu = self.imu_port.Eval(context)
-            est_v = [value_of(v) for v in estimate.tolist()]
-            imu_v = [value_of(v) for v in imu.tolist()]
+            est_v = values(estimate)
+            imu_v = values(self.imu_port.Eval(context))
             if cfg.check_stale:
                 new[_N_EST] = old[_N_EST] + 1.0 if _same(est_v, old[_EST]) else 0.0
                 new[_N_IMU] = old[_N_IMU] + 1.0 if _same(imu_v, old[_IMU]) else 0.0
@@ -241,7 +248,8 @@ def SafetySupervisor_(T):
                     new[_SAFE], new[_REASON] = 1.0, _CODE[reason]
                     new[_T_SAFE] = context.get_time()
             # Stored as constants: the mode is a decision, it carries no derivative.
-            discrete_state.set_value(self.status_state, np.array([T(v) for v in new]))
+            discrete_state.set_value(self.status_state, np.array(
+                new if T is float else [T(v) for v in new]))
 
         def _check(self, context, estimate, new) -> str:
             cfg = self.config
