@@ -34,6 +34,7 @@ bisection on the angle, forward (positive: hips ahead) and backward.
 from __future__ import annotations
 
 import dataclasses as dc
+import functools
 import json
 import math
 import time
@@ -190,6 +191,15 @@ def _dot(a, b):
     return sum((ai * bi for ai, bi in zip(a, b, strict=True)), 0.0)
 
 
+def _symbolic(function):
+    """numpy's object loops flag symbolic entries as "invalid" (no NaN is involved)."""
+    @functools.wraps(function)
+    def wrapped(*args, **kwargs):
+        with np.errstate(all="ignore"):
+            return function(*args, **kwargs)
+    return wrapped
+
+
 def _vertex_inputs(model: PolynomialModel, H):
     """Deviation torques (in z-linear form, as rows) of the four sector vertices."""
     out = []
@@ -198,6 +208,7 @@ def _vertex_inputs(model: PolynomialModel, H):
     return out
 
 
+@_symbolic
 def sos_feasible(model: PolynomialModel, lim: Limits, rho: float, solver=None):
     """Is {V <= rho} certified (with saturation)? Returns (ok, H or None)."""
     from pydrake.solvers import ClarabelSolver, MathematicalProgram
@@ -235,6 +246,7 @@ def sos_feasible(model: PolynomialModel, lim: Limits, rho: float, solver=None):
     return True, result.GetSolution(H)
 
 
+@_symbolic
 def unsaturated_sos_rho(model: PolynomialModel, solver=None) -> float:
     """Largest rho of V' < 0 for the unsaturated field: one program, Lagrange form
     ``|y|^2 (V - rho) + lambda V'`` SOS (constant lambda: degrees match at 4)."""

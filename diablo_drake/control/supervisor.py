@@ -66,8 +66,11 @@ class SupervisorConfig:
 
     dt_s: float = 0.001
     # The rods' tilt from vertical [est]: the paper balances "within about 30 deg"
-    # (0.52 rad); 0.8 rad (46 deg) is past anything the balance recovers, and above every
-    # lean a built-in scenario asks for (trim -0.085 rad, 2 m/s leans ~0.2 rad).
+    # (0.52 rad); 0.8 rad (46 deg) is above every lean a built-in scenario asks for (trim
+    # -0.085 rad, 2 m/s leans ~0.2 rad). It is not the controller's limit: without the
+    # supervisor the balance recovers initial tilts to 0.92..1.14 rad (`diablo-drake roa`,
+    # "no supervisor"); we trip earlier on purpose, where the recovery already needs the
+    # wheels near their stall torque and a misjudged estimate would throw the robot.
     max_pendulum_rad: float = 0.8
     # Head attitude against its command [est]: commands move the head up to 1 rad (pitch
     # hold), so the test is on the error; 0.6 rad is several times the largest error of
