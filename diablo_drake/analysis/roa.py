@@ -37,6 +37,7 @@ import dataclasses as dc
 import functools
 import json
 import math
+import sys
 import time
 
 import numpy as np
@@ -490,7 +491,11 @@ def cli_roa(args) -> int:
         legs = [float(args.leg_length)]
     else:
         legs = list(LEG_LENGTHS_M)
-    rows = [roa_report(L, params) for L in legs]
+    rows = []
+    for k, L in enumerate(legs):  # minutes per leg length: say where it is
+        print(f"roa: [{k + 1}/{len(legs)}] leg length {L:.3f} m: SOS certificate and 3D "
+              "bisections ...", file=sys.stderr, flush=True)
+        rows.append(roa_report(L, params))
     if args.json:
         if len(rows) == 1:
             print(json.dumps(rows[0]))
