@@ -165,3 +165,25 @@ def test_linearize_refuses_the_simulation_build():
     built = build_diablo_diagram(DiagramConfig(commands=cl.standing_commands(LEG)))
     with pytest.raises(cl.ClosedLoopError, match="linearization"):
         cl.linearize_closed_loop(built, built.diagram.CreateDefaultContext())
+
+
+def test_diagram_loop_broken_at_the_balance_torque(standing, modal):
+    """Closing the broken 3D loop gives back the closed loop's spectrum (the neutral modes
+    deflated), and each channel's gain interval is confirmed by eigenvalues."""
+    from diablo_drake.analysis.margins import (
+        channel_loop,
+        diagram_loop,
+        gain_interval_by_eigenvalues,
+        siso_margins,
+    )
+
+    op, lin = standing
+    loop = diagram_loop(op.built, lin)
+    closed = np.sort(np.abs(np.linalg.eigvals(loop.closed())))[::-1]
+    expected = np.sort([m.magnitude for m in modal.modes])[::-1]
+    np.testing.assert_allclose(closed, expected, atol=1e-9)
+    for i in range(2):
+        m = siso_margins(channel_loop(loop, i))
+        assert m.gain_margin[0] < 1.0 < m.gain_margin[1]
+        assert all(gain_interval_by_eigenvalues(loop, i, *m.gain_margin))
+        assert m.phase_margin_deg > 30.0  # a well-damped loop, as the 2D design's

@@ -745,6 +745,10 @@ def analyze_3d(params, leg_length_m: float) -> dict:
     modal_g = modal_analysis(op_g.built, lin_g)
     matches_g = compare_with_design(modal_g.modes, result, None)
     controllability = plant_controllability(op.built, lin)
+    from diablo_drake.analysis.margins import design_margins, diagram_margins
+
+    margins_3d = diagram_margins(op.built, lin)
+    margins_2d = design_margins(leg_length_m, params).as_dict()
     return {
         "model": "3d",
         "leg_length_m": float(leg_length_m),
@@ -769,6 +773,8 @@ def analyze_3d(params, leg_length_m: float) -> dict:
         },
         "fixed_point_residual": _fixed_point_report(op, lin, modal.neutral),
         "plant_controllability": controllability.as_dict(),
+        "margins": margins_3d,
+        "design_margins": margins_2d,
         "wall_s": time.perf_counter() - t0,
     }
 
@@ -830,5 +836,16 @@ def format_3d(report: dict) -> str:
     for w in c["weakly_controllable"]:
         combo = " ".join(f"{v:+.2f} {k}" for k, v in w["functional"].items())
         lines.append(f"  Gramian {w['relative_gramian']:.1e} of max: {combo}")
+    lines += ["", "Margins at the balance torque (loop at a time; 3D diagram vs 2D design):"]
+    for name, c3 in r["margins"]["channels"].items():
+        c2 = r["design_margins"]["channels"][name]
+        lines.append(
+            f"  {name:6s} gain x[{c3['gain_margin'][0]:.3f}, {c3['gain_margin'][1]:.3f}] "
+            f"(2D x[{c2['gain_margin'][0]:.3f}, {c2['gain_margin'][1]:.3f}])  phase "
+            f"{c3['phase_margin_deg']:.1f} deg ({c2['phase_margin_deg']:.1f})  delay "
+            f"{c3['delay_margin_s'] * 1e3:.2f} ms ({c2['delay_margin_s'] * 1e3:.2f})"
+            + ("" if c3["eigenvalue_check"] else "  EIGENVALUE CHECK FAILED"))
+    d3, d2 = r["margins"]["disk_margin"], r["design_margins"]["disk_margin"]
+    lines.append(f"  both   disk alpha {d3['alpha']:.3f} (2D {d2['alpha']:.3f})")
     lines.append(f"(analysis {r['wall_s']:.1f} s)")
     return "\n".join(lines)

@@ -339,3 +339,59 @@ def measured_delay_margin(tol_s: float = DELAY_TOL_S, max_s: float = DELAY_MAX_S
         else:
             bad = mid
     return good, bad
+
+
+# --------------------------------------------------------------------------------------------
+# The same margins on the whole 3D diagram
+# --------------------------------------------------------------------------------------------
+def diagram_loop(built, lin) -> Loop:
+    """The whole diagram's one-tick map (``closed_loop.linearize_closed_loop``) broken where
+    the balance controller's held torque [tau_H, tau_w] enters the mixer: the 2D design's
+    plant input, so the margins compare one to one. Everything else stays closed: height,
+    roll, yaw and split controllers, the mixer's VMC map, motors, the 3D plant, sensors and
+    estimator.
+
+    ``A`` is Phi with the held torque's columns cut, ``B`` those columns, ``C`` picks the
+    held torque (closing ``u = y`` gives Phi back). The closed loop's neutral directions
+    (``closed_loop.neutral_directions``: positions, heading, rollers, offsets) hold no
+    torque and are fixed by Phi, so in the basis [neutral, rest] A is block triangular
+    with C zero on the neutral block; the loop transfer is exactly that of the rest, which
+    is what is kept (and what the eigenvalue checks need: the neutral |lambda| = 1 stay)."""
+    from diablo_drake.analysis import closed_loop as cl
+
+    y = lin.slices["balance.out"]
+    n = len(lin.x_star)
+    A = lin.Phi.copy()
+    A[:, y] = 0.0
+    B = lin.Phi[:, y].copy()
+    C = np.zeros((2, n))
+    C[:, y] = np.eye(2)
+    N = np.column_stack([m.vector for m in cl.neutral_directions(built, lin)])
+    Q, _ = np.linalg.qr(np.column_stack([N, np.eye(n)]))
+    Qp = Q[:, N.shape[1]:n]
+    return Loop(Qp.T @ A @ Qp, Qp.T @ B, C @ Qp, lin.dt_s)
+
+
+def diagram_margins(built, lin) -> dict:
+    """Loop-at-a-time and disk margins of :func:`diagram_loop`, JSON-ready, with the
+    eigenvalue check of each gain interval."""
+    loop = diagram_loop(built, lin)
+    names = design.INPUT_NAMES
+    channels = {}
+    for i in range(2):
+        siso = channel_loop(loop, i)
+        c, d = siso_margins(siso, names[i]), siso_disk_margin(siso)
+        nominal, inside, outside = gain_interval_by_eigenvalues(loop, i, *c.gain_margin)
+        channels[names[i]] = dict(c.as_dict(), disk_alpha=d.alpha,
+                                  disk_gain_range=list(d.gain_range),
+                                  disk_phase_deg=d.phase_deg,
+                                  eigenvalue_check=bool(nominal and inside and outside))
+    d = disk_margin(loop)
+    return {
+        "model": "3D diagram linearised at standing (analyze --model 3d), broken at the "
+                 "balance torque [tau_H, tau_w] into the mixer",
+        "channels": channels,
+        "disk_margin": {"alpha": d.alpha, "gain_range": list(d.gain_range),
+                        "phase_deg": d.phase_deg, "frequency_rad_s": d.frequency_rad_s,
+                        "kind": "unstructured (both inputs at once), balanced skew 0"},
+    }
