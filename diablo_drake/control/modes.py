@@ -331,8 +331,12 @@ def shaped_command(command, mode_state, config: ModeConfig):
         target, duration = config.crouch_leg_m, config.crouch_s
     elif mode == MODE["jump"] and phase == PHASE["landing"]:
         target, duration = value_of(command[COMMAND["leg_length"]]), config.landing_s
-    if mode != MODE["balance"]:  # only balance drives and turns as commanded
-        for name in ("speed", "yaw_rate", "speed_accel", "split", "split_rate"):
+    # Only balance drives and turns as commanded, and the jump keeps the speed it had (a
+    # running jump, over an obstacle): its crouch, thrust and landing are the balance stack's.
+    moving_jump = mode == MODE["jump"] and phase != PHASE["flight"]
+    if mode != MODE["balance"]:
+        for name in ("yaw_rate", "split", "split_rate") + (
+                () if moving_jump else ("speed", "speed_accel")):
             c[COMMAND[name]] = 0.0
     if target is not None:
         return c, (target, duration, L0, t_phase)

@@ -68,10 +68,17 @@ def _speed_error(cols, t0, t1):
     return _max_abs(cols["speed_mps"][w] - cols["speed_cmd_mps"][w])
 
 
-def _head_rise(cols, metrics):
-    """Rise of the head over its starting height at the end: with both wheels on top of the
-    step and the legs at their commanded length, the step's height."""
-    return float(cols["head_height_m"][-1] - cols["head_height_m"][0])
+def _past_step(scenario: str):
+    """How far past the step's far side the robot (its wheels' midpoint) ends: crossing it,
+    up and down again, puts it on the flat beyond."""
+    from diablo_drake.scenarios.config import load_scenario
+
+    terrain = load_scenario(scenario, warn=False).terrain.to_terrain_config()
+    far_side = terrain.start_x_m + terrain.length
+
+    def measure(cols, metrics):
+        return float(cols["x_m"][-1] - far_side)
+    return measure
 
 
 CLAIMS: tuple[Claim, ...] = (
@@ -149,15 +156,20 @@ CLAIMS: tuple[Claim, ...] = (
           "pendulum deviation in the last second (moving at 1 m/s)", "rad", 0.0, 0.05,
           lambda c, m: m["settled_pendulum_deviation_rad"], "ours"),
     Claim("obstacle", "Sec. III-A", "obstacle", "easily traverses obstacles up to 8 cm",
-          "head's rise at the end (on top of the step: 0.08 m)", "m", 0.06, 0.10, _head_rise,
-          "ours: 3/4 of the step",
+          "distance past the step's far side at the end (no fall)", "m", 0.3, math.inf,
+          _past_step("obstacle"), "ours",
           "The wheel (R = 0.0935 m) meets an 8 cm edge at 82 deg from vertical. Rolling up it "
           "quasi-statically needs each leg to push about 0.9 times its wheel load "
           "horizontally into the edge, a lean of about 40 deg; the balance controller cannot "
           "produce that, and momentum alone does not carry the robot up: approached at 1 m/s "
           "it trips and falls forward, at 0.5 m/s it stops at the edge (`simulate obstacle` "
           "with the speed edited). The real robot's claim likely uses its legs (a hop), "
-          "which is the jump controller's job (issue: stand-up, jump, recovery)."),
+          "which is the jump controller's job: `obstacle-jump` crosses the same step with "
+          "a running jump."),
+    Claim("obstacle_jump", "Sec. III-A (running jump)", "obstacle-jump",
+          "traverses an 8 cm step, with a jump timed by the operator",
+          "distance past the step's far side at the end (no fall)", "m", 0.3, math.inf,
+          _past_step("obstacle-jump"), "ours"),
 )
 
 
