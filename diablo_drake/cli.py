@@ -8,9 +8,20 @@ message names the field) for bad input.
 from __future__ import annotations
 
 import argparse
+import logging
+import math
 import sys
 
 DEFAULT_LEG_LENGTH_M = 0.20  # the paper's experiments stand at about this leg length [est]
+MAX_PITCH_RAD = 1.2  # the scenarios' tilt limit (scenarios/config.py TILT_LIMIT_RAD)
+
+
+class _DropBenignDrakeWarnings(logging.Filter):
+    """Drake warns on every plant build that our rigid half-space (the ground) takes no part
+    in deformable contact, which this model has none of: noise on stderr, not news."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return "not currently supported for deformable contact" not in record.getMessage()
 
 
 class UsageError(Exception):
@@ -23,6 +34,12 @@ def _cmd_analyze(args) -> int:
     from diablo_drake.params import load_params
 
     params = load_params(args.params)
+    _check_analyze_params(params)
+    if not (math.isfinite(args.pitch) and abs(args.pitch) <= MAX_PITCH_RAD):
+        raise UsageError(f"--pitch={args.pitch}: allowed range [-{MAX_PITCH_RAD}, "
+                         f"{MAX_PITCH_RAD}] rad")
+    if args.model == "3d" and (args.pitch != 0.0 or getattr(args, "delay_margin", False)):
+        raise UsageError("--pitch and --delay-margin apply to --model 2d only")
     leg_length = DEFAULT_LEG_LENGTH_M if args.leg_length is None else args.leg_length
     if args.model == "3d":
         from diablo_drake.analysis.closed_loop import analyze_3d, format_3d
@@ -36,6 +53,21 @@ def _cmd_analyze(args) -> int:
                             measure_delay=getattr(args, "delay_margin", False))
     print(json.dumps(report) if args.json else format_planar(report))
     return 0
+
+
+def _check_analyze_params(params) -> None:
+    """``analyze`` designs from the plant built from models/diablo.urdf: its geometry, masses
+    and gravity come from there, so overriding them in --params would be silently ignored."""
+    import dataclasses as dc
+
+    from diablo_drake.params import DiabloParams
+
+    default = DiabloParams()
+    ignored = [f.name for f in dc.fields(params)
+               if f.name != "balance" and getattr(params, f.name) != getattr(default, f.name)]
+    if ignored:
+        raise UsageError(f"--params: {', '.join(ignored)} cannot be overridden here (the "
+                         "design reads the robot from models/diablo.urdf); allowed: balance.*")
 
 
 def _cmd_simulate(args) -> int:
@@ -166,10 +198,16 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    logging.getLogger("drake").addFilter(_DropBenignDrakeWarnings())
     try:
         return args.func(args)
     except (UsageError, ValueError) as err:  # ours name the field; see each command
         print(f"diablo-drake {args.command}: error: {err}", file=sys.stderr)
+        return 2
+    except OSError as err:  # an output path that cannot be written, a scheduler not there
+        where = f"{err.filename}: " if getattr(err, "filename", None) else ""
+        print(f"diablo-drake {args.command}: error: {where}{err.strerror or err}",
+              file=sys.stderr)
         return 2
     except BrokenPipeError:  # e.g. `diablo-drake analyze --json | head`
         return 0

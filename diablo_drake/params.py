@@ -108,7 +108,7 @@ class BalanceDesign:
     leg_length_min_m: float = 0.06
     leg_length_max_m: float = 0.2681
     schedule_points: int = 50
-    schedule_fit_degree: int = 6  # worst fit error 8e-5 of max |K| (degree 4: 1.6e-3)
+    schedule_fit_degree: int = 6  # worst fit error 5e-5 of max |K| (`analyze`: max_fit_error)
 
 
 @dc.dataclass
@@ -123,6 +123,20 @@ def load_params(path: str | Path | None = None) -> DiabloParams:
     """Defaults, overridden by the YAML file at ``path`` (unknown keys are an error)."""
     if path is None:
         return DiabloParams()
-    from diablo_drake.yaml_io import load_typed_yaml
+    from diablo_drake.yaml_io import ConfigError, load_typed_yaml
 
-    return load_typed_yaml(DiabloParams, path, DiabloParams())
+    params = load_typed_yaml(DiabloParams, path, DiabloParams())
+    b = params.balance
+    checks = (  # (field, value, allowed, ok): what the design needs to be well posed
+        ("balance.dt_s", b.dt_s, "(0, 0.1] s", 0.0 < b.dt_s <= 0.1),
+        ("balance.schedule_fit_degree", b.schedule_fit_degree, "[1, 10]",
+         isinstance(b.schedule_fit_degree, int) and 1 <= b.schedule_fit_degree <= 10),
+        ("balance.schedule_points", b.schedule_points,
+         f"[{b.schedule_fit_degree + 1}, 1000] (more than the fit degree)",
+         isinstance(b.schedule_points, int)
+         and b.schedule_fit_degree + 1 <= b.schedule_points <= 1000),
+    )
+    for name, value, allowed, ok in checks:
+        if not ok:
+            raise ConfigError(f"{path}: {name}={value!r}: allowed {allowed}")
+    return params

@@ -13,9 +13,14 @@ def load_typed_yaml(schema, path: str | Path, defaults):
     from pydrake.common.yaml import yaml_load_typed
 
     try:
+        if not Path(path).read_text().strip():
+            raise ConfigError(f"{path}: the file is empty; expected a mapping of "
+                              f"{schema.__name__}'s fields") from None
         return yaml_load_typed(
             schema=schema, filename=str(path), defaults=defaults, allow_schema_with_no_yaml=True
         )
+    except ConfigError:
+        raise
     except OSError as err:
         raise ConfigError(f"{path}: cannot read the file ({err.strerror})") from None
     except yaml.YAMLError as err:

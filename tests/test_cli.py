@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 from diablo_drake.cli import main
 
@@ -58,3 +59,31 @@ def test_bad_weights_and_unknown_keys_exit_2(tmp_path, capsys):
     unknown.write_text("balance: {q_diagonal: [1]}\n")
     assert main(["analyze", "--params", str(unknown)]) == 2
     assert "q_diagonal" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("args, params, named", [
+    (["analyze", "--pitch", "10"], None, "--pitch=10.0"),
+    (["analyze", "--pitch", "nan"], None, "--pitch=nan"),
+    (["analyze", "--model", "3d", "--pitch", "0.5"], None, "--model 2d only"),
+    (["analyze"], "geometry: {wheel_radius_m: 0.2}\n", "geometry cannot be overridden"),
+    (["analyze"], "gravity: 5.0\n", "gravity cannot be overridden"),
+    (["analyze"], "balance: {schedule_points: 0}\n", "balance.schedule_points=0"),
+    (["analyze"], "balance: {dt_s: 0.5}\n", "balance.dt_s=0.5"),
+    (["analyze"], "", "the file is empty"),
+    (["render", "--out", "/proc/no_such_dir/x"], None, "/proc/no_such_dir"),
+    (["montecarlo", "balance", "--n", "2", "--workers", "1000"], None, "--workers=1000"),
+])
+def test_bad_input_is_one_line_and_exit_2(tmp_path, args, params, named):
+    if params is not None:
+        path = tmp_path / "params.yaml"
+        path.write_text(params)
+        args = [*args, "--params", str(path)]
+    main_out = _run(*args)
+    lines = [line for line in main_out.stderr.splitlines() if not line.startswith("WARNING")]
+    assert main_out.returncode == 2, main_out.stderr
+    assert len(lines) == 1 and named in lines[0], main_out.stderr
+
+
+def test_simulate_log_into_a_directory_exits_2(tmp_path):
+    out = _run("simulate", "balance", "--duration", "0.01", "--log", str(tmp_path))
+    assert out.returncode == 2 and str(tmp_path) in out.stderr and "Traceback" not in out.stderr

@@ -35,14 +35,20 @@ def report(tmp_path_factory):
     return out, {r["key"]: r for r in rows}
 
 
-@pytest.mark.parametrize("claim", ALL_CLAIMS, ids=[c.key for c in ALL_CLAIMS])
+def _claim_params():
+    """Known failures are strict xfails: a fix that makes one pass turns the run red until
+    KNOWN_FAILURES (and the committed report) are updated."""
+    return [pytest.param(c, id=c.key, marks=pytest.mark.xfail(
+        strict=True, reason=KNOWN_FAILURES[c.key])) if c.key in KNOWN_FAILURES
+        else pytest.param(c, id=c.key) for c in ALL_CLAIMS]
+
+
+@pytest.mark.parametrize("claim", _claim_params())
 def test_claim_on_the_simulated_truth(report, claim):
     _, rows = report
     row = rows[claim.key]
-    if claim.key in KNOWN_FAILURES:
-        pytest.xfail(f"measured {row['measured']:.3f} {row['unit']} (fell: {row['fell']}): "
-                     f"{KNOWN_FAILURES[claim.key]}")
-    assert not row["fell"], f"{claim.scenario} fell at {row['fell_time_s']} s"
+    assert not row["fell"], (f"{claim.scenario} fell at {row['fell_time_s']} s "
+                             f"(measured {row['measured']:.3f} {row['unit']})")
     lo, hi = bounds(claim)
     assert lo <= row["measured"] <= hi, row
 

@@ -276,8 +276,9 @@ class MarginReport:
         }
 
 
-def design_margins(leg_length_m: float, params: DiabloParams | None = None) -> MarginReport:
-    result = design.design_balance(leg_length_m, params or DiabloParams())
+def design_margins(leg_length_m: float, params: DiabloParams | None = None,
+                   pitch_rad: float = 0.0) -> MarginReport:
+    result = design.design_balance(leg_length_m, params or DiabloParams(), pitch_rad=pitch_rad)
     loop = balance_loop(result)
     names = design.INPUT_NAMES
     siso = [channel_loop(loop, i) for i in range(2)]

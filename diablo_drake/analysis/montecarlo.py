@@ -258,8 +258,12 @@ def cli_montecarlo(args) -> int:
 
     if args.n < 1:
         raise UsageError(f"--n={args.n}: must be >= 1")
-    if args.workers is not None and args.workers < 1:
-        raise UsageError(f"--workers={args.workers}: must be >= 1")
+    # Each worker is a process holding a whole diagram (~150 MB): more than a few per core
+    # only queues them and, past memory, kills them.
+    max_workers = 4 * (os.cpu_count() or 1)
+    if args.workers is not None and not 1 <= args.workers <= max_workers:
+        raise UsageError(f"--workers={args.workers}: allowed range [1, {max_workers}] "
+                         f"(4 per core)")
     if args.first_seed < 0 or args.first_seed + args.n > 2**32:
         raise UsageError(f"--first-seed={args.first_seed}: seeds must lie in [0, 2**32)")
     out = Path(args.out)

@@ -22,7 +22,7 @@ def analyze_planar(params: DiabloParams, leg_length_m: float, pitch_rad: float =
     from diablo_drake.analysis import margins
 
     result = design.design_balance(leg_length_m, params, pitch_rad=pitch_rad)
-    loop_margins = margins.design_margins(leg_length_m, params).as_dict()
+    loop_margins = margins.design_margins(leg_length_m, params, pitch_rad).as_dict()
     if measure_delay:  # 3D bisections of the sensor delay: ~2 x 7 runs of 3 s
         loop_margins["measured_delay_s"], loop_margins["measured_delay_fell_s"] = \
             margins.measured_delay_margin(leg_length_m=leg_length_m)
