@@ -220,9 +220,14 @@ def test_balance_json_holds_the_contract_and_settles(balance_cli):
     assert metrics["scenario"] == "balance" and metrics["duration_s"] == 5.0
     assert metrics["fell"] is False
     # Settled: both legs' mean rod angle within 0.01 rad of its mean over the last second,
-    # near the -0.085 rad balance angle (head CoM 2 cm ahead of the hips).
+    # and at the 2D design model's trim (head CoM 2 cm ahead of the hips), to the same 0.01
+    # rad: the 3D robot and the drawn IMU bias move it by a few mrad.
+    from diablo_drake.model import planar
+
+    trim = float(planar.trim(planar.lumped_parameters(0.20)).q[1])
     assert metrics["settled_pendulum_deviation_rad"] < 0.01
-    assert -0.11 < metrics["final_pendulum_rad"] < -0.06
+    assert abs(metrics["final_pendulum_rad"] - trim) < 0.01, (metrics["final_pendulum_rad"],
+                                                              trim)
     assert metrics["max_abs_pitch_rad"] < 0.05
     assert metrics["max_loop_closure_error_m"] < 1e-4
     assert metrics["max_abs_wheel_torque_nm"] <= 17.0 + 1e-9
