@@ -29,6 +29,12 @@ def clamp(x, lo: float, hi: float):
     return x
 
 
+def smoothstep(u):
+    """3 u^2 - 2 u^3 of u clamped to [0, 1], with its first and second derivatives."""
+    u = min(max(u, 0.0), 1.0)
+    return 3 * u**2 - 2 * u**3, 6 * u - 6 * u**2, 6 - 12 * u
+
+
 def as_array(values) -> np.ndarray:
     """An array of the values' own scalar type (object for AutoDiffXd)."""
     if isinstance(values, np.ndarray):  # a copy as it is: no round trip through a list

@@ -32,6 +32,7 @@ from diablo_drake.control.design import discretize_zoh, dlqr
 from diablo_drake.control.mixer import mix
 from diablo_drake.model import planar
 from diablo_drake.signals import ACTUATORS, ESTIMATE
+from diablo_drake.systems import value_of
 
 
 @dc.dataclass(frozen=True)
@@ -201,8 +202,6 @@ def _interp(x: float, xp: tuple, fp: tuple) -> float:
 def measured_leg_length(estimate) -> float:
     """Mean of the two legs' estimated lengths, as a double: the schedules' gains are
     constants of the linearisation (their slope multiplies a zero error at equilibrium)."""
-    from diablo_drake.systems import value_of
-
     return 0.5 * (value_of(estimate[_LEG_LEFT]) + value_of(estimate[_LEG_RIGHT]))
 
 

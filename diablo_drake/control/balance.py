@@ -79,28 +79,17 @@ class BalanceSchedule:
 
     def accel_feedforward(self, leg_length):
         """[d theta, d tau_H, d tau_w] per m/s^2 of commanded acceleration."""
-        L = self._leg(leg_length)
-        out = self.accel_coefficients[0]
-        for c in self.accel_coefficients[1:]:
-            out = out * L + c
-        return out
+        return design.polyval(self.accel_coefficients, self._leg(leg_length))
 
     def _leg(self, leg_length):
         return clamp(leg_length, *self.leg_length_range)
 
     def gain(self, leg_length):
-        L = self._leg(leg_length)
-        K = self.gain_coefficients[0]
-        for c in self.gain_coefficients[1:]:
-            K = K * L + c
-        return K
+        return design.polyval(self.gain_coefficients, self._leg(leg_length))
 
     def trim(self, leg_length, pitch):
         """theta_trim and tau_H_trim, as in :func:`diablo_drake.model.planar.trim`."""
-        L = self._leg(leg_length)
-        lever = self.lever_coefficients[0]
-        for c in self.lever_coefficients[1:]:
-            lever = lever * L + c
+        lever = design.polyval(self.lever_coefficients, self._leg(leg_length))
         head_moment = self.m_head * self.l * np.cos(pitch - self.phi)
         return np.arcsin(clamp(-head_moment / lever, -0.99, 0.99)), -self.g * head_moment
 
@@ -128,6 +117,13 @@ class BalanceLimits:
 
 # Memory state: int(pitch - pitch_d), int(x - x_d), x_d.
 _INT_PITCH, _INT_X, _X_D = 0, 1, 2
+# Indices looked up once (the law runs at 1 kHz).
+_E_LEG_L, _E_LEG_R = ESTIMATE["leg_length_left"], ESTIMATE["leg_length_right"]
+_E_PITCH, _E_PENDULUM, _E_X = ESTIMATE["pitch"], ESTIMATE["pendulum"], ESTIMATE["x"]
+_E_PITCH_RATE, _E_PENDULUM_RATE = ESTIMATE["pitch_rate"], ESTIMATE["pendulum_rate"]
+_E_SPEED = ESTIMATE["speed"]
+_C_PITCH, _C_SPEED, _C_SPEED_ACCEL = COMMAND["pitch"], COMMAND["speed"], COMMAND["speed_accel"]
+_C_HOLD = COMMAND["hold"]
 
 
 @dc.dataclass(frozen=True)
@@ -147,19 +143,19 @@ class BalanceLaw:
     def error_vector(self, estimate, command, memory):
         """Leg length, X_d - X and the feed-forward torques (trim and acceleration)."""
         e, c, lim = estimate, command, self.limits
-        L = 0.5 * (e[ESTIMATE["leg_length_left"]] + e[ESTIMATE["leg_length_right"]])
-        pitch_d = c[COMMAND["pitch"]]
+        L = 0.5 * (e[_E_LEG_L] + e[_E_LEG_R])
+        pitch_d = c[_C_PITCH]
         theta_trim, tau_trim = self.schedule.trim(L, pitch_d)
-        lean, tau_H_a, tau_w_a = self.schedule.accel_feedforward(L) * c[COMMAND["speed_accel"]]
-        x_error = clamp(memory[_X_D] - e[ESTIMATE["x"]],
+        lean, tau_H_a, tau_w_a = self.schedule.accel_feedforward(L) * c[_C_SPEED_ACCEL]
+        x_error = clamp(memory[_X_D] - e[_E_X],
                         -lim.max_position_error_m, lim.max_position_error_m)
         error = as_array([
-            pitch_d - e[ESTIMATE["pitch"]],
-            theta_trim + lean - e[ESTIMATE["pendulum"]],
+            pitch_d - e[_E_PITCH],
+            theta_trim + lean - e[_E_PENDULUM],
             x_error,
-            -e[ESTIMATE["pitch_rate"]],
-            -e[ESTIMATE["pendulum_rate"]],
-            c[COMMAND["speed"]] - e[ESTIMATE["speed"]],
+            -e[_E_PITCH_RATE],
+            -e[_E_PENDULUM_RATE],
+            c[_C_SPEED] - e[_E_SPEED],
             -memory[_INT_PITCH],
             -memory[_INT_X],
         ])
@@ -175,12 +171,12 @@ class BalanceLaw:
         int_x = clamp(memory[_INT_X] - dt * error[2], -lim.max_integral_x, lim.max_integral_x)
         # x_d follows the speed command but never runs further ahead of the robot than the
         # error clamp: a robot that cannot keep up is not pulled ever harder.
-        x = value_of(estimate[ESTIMATE["x"]])
-        if value_of(command[COMMAND["hold"]]) > 0.5:
+        x = value_of(estimate[_E_X])
+        if value_of(command[_C_HOLD]) > 0.5:
             # another mode drives the motors (control/modes.py): start afresh when balance
             # takes over, with no wound-up integrals and the robot where it is
-            return u, [0.0 * int_pitch, 0.0 * int_x, estimate[ESTIMATE["x"]]]
-        x_d = clamp(memory[_X_D] + dt * command[COMMAND["speed"]],
+            return u, [0.0 * int_pitch, 0.0 * int_x, estimate[_E_X]]
+        x_d = clamp(memory[_X_D] + dt * command[_C_SPEED],
                     x - lim.max_position_error_m, x + lim.max_position_error_m)
         return u, [int_pitch, int_x, x_d]
 

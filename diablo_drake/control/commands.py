@@ -24,7 +24,7 @@ from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from diablo_drake.signals import COMMAND
-from diablo_drake.systems import SCALARS, value_of
+from diablo_drake.systems import SCALARS, smoothstep, value_of
 
 COMMAND_FIELDS = ("speed_mps", "yaw_rate_radps", "leg_length_m", "pitch_rad", "roll_rad",
                   "split_rad")
@@ -61,9 +61,10 @@ class CommandProfile:
                 s = (t - times[k]) / span
                 dv = v[k + 1] - v[k]
                 if name in _SMOOTH:
-                    out[name] = v[k] + dv * (3 * s**2 - 2 * s**3)
-                    rate = dv * (6 * s - 6 * s**2) / span
-                    accel = dv * (6 - 12 * s) / span**2
+                    u, du, ddu = smoothstep(s)
+                    out[name] = v[k] + dv * u
+                    rate = dv * du / span
+                    accel = dv * ddu / span**2
                 else:
                     out[name], rate, accel = v[k] + dv * s, dv / span, 0.0
             if name == "leg_length_m":
@@ -75,9 +76,8 @@ class CommandProfile:
             w = 2 * math.pi * self.split_frequency_hz
             tau = t - self.split_start_s
             period = 1.0 / self.split_frequency_hz
-            u = min(tau / period, 1.0)  # envelope: smoothstep over the first period
-            envelope = 3 * u**2 - 2 * u**3
-            envelope_rate = (6 * u - 6 * u**2) / period
+            envelope, envelope_rate, _ = smoothstep(tau / period)  # over the first period
+            envelope_rate /= period
             a = self.split_amplitude_rad
             split += a * envelope * math.sin(w * tau)
             split_rate = a * (envelope_rate * math.sin(w * tau)

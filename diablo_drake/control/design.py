@@ -18,9 +18,7 @@ import scipy.linalg
 from diablo_drake.model import planar
 from diablo_drake.params import DiabloParams
 
-STATE_NAMES = [
-    "gamma", "theta", "x", "gamma_dot", "theta_dot", "x_dot", "int_gamma", "int_x",
-]
+STATE_NAMES = [*planar.STATE_NAMES, "int_gamma", "int_x"]
 INPUT_NAMES = list(planar.INPUT_NAMES)
 
 
@@ -157,17 +155,22 @@ class GainSchedule:
     """
 
     leg_lengths_m: np.ndarray
-    gains: np.ndarray  # (n, 2, 8) exact gains on the grid
     coefficients: np.ndarray  # (degree + 1, 2, 8), highest power first
     max_fit_error: float
 
     def gain(self, leg_length_m):
         """K at a leg length (clamped to the grid's range), any scalar type."""
         L = min(max(leg_length_m, self.leg_lengths_m[0]), self.leg_lengths_m[-1])
-        K = self.coefficients[0]
-        for c in self.coefficients[1:]:
-            K = K * L + c
-        return K
+        return polyval(self.coefficients, L)
+
+
+def polyval(coefficients, x):
+    """Horner's rule on coefficients of any shape (highest power first), x any scalar type:
+    ``np.polyval`` without its array conversions (the balance law runs it per tick)."""
+    out = coefficients[0]
+    for c in coefficients[1:]:
+        out = out * x + c
+    return out
 
 
 def gain_schedule(params: DiabloParams | None = None, *, degree: int | None = None,
@@ -179,7 +182,7 @@ def gain_schedule(params: DiabloParams | None = None, *, degree: int | None = No
     grid = np.linspace(b.leg_length_min_m, b.leg_length_max_m, points)
     gains = np.array([design_balance(L, params, Q=Q, R=R).K for L in grid])
     coefficients = np.polyfit(grid, gains.reshape(points, -1), degree).reshape(degree + 1, 2, 8)
-    schedule = GainSchedule(grid, gains, coefficients, 0.0)
+    schedule = GainSchedule(grid, coefficients, 0.0)
     mids = 0.5 * (grid[1:] + grid[:-1])
     check = [(L, design_balance(L, params, Q=Q, R=R).K) for L in mids[:: max(1, points // 10)]]
     check += list(zip(grid, gains, strict=True))

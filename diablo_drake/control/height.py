@@ -23,6 +23,13 @@ import numpy as np
 from diablo_drake.signals import COMMAND, ESTIMATE, SIDES
 from diablo_drake.systems import held_controller_system
 
+# Indices looked up once (the law runs at 1 kHz).
+_LEG = tuple(ESTIMATE[f"leg_length_{side}"] for side in SIDES)
+_LEG_RATE = tuple(ESTIMATE[f"leg_rate_{side}"] for side in SIDES)
+_PENDULUM = tuple(ESTIMATE[f"pendulum_{side}"] for side in SIDES)
+_C_LEG, _C_LEG_RATE, _C_LEG_ACCEL = (COMMAND["leg_length"], COMMAND["leg_rate"],
+                                     COMMAND["leg_accel"])
+
 
 @dc.dataclass(frozen=True)
 class HeightLaw:
@@ -44,12 +51,11 @@ class HeightLaw:
     def step(self, estimate, command, memory):
         m_eff = 0.5 * self.carried_mass
         c = command
-        L = 0.5 * sum(estimate[ESTIMATE[f"leg_length_{side}"]] for side in SIDES)
-        L_rate = 0.5 * sum(estimate[ESTIMATE[f"leg_rate_{side}"]] for side in SIDES)
-        accel = (c[COMMAND["leg_accel"]] + self.kp * (c[COMMAND["leg_length"]] - L)
-                 + self.kd * (c[COMMAND["leg_rate"]] - L_rate))
-        forces = [m_eff * accel + m_eff * self.g * np.cos(estimate[ESTIMATE[f"pendulum_{side}"]])
-                  for side in SIDES]
+        L = 0.5 * sum(estimate[i] for i in _LEG)
+        L_rate = 0.5 * sum(estimate[i] for i in _LEG_RATE)
+        accel = (c[_C_LEG_ACCEL] + self.kp * (c[_C_LEG] - L)
+                 + self.kd * (c[_C_LEG_RATE] - L_rate))
+        forces = [m_eff * accel + m_eff * self.g * np.cos(estimate[i]) for i in _PENDULUM]
         return forces, memory
 
 

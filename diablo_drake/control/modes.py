@@ -33,8 +33,9 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
+from diablo_drake.control.antisymmetric import measured_leg_length
 from diablo_drake.signals import ACTUATORS, COMMAND, ESTIMATE, IMU, JOINTS, SIDES, Layout
-from diablo_drake.systems import SCALARS, as_array, clamp, value_of
+from diablo_drake.systems import SCALARS, as_array, clamp, smoothstep, value_of
 
 MODES = ("balance", "crawl", "stand_up", "sit_down", "jump", "recovery", "safe")
 MODE = {name: k for k, name in enumerate(MODES)}
@@ -52,11 +53,14 @@ MODE_STATE = Layout(
     "leg_accel_right", "leg_rate_left", "leg_rate_right", "last_request", "hip_hold_left",
     "hip_hold_right", "flown",
 )
-
-
-def smoothstep(u):
-    u = min(max(u, 0.0), 1.0)
-    return 3 * u**2 - 2 * u**3, 6 * u - 6 * u**2, 6 - 12 * u
+# Per side, looked up once (the manager runs at 1 kHz): the estimate's knee, the motors'
+# hip and knee (the leg force), and the contact estimate's indices in the estimate and the
+# manager's state.
+_FORCE_SIDES = tuple((ESTIMATE[f"knee_{side}"], ACTUATORS[f"{side}_hip"],
+                      ACTUATORS[f"{side}_knee"]) for side in SIDES)
+_CONTACT_SIDES = tuple((ESTIMATE[f"leg_rate_{side}"], ESTIMATE[f"pendulum_{side}"],
+                        MODE_STATE[f"leg_rate_{side}"], MODE_STATE[f"leg_accel_{side}"],
+                        MODE_STATE[f"force_{side}"]) for side in SIDES)
 
 
 @dc.dataclass(frozen=True)
@@ -122,12 +126,10 @@ class ModeConfig:
 def leg_forces(estimate, torque, link_length: float) -> list:
     """The virtual leg force per side from the motors' torques (VMC map inverted)."""
     out = []
-    for side in SIDES:
-        knee = estimate[ESTIMATE[f"knee_{side}"]]
-        T = torque[ACTUATORS[f"{side}_hip"]]
-        lever = link_length * math.sin(0.5 * value_of(knee))
+    for i_knee, i_hip_out, i_knee_out in _FORCE_SIDES:
+        lever = link_length * math.sin(0.5 * value_of(estimate[i_knee]))
         lever = lever if abs(lever) > 1e-3 else -1e-3  # the knee never straightens fully
-        out.append((0.5 * T - torque[ACTUATORS[f"{side}_knee"]]) / lever)
+        out.append((0.5 * torque[i_hip_out] - torque[i_knee_out]) / lever)
     return out
 
 
@@ -206,16 +208,17 @@ def ModeManager_(T):
                    + math.cos(pitch) * imu[IMU["accel_z"]])
             a = dt / (cfg.force_filter_s + dt)
             ground = []
-            for k, side in enumerate(SIDES):
-                rate = estimate[ESTIMATE[f"leg_rate_{side}"]]
-                accel = (rate - s[M[f"leg_rate_{side}"]]) / dt
-                s[M[f"leg_accel_{side}"]], s[M[f"leg_rate_{side}"]] = accel, rate
-                theta = value_of(estimate[ESTIMATE[f"pendulum_{side}"]])
-                raw = forces[k] + self.unsprung_mass_kg * (f_z - accel * math.cos(theta))
+            for force, (i_rate, i_rod, m_rate, m_accel, m_force) in zip(
+                    forces, _CONTACT_SIDES, strict=True):
+                rate = estimate[i_rate]
+                accel = (rate - s[m_rate]) / dt
+                s[m_accel], s[m_rate] = accel, rate
+                theta = value_of(estimate[i_rod])
+                raw = force + self.unsprung_mass_kg * (f_z - accel * math.cos(theta))
                 # one low-pass on the whole balance: F and L'' stay consistent (a filter on
                 # L'' alone lags the motors' F and reads a retracting leg as a landing)
-                ground.append(s[M[f"force_{side}"]] + a * (raw - s[M[f"force_{side}"]]))
-                s[M[f"force_{side}"]] = ground[-1]
+                ground.append(s[m_force] + a * (raw - s[m_force]))
+                s[m_force] = ground[-1]
             load = value_of(ground[0] + ground[1]) / self.weight_n
             airborne = value_of(s[M["airborne"]]) > 0.5
             if int(value_of(s[M["mode"]])) not in (MODE["balance"], MODE["jump"]):
@@ -236,8 +239,7 @@ def ModeManager_(T):
 
         def _enter(self, t, s, mode, phase, estimate):
             M = MODE_STATE
-            L = 0.5 * (value_of(estimate[ESTIMATE["leg_length_left"]])
-                       + value_of(estimate[ESTIMATE["leg_length_right"]]))
+            L = measured_leg_length(estimate)
             if mode != value_of(s[M["mode"]]):
                 s[M["mode_start_s"]] = t
             s[M["mode"]], s[M["phase"]] = float(mode), float(phase)
@@ -251,8 +253,7 @@ def ModeManager_(T):
             cfg, M = self.config, MODE_STATE
             mode, phase = int(value_of(s[M["mode"]])), int(value_of(s[M["phase"]]))
             in_phase = t - value_of(s[M["phase_start_s"]])
-            leg = 0.5 * (value_of(estimate[ESTIMATE["leg_length_left"]])
-                         + value_of(estimate[ESTIMATE["leg_length_right"]]))
+            leg = measured_leg_length(estimate)
             airborne = value_of(s[M["airborne"]]) > 0.5
             if airborne:
                 s[M["flown"]] = 1.0

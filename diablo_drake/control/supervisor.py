@@ -59,6 +59,12 @@ _IMU = slice(_EST.stop, _EST.stop + IMU.size)
 _STATUS_SIZE = _IMU.stop
 STATUS = ("safe", "reason", "safe_since_s")  # the status output's entries
 
+# Indices looked up once (the checks run at 1 kHz).
+_E_PITCH, _E_ROLL = ESTIMATE["pitch"], ESTIMATE["roll"]
+_E_PENDULUM = tuple(ESTIMATE[f"pendulum_{s}"] for s in SIDES)
+_E_LEG = tuple(ESTIMATE[f"leg_length_{s}"] for s in SIDES)
+_C_PITCH, _C_ROLL, _C_MODE = COMMAND["pitch"], COMMAND["roll"], COMMAND["mode"]
+
 
 @dc.dataclass(frozen=True)
 class SupervisorConfig:
@@ -98,9 +104,9 @@ class SupervisorConfig:
 
 def estimated_clearance(estimate, geometry: Geometry) -> float:
     """The lowest roller's height above flat ground, from the estimate (m)."""
-    pitch = value_of(estimate[ESTIMATE["pitch"]])
-    hip = min(value_of(estimate[ESTIMATE[f"leg_length_{s}"]])
-              * math.cos(value_of(estimate[ESTIMATE[f"pendulum_{s}"]])) for s in SIDES)
+    pitch = value_of(estimate[_E_PITCH])
+    hip = min(value_of(estimate[i_leg]) * math.cos(value_of(estimate[i_rod]))
+              for i_leg, i_rod in zip(_E_LEG, _E_PENDULUM, strict=True))
     # roller axle (x, z) in the head frame, pitched by +pitch about +y: z' = -x sin + z cos
     drop = min(-x * math.sin(pitch) + geometry.roller_z_m * math.cos(pitch)
                for x in geometry.roller_x_m)
@@ -114,16 +120,14 @@ def fall_reason(estimate, command, config: SupervisorConfig, geometry: Geometry)
     jump stays watched (its flight and landing keep well inside these limits), so motors
     that die and let the legs fold, which the contact estimate reads as a lift-off, still
     end in safe mode."""
-    e, c = ESTIMATE, COMMAND
-    if round(value_of(command[c["mode"]])) in SEATED_MODES:
+    if round(value_of(command[_C_MODE])) in SEATED_MODES:
         return ""
-    if max(abs(value_of(estimate[e[f"pendulum_{s}"]])) for s in SIDES) \
-            > config.max_pendulum_rad:
+    if max(abs(value_of(estimate[i])) for i in _E_PENDULUM) > config.max_pendulum_rad:
         return "pendulum beyond its limit"
-    if abs(value_of(estimate[e["pitch"]]) - value_of(command[c["pitch"]])) \
+    if abs(value_of(estimate[_E_PITCH]) - value_of(command[_C_PITCH])) \
             > config.max_pitch_error_rad:
         return "pitch away from its command"
-    if abs(value_of(estimate[e["roll"]]) - value_of(command[c["roll"]])) \
+    if abs(value_of(estimate[_E_ROLL]) - value_of(command[_C_ROLL])) \
             > config.max_roll_error_rad:
         return "roll away from its command"
     if estimated_clearance(estimate, geometry) < config.min_clearance_m:
@@ -138,11 +142,6 @@ def _finite(values) -> bool:
         return all(map(math.isfinite, values))
     except TypeError:  # AutoDiffXd
         return all(math.isfinite(value_of(v)) for v in values)
-
-
-def _values(array) -> list:
-    """A double array's entries as Python floats."""
-    return array.tolist()
 
 
 def _same(a, b) -> bool:
@@ -230,7 +229,8 @@ def SafetySupervisor_(T):
             cfg = self.config
             # Lists of Python floats: this runs every tick, and elementwise list work is
             # several times cheaper than small numpy arrays (same values, same tests).
-            values = _values if T is float else lambda a: [value_of(v) for v in a.tolist()]
+            values = np.ndarray.tolist if T is float else \
+                lambda a: [value_of(v) for v in a.tolist()]
             old = values(context.get_discrete_state(self.status_state).CopyToVector())
             new = list(old)
             estimate = self.estimate_port.Eval(context)
@@ -241,7 +241,7 @@ def SafetySupervisor_(T):
                 new[_N_IMU] = old[_N_IMU] + 1.0 if _same(imu_v, old[_IMU]) else 0.0
             new[_EST], new[_IMU] = est_v, imu_v
             if old[_SAFE] == 1.0 and value_of(self.command_port.Eval(context)[
-                    COMMAND["mode"]]) == MODE["recovery"]:
+                    _C_MODE]) == MODE["recovery"]:
                 # the mode manager found the robot at rest, level on its rollers, and takes
                 # it from here (fold, stand up); the watchdog stays on
                 new[_SAFE] = 0.0
