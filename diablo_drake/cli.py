@@ -13,7 +13,6 @@ import math
 import sys
 
 DEFAULT_LEG_LENGTH_M = 0.20  # the paper's experiments stand at about this leg length [est]
-MAX_PITCH_RAD = 1.2  # the scenarios' tilt limit (scenarios/config.py TILT_LIMIT_RAD)
 
 
 class _DropBenignDrakeWarnings(logging.Filter):
@@ -32,12 +31,13 @@ def _cmd_analyze(args) -> int:
     import json
 
     from diablo_drake.params import load_params
+    from diablo_drake.scenarios.config import TILT_LIMIT_RAD  # the scenarios' tilt limit
 
     params = load_params(args.params)
     _check_analyze_params(params)
-    if not (math.isfinite(args.pitch) and abs(args.pitch) <= MAX_PITCH_RAD):
-        raise UsageError(f"--pitch={args.pitch}: allowed range [-{MAX_PITCH_RAD}, "
-                         f"{MAX_PITCH_RAD}] rad")
+    if not (math.isfinite(args.pitch) and abs(args.pitch) <= TILT_LIMIT_RAD):
+        raise UsageError(f"--pitch={args.pitch}: allowed range [-{TILT_LIMIT_RAD}, "
+                         f"{TILT_LIMIT_RAD}] rad")
     if args.model == "3d" and (args.pitch != 0.0 or getattr(args, "delay_margin", False)):
         raise UsageError("--pitch and --delay-margin apply to --model 2d only")
     leg_length = DEFAULT_LEG_LENGTH_M if args.leg_length is None else args.leg_length

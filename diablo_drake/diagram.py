@@ -15,6 +15,7 @@ import functools
 
 import numpy as np
 from pydrake.common import RandomDistribution
+from pydrake.common.value import Value
 from pydrake.math import RigidTransform
 from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
@@ -123,8 +124,7 @@ class PushSource(LeafSystem):
         self._body_index = body_index
         self._pushes = tuple(pushes)
         self.DeclareAbstractOutputPort(
-            "spatial_forces", lambda: __import__("pydrake.common.value", fromlist=["Value"])
-            .Value([ExternallyAppliedSpatialForce()]), self._calc)
+            "spatial_forces", lambda: Value([ExternallyAppliedSpatialForce()]), self._calc)
 
     def _calc(self, context, output):
         t = context.get_time()

@@ -18,7 +18,7 @@ positive. Link frames of the leg follow the maker's: x along the link (from its 
 to its distal one), z along the joint axis (+y of the robot on both sides).
 
 Load overrides with :func:`load_params`, e.g. a YAML file holding only
-``controller: {dt_s: 0.002}``.
+``balance: {dt_s: 0.002}``.
 """
 
 

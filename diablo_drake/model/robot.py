@@ -71,6 +71,7 @@ _GEOMETRY = Geometry()
 # --------------------------------------------------------------------------------------------
 _TERRAIN_KINDS = ("flat", "slope", "step")
 _DEFAULT_LENGTH = {"flat": 0.0, "slope": 1.5, "step": 0.5}  # m: slope plateau, step depth
+SLOPE_WIDTH_M = 0.16  # the slope's ramps and plateau, centred on one wheel track
 
 
 @dc.dataclass(frozen=True)
@@ -113,6 +114,15 @@ class TerrainConfig:
     @property
     def length(self) -> float:
         return _DEFAULT_LENGTH[self.kind] if self.length_m is None else float(self.length_m)
+
+    def slope_layout(self, geometry: Geometry) -> tuple[float, float, float, float]:
+        """A slope's (y of the wheel track it lies under, ramp run in x, x where the
+        plateau starts, x where it ends)."""
+        sign = 1.0 if self.side == "left" else -1.0
+        y = sign * (geometry.hip_offset_y_m + geometry.wheel_offset_y_m)
+        run = self.height_m / math.tan(math.radians(self.angle_deg))
+        x1 = self.start_x_m + run
+        return y, run, x1, x1 + self.length
 
 
 def _check_range(name, value, low, high, low_open=False):
@@ -162,17 +172,16 @@ def add_terrain(plant: MultibodyPlant, terrain: TerrainConfig = FLAT_TERRAIN,
         block("step", RigidTransform([x0 + length / 2, 0.0, h / 2]), Box(length, 2.0, h))
     elif terrain.kind == "slope":
         a = math.radians(terrain.angle_deg)
-        sign = 1.0 if terrain.side == "left" else -1.0
-        y = sign * (geometry.hip_offset_y_m + geometry.wheel_offset_y_m)
-        width, run, thick = 0.16, h / math.tan(a), h  # thick >= h cos(a): buried underneath
+        y, run, x1, x2 = terrain.slope_layout(geometry)
+        thick = h  # >= h cos(a): buried underneath
         slant = h / math.sin(a)
-        x1, x2 = x0 + run, x0 + run + length
         for name, xs, tilt in (("ramp_up", x0, a), ("ramp_down", x2, -a)):
             n = np.array([-math.sin(tilt), 0.0, math.cos(tilt)])  # top-face normal
             centre = np.array([xs + run / 2, y, h / 2]) - 0.5 * thick * n
             X = RigidTransform(RotationMatrix.MakeYRotation(-tilt), centre)
-            block(name, X, Box(slant, width, thick))
-        block("plateau", RigidTransform([(x1 + x2) / 2, y, h / 2]), Box(length, width, h))
+            block(name, X, Box(slant, SLOPE_WIDTH_M, thick))
+        block("plateau", RigidTransform([(x1 + x2) / 2, y, h / 2]),
+              Box(length, SLOPE_WIDTH_M, h))
     return ids
 
 

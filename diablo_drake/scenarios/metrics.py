@@ -19,13 +19,14 @@ import math
 import numpy as np
 
 from diablo_drake.model import robot
+from diablo_drake.params import GRAVITY
+from diablo_drake.scenarios.config import TILT_LIMIT_RAD
 from diablo_drake.signals import ACTUATORS, COMMAND, ESTIMATE
 
-FALL_ANGLE_RAD = 1.2  # |pitch| or |rod angle| beyond this: fallen
+FALL_ANGLE_RAD = TILT_LIMIT_RAD  # |pitch| or |rod angle| beyond this: fallen
 CONTACT_CLEARANCE_M = 0.005  # head box, rollers or hip axes this close to the terrain: fallen
 ESTIMATION_SKIP_S = 0.5  # estimation errors are taken after the start-up transient
 SETTLE_WINDOW_S = 1.0  # the settled-pendulum window at the end of the run
-GRAVITY = 9.81
 
 
 def terrain_height(terrain: robot.TerrainConfig, geometry, x, y):
@@ -37,12 +38,9 @@ def terrain_height(terrain: robot.TerrainConfig, geometry, x, y):
         inside = (x >= x0) & (x <= x0 + length) & (np.abs(y) <= 1.0)
         h = np.where(inside, top, h)
     elif terrain.kind == "slope":
-        sign = 1.0 if terrain.side == "left" else -1.0
-        y_track = sign * (geometry.hip_offset_y_m + geometry.wheel_offset_y_m)
-        on = np.abs(y - y_track) <= 0.08
+        y_track, _, x1, x2 = terrain.slope_layout(geometry)
+        on = np.abs(y - y_track) <= robot.SLOPE_WIDTH_M / 2
         tan = math.tan(math.radians(terrain.angle_deg))
-        run = top / tan
-        x1, x2 = x0 + run, x0 + run + length
         ramp = np.clip(np.minimum((x - x0) * tan, top - (x - x2) * tan), 0.0, top)
         ramp = np.where((x >= x1) & (x <= x2), top, ramp)
         h = np.where(on, ramp, h)
