@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+from helpers import delayed_spectral_radius
 
 from diablo_drake.control.antisymmetric import antisymmetric_model, design_antisymmetric
 from diablo_drake.model import planar
@@ -35,22 +36,12 @@ def test_model_against_hand_derivation(leg_length):
     assert np.max(np.linalg.eigvals(A).real) > 5.0  # the split is open-loop unstable
 
 
-def _delayed_spectral_radius(Ad, Bd, K, ticks):
-    n = Ad.shape[0]
-    A = np.zeros((n * (ticks + 1), n * (ticks + 1)))
-    A[:n, :n] = Ad
-    A[:n, n * ticks:] -= Bd @ K
-    for i in range(ticks):
-        A[n * (i + 1):n * (i + 2), n * i:n * (i + 1)] = np.eye(n)
-    return np.abs(np.linalg.eigvals(A)).max()
-
-
 def test_design_is_stable_with_the_pipeline_delay():
     d = design_antisymmetric(0.2)
     k = d.yaw_gain
     K = np.array([[k[0], 2 * k[1], k[2], 2 * k[3]]])  # back to [psi, a, psi', a']
     assert np.abs(np.linalg.eigvals(d.Ad - d.Bd @ K)).max() < 1
-    assert _delayed_spectral_radius(d.Ad, d.Bd, K, 2) < 1
+    assert delayed_spectral_radius(d.Ad, d.Bd, K, 2) < 1
     # The split PD places a's poles at 25 rad/s, damping 0.7 (psi free).
     A, _ = d.model.state_space(d.split_kp, d.split_kd)
     poles = np.linalg.eigvals(A)

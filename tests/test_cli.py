@@ -1,11 +1,10 @@
 """The command line: keys of `analyze --json`, exit codes on bad input."""
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
+from helpers import run_cli
 
 from diablo_drake.cli import main
 
@@ -19,8 +18,7 @@ PARAMETER_KEYS = {"m_head", "m_leg", "m_wheel", "I_head", "I_leg", "I_wheel", "L
 
 
 def _run(*args):
-    return subprocess.run([sys.executable, "-m", "diablo_drake", *args],
-                          capture_output=True, text=True, timeout=120)
+    return run_cli(*args, timeout=120)
 
 
 def test_analyze_json_has_the_contract_keys():

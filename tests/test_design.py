@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 import scipy.signal
+from helpers import delayed_spectral_radius
 
 from diablo_drake.control import design
 from diablo_drake.params import DiabloParams
@@ -82,21 +83,10 @@ def test_uncontrollable_pair_is_reported(monkeypatch):
         design.design_balance(0.2, params)
 
 
-def _delayed_spectral_radius(d, ticks):
-    """u_k = -K x_(k - ticks): the design in the diagram's pipeline (estimator, controller)."""
-    n = 8
-    A = np.zeros((n * (ticks + 1), n * (ticks + 1)))
-    A[:n, :n] = d.Ad
-    A[:n, n * ticks:] -= d.Bd @ d.K
-    for i in range(ticks):
-        A[n * (i + 1):n * (i + 2), n * i:n * (i + 1)] = np.eye(n)
-    return np.abs(np.linalg.eigvals(A)).max()
-
-
 @pytest.mark.parametrize("leg_length", [0.06, 0.20, 0.2681])
 def test_design_tolerates_the_pipeline_delay(leg_length):
     d = design.design_balance(leg_length)
-    assert _delayed_spectral_radius(d, 2) < 1.0
+    assert delayed_spectral_radius(d.Ad, d.Bd, d.K, 2) < 1.0
 
 
 @pytest.mark.parametrize("leg_length", [0.08, 0.20, 0.2681])

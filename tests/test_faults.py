@@ -3,16 +3,14 @@ validation of ``faults:`` and of commands, and the closed loop under faults (it 
 through or enters safe mode; never a non-finite torque or a simulator failure)."""
 
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
+from helpers import assert_scenario_error, error_lines, run_cli
 
 from diablo_drake.hardware.faults import Fault, MotorFaults, SensorFaults
 from diablo_drake.scenarios.config import ScenarioWarning, command_profile, load_scenario
 from diablo_drake.signals import ACTUATORS, IMU, JOINTS
-from diablo_drake.yaml_io import ConfigError
 
 DT = 0.001
 RNG = np.random.default_rng(11)
@@ -104,11 +102,7 @@ BAD_FAULTS = [
 
 @pytest.mark.parametrize("text, message", BAD_FAULTS)
 def test_bad_fault_is_one_clear_error(tmp_path, text, message):
-    path = tmp_path / "f.yaml"
-    path.write_text(f"faults: [{text}]\n")
-    with pytest.raises(ConfigError, match=message) as err:
-        load_scenario(path)
-    assert "\n" not in str(err.value)
+    assert_scenario_error(tmp_path, f"faults: [{text}]\n", message)
 
 
 @pytest.mark.parametrize("text, message", [
@@ -124,10 +118,8 @@ def test_cli_rejects_bad_commands_and_faults_with_exit_2(tmp_path, text, message
 
     path = tmp_path / "bad.yaml"
     path.write_text(text + "\n")
-    run = subprocess.run([sys.executable, "-m", "diablo_drake", "simulate", str(path)],
-                         capture_output=True, text=True, timeout=120)
-    lines = [s for s in run.stderr.splitlines() if not s.startswith(("WARNING:drake",
-                                                                      "INFO:drake"))]
+    run = run_cli("simulate", str(path), timeout=120)
+    lines = error_lines(run.stderr)
     assert run.returncode == 2, run.stderr
     assert len(lines) == 1 and re.search(message, lines[0]), lines
 

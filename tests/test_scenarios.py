@@ -5,11 +5,10 @@ import csv
 import dataclasses as dc
 import json
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
+from helpers import assert_scenario_error, error_lines, run_cli
 
 from diablo_drake.scenarios import metrics as mx
 from diablo_drake.scenarios.config import (
@@ -38,14 +37,7 @@ CONTRACT_CSV = [
 
 
 def _simulate(*args):
-    return subprocess.run([sys.executable, "-m", "diablo_drake", "simulate", *args],
-                          capture_output=True, text=True, timeout=300)
-
-
-def _error_line(stderr):
-    """stderr without Drake's own log lines."""
-    return [line for line in stderr.splitlines() if not line.startswith(("WARNING:drake",
-                                                                         "INFO:drake"))]
+    return run_cli("simulate", *args)
 
 
 # --------------------------------------------------------------------------------------------
@@ -60,7 +52,7 @@ def test_unknown_key_exits_2_naming_it(tmp_path, text, named):
     path.write_text(text)
     out = _simulate(str(path))
     assert out.returncode == 2
-    lines = _error_line(out.stderr)
+    lines = error_lines(out.stderr)
     assert len(lines) == 1, out.stderr
     assert named in lines[0] and lines[0].startswith("diablo-drake simulate: error:")
     assert "Traceback" not in out.stderr
@@ -71,7 +63,7 @@ def test_negative_duration_exits_2_naming_it(tmp_path):
     path.write_text("duration_s: -1.0\n")
     out = _simulate(str(path))
     assert out.returncode == 2
-    lines = _error_line(out.stderr)
+    lines = error_lines(out.stderr)
     assert len(lines) == 1 and "duration_s=-1.0" in lines[0] and "(0, " in lines[0]
     assert "Traceback" not in out.stderr
 
@@ -89,11 +81,7 @@ def test_negative_duration_exits_2_naming_it(tmp_path):
     ("duration_s: abc\n", r"duration_s='abc': expected a number"),
 ])
 def test_invalid_fields_name_field_value_and_range(tmp_path, text, match):
-    path = tmp_path / "bad.yaml"
-    path.write_text(text)
-    with pytest.raises(ConfigError, match=match) as err:
-        load_scenario(path)
-    assert "\n" not in str(err.value)
+    assert_scenario_error(tmp_path, text, match)
 
 
 def test_speed_beyond_no_load_warns_but_loads(tmp_path):

@@ -133,14 +133,20 @@ def test_estimator_reads_a_static_pose():
     _check_autodiff(estimator, [imu, joints])
 
 
-def test_estimator_attitude_converges_with_its_time_constant():
-    """Start believing level; a tilted accelerometer pulls pitch in with tau = 0.5 s."""
+def _primed_level_estimator():
+    """A StateEstimator primed on level, static readings (knee at -1.4 rad)."""
     estimator = StateEstimator()
-    level_imu, joints = _static_sensors(0.0, 0.0, 0.0, -1.4, 0.0)
+    imu, joints = _static_sensors(0.0, 0.0, 0.0, -1.4, 0.0)
     context = estimator.CreateDefaultContext()
     estimator.get_input_port(1).FixValue(context, joints)
-    estimator.get_input_port(0).FixValue(context, level_imu)
+    estimator.get_input_port(0).FixValue(context, imu)
     estimator.prime(context, *[estimator.get_input_port(k).Eval(context) for k in (0, 1)])
+    return estimator, context, imu
+
+
+def test_estimator_attitude_converges_with_its_time_constant():
+    """Start believing level; a tilted accelerometer pulls pitch in with tau = 0.5 s."""
+    estimator, context, _ = _primed_level_estimator()
     tilted, _ = _static_sensors(0.05, 0.0, 0.0, -1.4, 0.0)
     estimator.get_input_port(0).FixValue(context, tilted)
     for _ in range(500):  # one time constant
@@ -150,12 +156,7 @@ def test_estimator_attitude_converges_with_its_time_constant():
 
 
 def test_estimator_integrates_the_gyro():
-    estimator = StateEstimator()
-    imu, joints = _static_sensors(0.0, 0.0, 0.0, -1.4, 0.0)
-    context = estimator.CreateDefaultContext()
-    estimator.get_input_port(1).FixValue(context, joints)
-    estimator.get_input_port(0).FixValue(context, imu)
-    estimator.prime(context, *[estimator.get_input_port(k).Eval(context) for k in (0, 1)])
+    estimator, context, imu = _primed_level_estimator()
     imu[2] = 0.5  # yaw rate, rad/s
     estimator.get_input_port(0).FixValue(context, imu)
     for _ in range(100):
