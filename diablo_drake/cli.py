@@ -204,13 +204,13 @@ def main(argv: list[str] | None = None) -> int:
     except (UsageError, ValueError) as err:  # ours name the field; see each command
         print(f"diablo-drake {args.command}: error: {err}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # e.g. `diablo-drake analyze --json | head` (an OSError: first)
+        return 0
     except OSError as err:  # an output path that cannot be written, a scheduler not there
         where = f"{err.filename}: " if getattr(err, "filename", None) else ""
         print(f"diablo-drake {args.command}: error: {where}{err.strerror or err}",
               file=sys.stderr)
         return 2
-    except BrokenPipeError:  # e.g. `diablo-drake analyze --json | head`
-        return 0
 
 
 if __name__ == "__main__":

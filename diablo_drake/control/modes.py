@@ -42,6 +42,9 @@ MODE = {name: k for k, name in enumerate(MODES)}
 #: Phases of the jump (and of a robot lifted off the ground: flight, then landing).
 JUMP_PHASES = ("crouch", "thrust", "flight", "landing")
 PHASE = {name: k for k, name in enumerate(JUMP_PHASES)}
+#: Modes that rest on the rollers (or are getting on or off them): the rollers may touch
+#: the ground and the fall checks (supervisor, truth metrics) do not apply.
+SEATED_MODES = tuple(MODE[m] for m in ("crawl", "stand_up", "sit_down", "recovery"))
 #: Modes in which the balance stack drives the motors (with the shaped command).
 STACK_MODES = {MODE["balance"], MODE["stand_up"], MODE["sit_down"]}
 

@@ -29,12 +29,10 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from diablo_drake.control.modes import MODE
+from diablo_drake.control.modes import MODE, SEATED_MODES
 from diablo_drake.params import Geometry
 from diablo_drake.signals import ACTUATORS, COMMAND, ESTIMATE, IMU, JOINTS, SIDES
 from diablo_drake.systems import SCALARS, as_array, clamp, value_of
-
-SEATED_MODES = tuple(MODE[m] for m in ("crawl", "stand_up", "sit_down", "recovery"))
 
 #: Why safe mode was entered (the ``status`` output's code; 0: still normal).
 REASONS = (

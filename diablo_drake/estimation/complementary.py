@@ -22,7 +22,7 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from diablo_drake.params import Geometry
+from diablo_drake.params import GRAVITY, Geometry
 from diablo_drake.signals import ESTIMATE, IMU, JOINTS, SIDES
 from diablo_drake.systems import SCALARS, as_array, value_of
 
@@ -30,7 +30,6 @@ from diablo_drake.systems import SCALARS, as_array, value_of
 # previous forward speed, filtered forward acceleration.
 _UP, _YAW, _X0, _V_PREV, _A_FWD = slice(0, 3), 3, 4, 5, 6
 _FILTER_SIZE = 7
-GRAVITY = 9.81
 
 
 @dc.dataclass

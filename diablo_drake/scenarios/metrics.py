@@ -197,10 +197,9 @@ def compute_metrics(name, times, truth, torque, estimate, command, *, duration_s
     ``ACTUATORS``/``ESTIMATE``/``COMMAND``), sampled at ``times`` like ``truth``;
     ``status``: the supervisor's log, if any."""
     times = np.asarray(times)
-    from diablo_drake.control.modes import MODE
+    from diablo_drake.control.modes import SEATED_MODES
 
-    seated_modes = [MODE[m] for m in ("crawl", "stand_up", "sit_down", "recovery")]
-    seated = np.isin(np.round(command[COMMAND["mode"]]), seated_modes)
+    seated = np.isin(np.round(command[COMMAND["mode"]]), SEATED_MODES)
     fell, fell_time, reason = fall_check(times, truth, failure, seated)
     simulated = float(times[-1]) if len(times) else 0.0
     if failure is not None:
