@@ -46,6 +46,7 @@ import scipy.linalg
 from diablo_drake.control import design
 from diablo_drake.model import planar
 from diablo_drake.params import DiabloParams
+from diablo_drake.scenarios.config import TILT_LIMIT_RAD
 
 #: Leg lengths of the default report: short, the paper's stance, and near standing.
 LEG_LENGTHS_M = (0.10, 0.20, 0.26)
@@ -58,7 +59,7 @@ RHO_BISECTION_STEPS = 5  # log-bisection between bounds ~10x apart: 8 % in rho, 
 SIM_DURATION_S = 2.5  # enough for a recoverable tilt to come back or a fall to show
 SIM_TOLERANCE_RAD = 0.02  # bisection stops when the bracket is this narrow
 SIM_PITCH_RAD = 0.1  # the "with an initial pitch" runs: head nose-down 0.1 rad (5.7 deg)
-SIM_MAX_RAD = 1.2  # the fall bound of the metrics (scenarios.config.TILT_LIMIT_RAD)
+SIM_MAX_RAD = TILT_LIMIT_RAD  # the fall bound of the metrics
 
 
 # --------------------------------------------------------------------------------------------

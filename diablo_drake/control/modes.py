@@ -52,9 +52,8 @@ STACK_MODES = {MODE["balance"], MODE["stand_up"], MODE["sit_down"]}
 # phase began (the ramps start there), the contact estimate and its filter memory.
 MODE_STATE = Layout(
     "mode", "phase", "mode_start_s", "phase_start_s", "phase_start_leg_m", "airborne",
-    "air_ticks", "ground_ticks", "force_left", "force_right", "leg_accel_left",
-    "leg_accel_right", "leg_rate_left", "leg_rate_right", "last_request", "hip_hold_left",
-    "hip_hold_right", "flown",
+    "air_ticks", "ground_ticks", "force_left", "force_right", "leg_rate_left",
+    "leg_rate_right", "last_request", "hip_hold_left", "hip_hold_right", "flown",
 )
 # Per side, looked up once (the manager runs at 1 kHz): the estimate's knee, the motors'
 # hip and knee (the leg force), and the contact estimate's indices in the estimate and the
@@ -62,8 +61,8 @@ MODE_STATE = Layout(
 _FORCE_SIDES = tuple((ESTIMATE[f"knee_{side}"], ACTUATORS[f"{side}_hip"],
                       ACTUATORS[f"{side}_knee"]) for side in SIDES)
 _CONTACT_SIDES = tuple((ESTIMATE[f"leg_rate_{side}"], ESTIMATE[f"pendulum_{side}"],
-                        MODE_STATE[f"leg_rate_{side}"], MODE_STATE[f"leg_accel_{side}"],
-                        MODE_STATE[f"force_{side}"]) for side in SIDES)
+                        MODE_STATE[f"leg_rate_{side}"], MODE_STATE[f"force_{side}"])
+                       for side in SIDES)
 
 
 @dc.dataclass(frozen=True)
@@ -211,11 +210,11 @@ def ModeManager_(T):
                    + math.cos(pitch) * imu[IMU["accel_z"]])
             a = dt / (cfg.force_filter_s + dt)
             ground = []
-            for force, (i_rate, i_rod, m_rate, m_accel, m_force) in zip(
+            for force, (i_rate, i_rod, m_rate, m_force) in zip(
                     forces, _CONTACT_SIDES, strict=True):
                 rate = estimate[i_rate]
                 accel = (rate - s[m_rate]) / dt
-                s[m_accel], s[m_rate] = accel, rate
+                s[m_rate] = rate
                 theta = value_of(estimate[i_rod])
                 raw = force + self.unsprung_mass_kg * (f_z - accel * math.cos(theta))
                 # one low-pass on the whole balance: F and L'' stay consistent (a filter on
