@@ -97,6 +97,11 @@ def _cmd_reproduce(args) -> int:
 
 
 def _cmd_montecarlo(args) -> int:
+    try:  # an optional dependency: the extra ``montecarlo``
+        import dask.distributed  # noqa: F401
+    except ImportError as err:
+        raise UsageError(f"needs dask.distributed ({err}): "
+                         "pip install 'diablo-drake[montecarlo]'") from None
     from diablo_drake.analysis.montecarlo import cli_montecarlo
 
     return cli_montecarlo(args)
@@ -114,11 +119,24 @@ def _cmd_jump_limit(args) -> int:
     return cli_jump_limit(args)
 
 
+def _version() -> str:
+    """The installed distribution's version (the package's own when run from a source tree)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("diablo-drake")
+    except PackageNotFoundError:
+        from diablo_drake import __version__
+
+        return __version__
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="diablo-drake",
         description="DIABLO wheeled bipedal robot: design, analysis and simulation on Drake.",
     )
+    parser.add_argument("--version", action="version", version=f"diablo-drake {_version()}")
     sub = parser.add_subparsers(dest="command", required=True)
 
     analyze = sub.add_parser(
@@ -180,7 +198,8 @@ def build_parser() -> argparse.ArgumentParser:
     roa = sub.add_parser("roa", help="region of attraction: certified (SOS, 2D) and simulated "
                                      "(3D diagram)")
     roa.add_argument("--leg-length", type=float, default=None, metavar="M",
-                     help=f"leg length in m (default {DEFAULT_LEG_LENGTH_M})")
+                     help="one leg length in m (default: three, 0.10, 0.20 and 0.26 m, a few "
+                          "minutes each)")
     roa.add_argument("--json", action="store_true", help="print one JSON object")
     roa.set_defaults(func=_cmd_roa)
 

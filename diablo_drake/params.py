@@ -4,7 +4,7 @@ Every number says where it comes from:
 
 * ``[T1]`` / ``[T2]``: the paper's Table I (specification) / Table II (M1502D motor);
 * ``[maker]``: the maker's public robot description (DDTRobot/diablo-sim-env,
-  ``diablo_mesh.urdf``), as summarised in ``shared/reference/diablo-robot-facts.md``.
+  ``diablo_mesh.urdf``), as summarised in ``docs/robot-facts.md``.
   The links' mass properties live in one place, the model file ``models/diablo.urdf``
   (with the battery we add to reach the paper's 22.90 kg); the 2D design model reads them
   from the plant (:mod:`diablo_drake.model.lumped`);
@@ -63,6 +63,12 @@ class Geometry:
     # L_leg = 0.2681 m = 2 L cos(sigma2/2), sigma2 = -0.5851 rad. We take it as the knee's
     # straight-most limit (the real leg never locks straight).
     knee_angle_standing_rad: float = -0.5851
+
+    @property
+    def half_track_m(self) -> float:
+        """Lateral distance from the head's centre plane to each wheel's contact plane (half
+        the track): the hip offset plus the wheel plane's offset outboard of its shin."""
+        return self.hip_offset_y_m + self.wheel_offset_y_m
 
 
 @dc.dataclass

@@ -1,4 +1,4 @@
-"""The maker's published mass properties (shared/reference/diablo-robot-facts.md), typed
+"""The maker's published mass properties (docs/robot-facts.md), typed
 here as the tests' independent oracle: the model file must agree with them."""
 
 import dataclasses as dc

@@ -142,3 +142,43 @@ def test_bad_arguments_exit_2(args, message):
     run = subprocess.run([sys.executable, "-m", "diablo_drake", "montecarlo", "balance", *args],
                          capture_output=True, text=True, timeout=120)
     assert run.returncode == 2 and message in run.stderr
+
+
+def test_a_software_error_is_counted_apart_not_as_a_fall(monkeypatch, tmp_path):
+    """The worker in-process, its simulation replaced: seed 2 raises (a bug), seed 3 falls."""
+    def simulate(scenario, d, duration_s):
+        if d.seed == 2:
+            raise KeyError("planted")
+        m = dict.fromkeys(mc.METRICS)
+        m.update(fell=d.seed == 3, safe_mode_entered=False, torques_finite=True,
+                 max_abs_pitch_rad=0.01 * d.seed, wall_time_s=1.0)
+        return m
+
+    monkeypatch.setattr(mc, "simulate_run", simulate)
+    rows = [mc.run_one(None, seed, DURATION) for seed in range(4)]
+    bad = rows[2]
+    assert bad["error"] == "KeyError: 'planted'"
+    assert bad["fell"] is None and bad["success"] is False
+    assert all(bad[k] is None for k in mc.METRICS)
+    assert bad.keys() == rows[0].keys()
+    assert [r["error"] for r in rows] == [None, None, bad["error"], None]
+    assert rows[3]["fell"] is True and rows[0]["success"] is True
+
+    summary = mc.summarize(rows, "balance", DURATION)
+    assert summary["errors"] == 1 and summary["error_seeds"] == [2]
+    assert summary["fell_rate"] == pytest.approx(1 / 3)  # over the 3 runs without error
+    assert summary["success_rate"] == pytest.approx(2 / 4)  # an error is not a success
+    assert summary["all_torques_finite"] is True
+    assert summary["percentiles"]["max_abs_pitch_rad"]["p50"] == pytest.approx(0.01)
+    text = mc.format_summary(summary, rows)
+    assert "software errors: 1" in text and "seeds 2: KeyError: 'planted'" in text
+
+    mc.write_table(rows, tmp_path / "runs.csv")
+    row = _read(tmp_path / "runs.csv")[2]
+    assert row["error"] == "KeyError: 'planted'" and row["fell"] == ""
+    assert _read(tmp_path / "runs.csv")[0]["error"] == ""
+
+
+def test_multiline_error_messages_take_one_line():
+    assert mc.error_line(RuntimeError("first\nsecond")) == "RuntimeError: first"
+    assert mc.error_line(ValueError()) == "ValueError"

@@ -158,7 +158,7 @@ class ClosedLoopLinearization:
 def linearize_closed_loop(built, context) -> ClosedLoopLinearization:
     """AutoDiff the diagram's one-period discrete update at the context's state.
 
-    ``built`` must be a linearisation build (``DiagramConfig(linearization=True)``): the
+    ``built`` must be a linearisation build (``config.for_linearization()``): the
     simulation build's sampled plant ports are abstract state that the vector ``x`` does not
     hold, so its Jacobian would miss that dependence.
     """
@@ -222,43 +222,88 @@ class OperatingPoint:
     wall_s: float
 
 
-def operating_point(params=None, leg_length_m: float = 0.2, *, settle_s: float = 3.0,
-                    newton_steps: int = 4, config_overrides: dict | None = None
-                    ) -> OperatingPoint:
-    """Standing balance at a leg length: settle, then polish on the linearisation build.
+def standing_config(params=None, leg_length_m: float = 0.2, overrides: dict | None = None):
+    """The :class:`~diablo_drake.config.DiabloConfig` of standing balance at a leg length
+    (noise off, constant commands), with ``params``' balance design and motors."""
+    from diablo_drake.config import load_config, merge
 
-    ``config_overrides`` are extra :class:`DiagramConfig` fields (e.g. ``split=SplitLaw(..)``)
-    applied to both builds.
+    base = {"name": "standing", "initial": {"leg_length_m": float(leg_length_m),
+                                            "pendulum_rad": 0.0, "pitch_rad": 0.0},
+            "sensors": {"noise": False}}
+    if params is not None:
+        base["controllers"] = {"balance": dc.asdict(params.balance)}
+        base["robot"] = {"motor": dc.asdict(params.motor)}
+    return load_config(merge(base, overrides or {}), warn=False)
+
+
+def _held_systems(system, prefix=""):
+    """(path name, leaf system) of every leaf system in a diagram, recursively."""
+    from pydrake.systems.framework import Diagram
+
+    out = []
+    for sub in system.GetSystems():
+        name = f"{prefix}/{sub.get_name()}"
+        if isinstance(sub, Diagram):
+            out += _held_systems(sub, name)
+        else:
+            out.append((name, sub))
+    return out
+
+
+def _copy_state_by_name(src_diagram, src_context, dst_diagram, dst_context) -> None:
+    """Every discrete state group of the destination's systems from the source's system of
+    the same name (the simulation build holds systems the linearisation build has not)."""
+    src = dict(_held_systems(src_diagram))
+    for name, b in _held_systems(dst_diagram):
+        cb = b.GetMyMutableContextFromRoot(dst_context)
+        if not cb.num_discrete_state_groups():
+            continue
+        if name not in src:
+            raise ClosedLoopError(f"operating point: {name} holds state but the simulation "
+                                  "build has no system of that name")
+        ca = src[name].GetMyContextFromRoot(src_context)
+        for g in range(cb.num_discrete_state_groups()):
+            cb.SetDiscreteState(g, ca.get_discrete_state(g).CopyToVector())
+
+
+def operating_point(params=None, leg_length_m: float = 0.2, *, settle_s: float = 3.0,
+                    newton_steps: int = 4, config_overrides: dict | None = None,
+                    config=None, controllers: dict | None = None) -> OperatingPoint:
+    """Standing balance: settle in the simulation build, then polish on the linearisation
+    build (``config.for_linearization()``).
+
+    Either ``config`` (a :class:`~diablo_drake.config.DiabloConfig`: its leg length, gains
+    and robot, with the noise off and constant standing commands) or ``params`` and
+    ``leg_length_m`` (:func:`standing_config`); ``config_overrides`` is a nested dict merged
+    over it (``load_config``'s overrides), ``controllers`` the registered controllers.
     """
     from pydrake.systems.analysis import Simulator
 
     from diablo_drake.control.design import check_leg_length
-    from diablo_drake.diagram import DiagramConfig, build_diablo_diagram, prime
-    from diablo_drake.hardware.sensors import SensorNoise
-    from diablo_drake.model import robot
-    from diablo_drake.params import DiabloParams
+    from diablo_drake.diagram import build_diablo_diagram
 
     t0 = time.perf_counter()
-    params = params or DiabloParams()
-    check_leg_length(leg_length_m, params)
+    if config is None:
+        config = standing_config(params, leg_length_m, config_overrides)
+    else:
+        config = config.replace(dict(config_overrides or {}, sensors={"noise": False},
+                                     commands=[], split_wave={"amplitude_rad": 0.0},
+                                     pushes=[], faults=[],
+                                     initial={"pendulum_rad": 0.0, "pose": "standing"}))
+        leg_length_m = config.initial.leg_length_m
+    check_leg_length(config.initial.leg_length_m, config.params)
     if not (np.isfinite(settle_s) and settle_s > 0):
         raise ClosedLoopError(f"settle_s={settle_s}: must be > 0")
-    fields = dict(commands=standing_commands(leg_length_m), params=params,
-                  noise=SensorNoise(enabled=False), **(config_overrides or {}))
-    sim_built = build_diablo_diagram(DiagramConfig(**fields))
+    sim_built = build_diablo_diagram(config, controllers=controllers)
     simulator = Simulator(sim_built.diagram)
     sim_context = simulator.get_mutable_context()
-    plant_context = sim_built.plant.GetMyMutableContextFromRoot(sim_context)
-    robot.standing_state(sim_built.plant, plant_context, sim_built.robot,
-                         leg_length_m=leg_length_m)
-    prime(sim_built, sim_context)
     simulator.Initialize()
     simulator.AdvanceTo(settle_s)
 
-    lin_built = build_diablo_diagram(DiagramConfig(**fields, linearization=True))
+    lin_built = build_diablo_diagram(config.for_linearization(), controllers=controllers)
     context = lin_built.diagram.CreateDefaultContext()
     context.SetTime(sim_context.get_time())
-    _copy_state_by_system(sim_built, sim_context, lin_built, context)
+    _copy_state_by_name(sim_built.diagram, sim_context, lin_built.diagram, context)
     lin = linearize_closed_loop(lin_built, context)
     first = float(np.abs(lin.residual).max())
     history = []
@@ -725,7 +770,6 @@ def analyze_3d(params, leg_length_m: float) -> dict:
     leg length. JSON-ready."""
     from diablo_drake.analysis.controllability import plant_controllability
     from diablo_drake.control import design
-    from diablo_drake.estimation.complementary import EstimatorConfig
     from diablo_drake.params import DiabloParams
 
     t0 = time.perf_counter()
@@ -739,8 +783,8 @@ def analyze_3d(params, leg_length_m: float) -> dict:
     matches = compare_with_design(modal.modes, result, tau)
     # The same loop with the attitude filter's accelerometer pull taken out (gyro only):
     # isolates what the filter does to the slow modes.
-    gyro = EstimatorConfig(attitude_time_constant_s=1e9)
-    op_g = operating_point(params, leg_length_m, config_overrides={"estimator": gyro})
+    gyro = {"estimator": {"attitude_time_constant_s": 1e9}}
+    op_g = operating_point(params, leg_length_m, config_overrides=gyro)
     lin_g = linearize_closed_loop(op_g.built, op_g.context)
     modal_g = modal_analysis(op_g.built, lin_g)
     matches_g = compare_with_design(modal_g.modes, result, None)
@@ -849,3 +893,58 @@ def format_3d(report: dict) -> str:
     lines.append(f"  both   disk alpha {d3['alpha']:.3f} (2D {d2['alpha']:.3f})")
     lines.append(f"(analysis {r['wall_s']:.1f} s)")
     return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------------------------
+# One call: DiabloSimulation.linearize()
+# --------------------------------------------------------------------------------------------
+@dc.dataclass
+class ClosedLoopAnalysis:
+    """The closed loop linearised at its balancing fixed point, with its modes.
+
+    ``Phi`` and ``state_names`` are the one-period map's Jacobian and its states' names;
+    ``modal.neutral`` the named neutral modes (|lambda| = 1, each with its reason) and
+    ``spectral_radius`` the largest |lambda| of every other mode."""
+
+    operating_point: OperatingPoint
+    linearization: ClosedLoopLinearization
+    modal: ModalAnalysis
+
+    @property
+    def built(self):
+        return self.operating_point.built
+
+    @property
+    def Phi(self) -> np.ndarray:
+        return self.linearization.Phi
+
+    @property
+    def state_names(self) -> list[str]:
+        return self.linearization.state_names
+
+    @property
+    def spectral_radius(self) -> float:
+        return self.modal.spectral_radius
+
+    @property
+    def stable(self) -> bool:
+        return bool(self.spectral_radius < 1.0 - STABILITY_MARGIN)
+
+    @property
+    def neutral_modes(self) -> list:
+        return self.modal.neutral
+
+    def __repr__(self) -> str:
+        return (f"<ClosedLoopAnalysis: {len(self.state_names)} states, "
+                f"{len(self.neutral_modes)} neutral modes, spectral radius of the rest "
+                f"{self.spectral_radius:.6f} ({'stable' if self.stable else 'NOT stable'})>")
+
+
+def linearize_config(config, *, settle_s: float = 3.0, controllers: dict | None = None
+                     ) -> ClosedLoopAnalysis:
+    """Settle ``config``'s robot standing at its leg length, polish the fixed point and
+    linearise the whole closed loop there (:func:`operating_point`,
+    :func:`linearize_closed_loop`, :func:`modal_analysis`)."""
+    op = operating_point(config=config, settle_s=settle_s, controllers=controllers)
+    lin = linearize_closed_loop(op.built, op.context)
+    return ClosedLoopAnalysis(op, lin, modal_analysis(op.built, lin))

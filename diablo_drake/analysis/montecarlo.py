@@ -19,8 +19,12 @@ Drawn, uniformly (the issue's ranges):
   takes standing in the push scenarios].
 
 The table has one row per run: ``seed``, the drawn parameters, and the metrics of
-:data:`METRICS`; ``success`` is neither fallen nor in safe mode (nor a simulator failure).
-The summary: success, fall and safe-mode rates, and p5 / p50 / p95 of :data:`PERCENTILE_METRICS`.
+:data:`METRICS`; ``success`` is neither fallen nor in safe mode (nor a simulator failure);
+``error`` is empty, or the message of a software error (an exception of the simulation, which
+is not a fall: that row's metrics, ``fell`` too, are empty).
+The summary: success, fall and safe-mode rates, the count of software errors (``errors``; the
+fall and safe-mode rates are over the other runs), and p5 / p50 / p95 of
+:data:`PERCENTILE_METRICS`.
 """
 
 from __future__ import annotations
@@ -142,23 +146,45 @@ def _scenario_pushes(scenario):
             for p in scenario.pushes]
 
 
-def run_one(scenario, seed: int, duration_s: float) -> dict:
-    """One run: the table's row. Runs in a worker process."""
+def simulate_run(scenario, d: Draw, duration_s: float) -> dict:
+    """The metrics of the run of draw ``d``; raises on a software error (not a fall)."""
     import warnings
 
     from diablo_drake.scenarios.run import run_scenario
 
-    d = draw(seed, duration_s)
-    scenario = dc.replace(scenario, seed=int(seed))
+    scenario = dc.replace(scenario, seed=d.seed)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         result = run_scenario(scenario, duration=duration_s,
                               config_overrides=config_overrides(d, scenario))
-    m = result.metrics
+    return result.metrics
+
+
+def error_line(err: BaseException) -> str:
+    """``Type: first line of the message``, for the table's ``error`` column."""
+    lines = str(err).strip().splitlines()
+    return f"{type(err).__name__}: {lines[0]}" if lines else type(err).__name__
+
+
+def run_one(scenario, seed: int, duration_s: float) -> dict:
+    """One run: the table's row. Runs in a worker process.
+
+    A software error (any exception of the simulation: a genuine fall is a result, not an
+    exception) is not a fall: its row has the message in ``error``, no metrics (``fell``
+    empty) and ``success`` false. Rows without error have ``error`` empty."""
+    d = draw(seed, duration_s)
     row = d.columns()
+    try:
+        m = simulate_run(scenario, d, duration_s)
+    except Exception as err:  # the campaign goes on; the summary counts it
+        row.update(dict.fromkeys(METRICS))
+        row["success"] = False
+        row["error"] = error_line(err)
+        return row
     row.update({k: m.get(k) for k in METRICS})
     row["success"] = bool(not m["fell"] and not m["safe_mode_entered"]
                           and m["simulator_error"] is None)
+    row["error"] = None
     return row
 
 
@@ -166,10 +192,14 @@ def run_one(scenario, seed: int, duration_s: float) -> dict:
 # The campaign
 # --------------------------------------------------------------------------------------------
 def summarize(rows: list[dict], scenario_name: str, duration_s: float) -> dict:
+    """The campaign's summary. ``success_rate`` is over all runs (a run with a software error
+    is not a success); the fall and safe-mode rates, and ``all_torques_finite``, are over the
+    runs without error (``errors`` counts the others)."""
     n = len(rows)
+    ran = [r for r in rows if r.get("error") is None]
 
-    def rate(key):
-        return sum(bool(r[key]) for r in rows) / n if n else None
+    def rate(key, among=ran):
+        return sum(bool(r[key]) for r in among) / len(among) if among else None
 
     pct = {}
     for key in PERCENTILE_METRICS:
@@ -177,22 +207,43 @@ def summarize(rows: list[dict], scenario_name: str, duration_s: float) -> dict:
         pct[key] = ({f"p{p}": float(np.percentile(values, p)) for p in PERCENTILES}
                     if len(values) else None)
     return {"scenario": scenario_name, "duration_s": duration_s, "runs": n,
-            "seeds": [r["seed"] for r in rows], "success_rate": rate("success"),
+            "seeds": [r["seed"] for r in rows], "success_rate": rate("success", rows),
             "fell_rate": rate("fell"), "safe_mode_rate": rate("safe_mode_entered"),
-            "all_torques_finite": all(bool(r["torques_finite"]) for r in rows),
-            "simulator_errors": sum(r["simulator_error"] is not None for r in rows),
+            "all_torques_finite": (all(bool(r["torques_finite"]) for r in ran)
+                                   if ran else None),
+            "simulator_errors": sum(r["simulator_error"] is not None for r in ran),
+            "errors": n - len(ran),
+            "error_seeds": [r["seed"] for r in rows if r.get("error") is not None],
             "percentiles": pct, "ranges": {k: list(v) for k, v in RANGES.items()}}
 
 
-def format_summary(s: dict) -> str:
+def format_summary(s: dict, rows: list[dict] | None = None) -> str:
+    """The summary as text; with the ``rows``, one line per distinct software error."""
+    def pc(rate):
+        return "n/a" if rate is None else f"{100 * rate:.1f} %"
+
+    errors = s.get("errors", 0)
     lines = [f"montecarlo {s['scenario']}: {s['runs']} runs of {s['duration_s']:g} s; "
-             f"success {100 * s['success_rate']:.1f} % (fell {100 * s['fell_rate']:.1f} %, "
-             f"safe mode {100 * s['safe_mode_rate']:.1f} %, simulator errors "
-             f"{s['simulator_errors']}, torques finite: {s['all_torques_finite']})"]
+             f"success {pc(s['success_rate'])} (fell {pc(s['fell_rate'])}, "
+             f"safe mode {pc(s['safe_mode_rate'])}"
+             + (f" of the {s['runs'] - errors} runs without error" if errors else "")
+             + f", simulator errors {s['simulator_errors']}, torques finite: "
+             f"{s['all_torques_finite']}); software errors: {errors}"]
+    by_message: dict[str, list] = {}
+    for r in rows or ():
+        if r.get("error") is not None:
+            by_message.setdefault(r["error"], []).append(r["seed"])
+    for message, seeds in by_message.items():
+        lines.append(f"  error in {len(seeds)} run(s), seeds {_seed_list(seeds)}: {message}")
     for key, p in s["percentiles"].items():
         if p:
             lines.append(f"  {key:32s} " + "  ".join(f"{k} {v:.4g}" for k, v in p.items()))
     return "\n".join(lines)
+
+
+def _seed_list(seeds: list, shown: int = 10) -> str:
+    head = ", ".join(str(s) for s in seeds[:shown])
+    return head + (f", ... ({len(seeds) - shown} more)" if len(seeds) > shown else "")
 
 
 def write_table(rows: list[dict], path: Path) -> None:
@@ -253,28 +304,28 @@ def _progress_line(done, total, failed, elapsed):
 
 
 def cli_montecarlo(args) -> int:
-    from diablo_drake.cli import UsageError
     from diablo_drake.scenarios.config import check_duration, load_scenario
+    from diablo_drake.yaml_io import ConfigError
 
     if args.n < 1:
-        raise UsageError(f"--n={args.n}: must be >= 1")
+        raise ConfigError(f"--n={args.n}: must be >= 1")
     # Each worker is a process holding a whole diagram (~150 MB): more than a few per core
     # only queues them and, past memory, kills them.
     max_workers = 4 * (os.cpu_count() or 1)
     if args.workers is not None and not 1 <= args.workers <= max_workers:
-        raise UsageError(f"--workers={args.workers}: allowed range [1, {max_workers}] "
-                         f"(4 per core)")
+        raise ConfigError(f"--workers={args.workers}: allowed range [1, {max_workers}] "
+                          f"(4 per core)")
     if args.first_seed < 0 or args.first_seed + args.n > 2**32:
-        raise UsageError(f"--first-seed={args.first_seed}: seeds must lie in [0, 2**32)")
+        raise ConfigError(f"--first-seed={args.first_seed}: seeds must lie in [0, 2**32)")
     out = Path(args.out)
     if not out.resolve().parent.is_dir():
-        raise UsageError(f"--out={out}: the directory {out.resolve().parent} does not exist")
+        raise ConfigError(f"--out={out}: the directory {out.resolve().parent} does not exist")
     if out.suffix == ".parquet":
         try:
             import pyarrow  # noqa: F401
         except ImportError:
-            raise UsageError(f"--out={out}: Parquet needs pyarrow (pip install pyarrow); "
-                             "or write .csv") from None
+            raise ConfigError(f"--out={out}: Parquet needs pyarrow (pip install pyarrow); "
+                              "or write .csv") from None
     scenario = load_scenario(args.scenario, warn=False)
     duration = None if args.duration is None else check_duration(args.duration)
     rows, summary = run_campaign(scenario, args.n, first_seed=args.first_seed,
@@ -284,6 +335,6 @@ def cli_montecarlo(args) -> int:
     summary_path = out.with_name(out.name + ".summary.json")
     summary["table"] = str(out)
     summary_path.write_text(json.dumps(summary, indent=2) + "\n")
-    print(format_summary(summary))
+    print(format_summary(summary, rows))
     print(f"wrote table: {out}\nwrote summary: {summary_path}", file=sys.stderr)
     return 0

@@ -31,7 +31,7 @@ import numpy as np
 from diablo_drake.control.design import discretize_zoh, dlqr
 from diablo_drake.control.mixer import mix
 from diablo_drake.model import planar
-from diablo_drake.signals import ACTUATORS, ESTIMATE
+from diablo_drake.signals import ESTIMATE
 from diablo_drake.systems import value_of
 
 
@@ -87,9 +87,7 @@ def antisymmetric_model(leg_length_m: float = 0.2) -> AntisymmetricModel:
     M_plant = plant.CalcMassMatrix(context)
     B_plant = plant.MakeActuationMatrix()
     # The mixer's map of [dtau, Delta] to the six motors, in plant actuator order.
-    to_plant = np.zeros((plant.num_actuated_dofs(), 6))
-    for k, name in enumerate(ACTUATORS.names):
-        to_plant[handles.actuators[name].input_start(), k] = 1.0
+    to_plant = robot.actuation_matrix(plant, handles)
     estimate = np.zeros(ESTIMATE.size)
     U = np.column_stack([
         mix([0, 0], [0, 0], [0, 0], [1.0], [0.0], estimate, p.L),

@@ -18,6 +18,7 @@ integrals at ``max_integral`` so a saturated run cannot wind the position loop u
 from __future__ import annotations
 
 import dataclasses as dc
+from typing import ClassVar
 
 import numpy as np
 
@@ -25,7 +26,13 @@ from diablo_drake.control import design
 from diablo_drake.model import planar
 from diablo_drake.params import DiabloParams
 from diablo_drake.signals import COMMAND, ESTIMATE
-from diablo_drake.systems import as_array, clamp, held_controller_system, value_of
+from diablo_drake.systems import (
+    Coordinate,
+    as_array,
+    clamp,
+    held_controller_system,
+    value_of,
+)
 
 
 @dc.dataclass(frozen=True)
@@ -135,6 +142,14 @@ class BalanceLaw:
     output_name: str = "torque"
     output_size: int = 2
     memory_size: int = 3
+    output_fields: ClassVar[tuple[str, ...]] = ("tau_H", "tau_w")
+    memory_fields: ClassVar[tuple[str, ...]] = ("int_pitch", "int_x", "x_d")
+    coordinates: ClassVar[dict] = {
+        "tau_H": Coordinate("balance torque", 1), "tau_w": Coordinate("balance torque", 1),
+        "int_pitch": Coordinate("pitch integral", 1), "int_x": Coordinate("x integral", 1),
+        # read only as x_d - x (the clamps too)
+        "x_d": Coordinate("x reference", 1, reference_of="x"),
+    }
 
     @property
     def dt_s(self) -> float:
@@ -179,6 +194,10 @@ class BalanceLaw:
         x_d = clamp(memory[_X_D] + dt * command[_C_SPEED],
                     x - lim.max_position_error_m, x + lim.max_position_error_m)
         return u, [int_pitch, int_x, x_d]
+
+    def initial_memory(self, memory):
+        """Integrals and x_d start at zero (the estimate's x reads 0 at start)."""
+        return [0.0 * m for m in memory]
 
 
 BalanceController_ = held_controller_system("BalanceController")

@@ -17,11 +17,13 @@ share.
 from __future__ import annotations
 
 import dataclasses as dc
+from typing import ClassVar
 
 import numpy as np
 
+from diablo_drake.params import GRAVITY
 from diablo_drake.signals import COMMAND, ESTIMATE, SIDES
-from diablo_drake.systems import held_controller_system
+from diablo_drake.systems import SidePair, held_controller_system
 
 # Indices looked up once (the law runs at 1 kHz).
 _LEG = tuple(ESTIMATE[f"leg_length_{side}"] for side in SIDES)
@@ -40,13 +42,16 @@ class HeightLaw:
     """
 
     carried_mass: float
-    g: float = 9.81
+    g: float = GRAVITY
     kp: float = 300.0  # 1/s^2 (times m_eff: N/m)
     kd: float = 24.0  # 1/s
     dt_s: float = 0.001
     output_name: str = "leg_force"
     output_size: int = 2
     memory_size: int = 0
+    output_fields: ClassVar[tuple[str, ...]] = ("F_left", "F_right")
+    memory_fields: ClassVar[tuple[str, ...]] = ()
+    coordinates: ClassVar[dict] = {("F_left", "F_right"): SidePair("height force")}
 
     def step(self, estimate, command, memory):
         m_eff = 0.5 * self.carried_mass

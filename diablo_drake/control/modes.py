@@ -24,7 +24,8 @@ carry less than ``airborne_fraction`` of the robot's weight for ``airborne_s``; 
 it when they carry more than ``touchdown_fraction`` for ``touchdown_s``.
 """
 
-from __future__ import annotations
+# No `from __future__ import annotations`: Drake's YAML loader reads this module's
+# config dataclasses' real types (diablo_drake/config.py).
 
 import dataclasses as dc
 import math
@@ -34,8 +35,9 @@ from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from diablo_drake.control.antisymmetric import measured_leg_length
+from diablo_drake.params import Geometry, Motor
 from diablo_drake.signals import ACTUATORS, COMMAND, ESTIMATE, IMU, JOINTS, SIDES, Layout
-from diablo_drake.systems import SCALARS, as_array, clamp, smoothstep, value_of
+from diablo_drake.systems import SCALARS, StateGroup, as_array, clamp, smoothstep, value_of
 
 MODES = ("balance", "crawl", "stand_up", "sit_down", "jump", "recovery", "safe")
 MODE = {name: k for k, name in enumerate(MODES)}
@@ -47,6 +49,9 @@ PHASE = {name: k for k, name in enumerate(JUMP_PHASES)}
 SEATED_MODES = tuple(MODE[m] for m in ("crawl", "stand_up", "sit_down", "recovery"))
 #: Modes in which the balance stack drives the motors (with the shaped command).
 STACK_MODES = {MODE["balance"], MODE["stand_up"], MODE["sit_down"]}
+# ModeTorque's defaults: the nominal half-track and motor stall torque (params).
+_HALF_TRACK_M = Geometry().half_track_m
+_STALL_TORQUE_NM = Motor().stall_torque_nm
 
 # The manager's state (and output): mode, phase, when each began, the leg length when the
 # phase began (the ramps start there), the contact estimate and its filter memory.
@@ -65,11 +70,12 @@ _CONTACT_SIDES = tuple((ESTIMATE[f"leg_rate_{side}"], ESTIMATE[f"pendulum_{side}
                        for side in SIDES)
 
 
-@dc.dataclass(frozen=True)
+@dc.dataclass
 class ModeConfig:
     """Timings and thresholds of the modes; each number says where it comes from."""
 
-    dt_s: float = 0.001
+    # The controller period, set by the builder (controllers.balance.dt_s); not a YAML field.
+    dt_s: float = dc.field(default=0.001, metadata={"yaml": False})
     initial_mode: str = "balance"
     # Crawl pose: knees on their folded stop, rods at the crawl lean (model/robot.py
     # crawling_state: the folded leg is 0.4 mm longer than the hip's height over the axle).
@@ -178,6 +184,7 @@ def ModeManager_(T):
             initial[MODE_STATE["force_left"]] = initial[MODE_STATE["force_right"]] = \
                 0.5 * weight_n
             self.state = self.DeclareDiscreteState(initial)
+            self.state_groups = {self.state: StateGroup("mode", tuple(MODE_STATE.names))}
             self.DeclarePeriodicDiscreteUpdateEvent(self.config.dt_s, 0.0, self._update)
             self.DeclareStateOutputPort("mode", self.state)
 
@@ -412,8 +419,10 @@ def passes_stack_torque(mode_state) -> bool:
 
 def joint_space_torque(mode_state, estimate, joints, command, config: ModeConfig,
                        stack_torque, link_length: float, wheel_radius: float,
-                       estimate_time: float = 0.0):
-    """Six motor torques for the modes the balance stack does not run."""
+                       estimate_time: float = 0.0, half_track: float = _HALF_TRACK_M,
+                       stall_torque: float = _STALL_TORQUE_NM):
+    """Six motor torques for the modes the balance stack does not run, each clamped to
+    +-``stall_torque``; in crawl each wheel drives at ``speed +- half_track * yaw_rate``."""
     M = MODE_STATE
     if passes_stack_torque(mode_state):
         return list(stack_torque)
@@ -442,13 +451,13 @@ def joint_space_torque(mode_state, estimate, joints, command, config: ModeConfig
     for side, sign in zip(SIDES, (-1.0, 1.0), strict=True):
         rate = joints[JOINTS[f"{side}_wheel_rate"]]
         if mode == MODE["crawl"]:  # drive on the wheels and rollers as commanded
-            v = command[COMMAND["speed"]] + sign * 0.27 * command[COMMAND["yaw_rate"]]
+            v = command[COMMAND["speed"]] + sign * half_track * command[COMMAND["yaw_rate"]]
             out[f"{side}_wheel"] = config.wheel_speed_gain * (
                 v - wheel_radius * (estimate[ESTIMATE["pitch_rate"]] + rate
                                     + joints[JOINTS[f"{side}_hip_rate"]]))
         else:  # in the air and in recovery the wheels stop
             out[f"{side}_wheel"] = -config.wheel_damping * rate
-    return [clamp(out[n], -17.0, 17.0) for n in ACTUATORS.names]
+    return [clamp(out[n], -stall_torque, stall_torque) for n in ACTUATORS.names]
 
 
 @TemplateSystem.define("ModeTorque_", T_list=SCALARS)
@@ -474,10 +483,12 @@ def ModeTorque_(T):
         """
 
         def _construct(self, config: ModeConfig = None, link_length_m: float = 0.14,
-                       wheel_radius_m: float = 0.0935, converter=None):
+                       wheel_radius_m: float = 0.0935, half_track_m: float = _HALF_TRACK_M,
+                       stall_torque_nm: float = _STALL_TORQUE_NM, converter=None):
             LeafSystem_[T].__init__(self, converter)
             self.config = config or ModeConfig()
             self.link_length_m, self.wheel_radius_m = link_length_m, wheel_radius_m
+            self.half_track_m, self.stall_torque_nm = half_track_m, stall_torque_nm
             self.stack_port = self.DeclareVectorInputPort("stack_torque", ACTUATORS.size)
             self.mode_port = self.DeclareVectorInputPort("mode", MODE_STATE.size)
             self.estimate_port = self.DeclareVectorInputPort("estimate", ESTIMATE.size)
@@ -487,7 +498,7 @@ def ModeTorque_(T):
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other.config, other.link_length_m, other.wheel_radius_m,
-                            converter=converter)
+                            other.half_track_m, other.stall_torque_nm, converter=converter)
 
         def _calc(self, context, output):
             mode_state = self.mode_port.Eval(context)
@@ -498,7 +509,7 @@ def ModeTorque_(T):
                 mode_state, self.estimate_port.Eval(context),
                 self.joints_port.Eval(context), self.command_port.Eval(context), self.config,
                 self.stack_port.Eval(context), self.link_length_m, self.wheel_radius_m,
-                value_of(context.get_time()))
+                value_of(context.get_time()), self.half_track_m, self.stall_torque_nm)
             output.SetFromVector(as_array(out))
 
     return Impl

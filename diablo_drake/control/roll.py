@@ -9,9 +9,10 @@ the right one extends.
 from __future__ import annotations
 
 import dataclasses as dc
+from typing import ClassVar
 
 from diablo_drake.signals import COMMAND, ESTIMATE
-from diablo_drake.systems import held_controller_system
+from diablo_drake.systems import SidePair, held_controller_system
 
 # Indices looked up once (the law runs at 1 kHz).
 _ROLL, _ROLL_RATE, _C_ROLL = ESTIMATE["roll"], ESTIMATE["roll_rate"], COMMAND["roll"]
@@ -31,6 +32,9 @@ class RollLaw:
     output_name: str = "leg_force_delta"
     output_size: int = 2
     memory_size: int = 0
+    output_fields: ClassVar[tuple[str, ...]] = ("dF_left", "dF_right")
+    memory_fields: ClassVar[tuple[str, ...]] = ()
+    coordinates: ClassVar[dict] = {("dF_left", "dF_right"): SidePair("roll force")}
 
     def step(self, estimate, command, memory):
         delta = (self.kp * (command[_C_ROLL] - estimate[_ROLL])

@@ -9,10 +9,11 @@
 from __future__ import annotations
 
 import dataclasses as dc
+from typing import ClassVar
 
 from diablo_drake.control.antisymmetric import AntisymmetricSchedule, measured_leg_length
 from diablo_drake.signals import COMMAND, ESTIMATE
-from diablo_drake.systems import held_controller_system
+from diablo_drake.systems import Coordinate, held_controller_system
 
 # Indices looked up once (the law runs at 1 kHz).
 _SPLIT, _SPLIT_RATE = ESTIMATE["split"], ESTIMATE["split_rate"]
@@ -36,6 +37,9 @@ class SplitLaw:
     output_name: str = "rod_torque_delta"
     output_size: int = 1
     memory_size: int = 0
+    output_fields: ClassVar[tuple[str, ...]] = ("delta",)
+    memory_fields: ClassVar[tuple[str, ...]] = ()
+    coordinates: ClassVar[dict] = {"delta": Coordinate("split torque", -1)}
 
     def step(self, estimate, command, memory):
         kp, kd = (self.kp, self.kd) if self.schedule is None else \

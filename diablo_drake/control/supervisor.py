@@ -20,7 +20,8 @@ non-finite torque command is replaced by the safe torque at once, before the mod
 at the next tick; a non-finite rate gives zero torque: no NaN ever reaches a motor.
 """
 
-from __future__ import annotations
+# No `from __future__ import annotations`: Drake's YAML loader reads this module's
+# config dataclasses' real types (diablo_drake/config.py).
 
 import dataclasses as dc
 import math
@@ -32,7 +33,7 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 from diablo_drake.control.modes import MODE, SEATED_MODES
 from diablo_drake.params import Geometry
 from diablo_drake.signals import ACTUATORS, COMMAND, ESTIMATE, IMU, JOINTS, SIDES
-from diablo_drake.systems import SCALARS, as_array, clamp, value_of
+from diablo_drake.systems import SCALARS, StateGroup, as_array, clamp, value_of
 
 #: Why safe mode was entered (the ``status`` output's code; 0: still normal).
 REASONS = (
@@ -55,6 +56,9 @@ _HEAD = 5
 _EST = slice(_HEAD, _HEAD + ESTIMATE.size)
 _IMU = slice(_EST.stop, _EST.stop + IMU.size)
 _STATUS_SIZE = _IMU.stop
+STATUS_STATE_FIELDS = ("safe", "reason", "safe_since_s", "stale_estimate_ticks",
+                       "stale_imu_ticks", *(f"last_{n}" for n in ESTIMATE.names),
+                       *(f"last_{n}" for n in IMU.names))
 STATUS = ("safe", "reason", "safe_since_s")  # the status output's entries
 
 # Indices looked up once (the checks run at 1 kHz).
@@ -64,11 +68,12 @@ _E_LEG = tuple(ESTIMATE[f"leg_length_{s}"] for s in SIDES)
 _C_PITCH, _C_ROLL, _C_MODE = COMMAND["pitch"], COMMAND["roll"], COMMAND["mode"]
 
 
-@dc.dataclass(frozen=True)
+@dc.dataclass
 class SupervisorConfig:
     """Thresholds and the safe mode's damping."""
 
-    dt_s: float = 0.001
+    # The controller period, set by the builder (controllers.balance.dt_s); not a YAML field.
+    dt_s: float = dc.field(default=0.001, metadata={"yaml": False})
     # The rods' tilt from vertical [est]: the paper balances "within about 30 deg"
     # (0.52 rad); 0.8 rad (46 deg) is above every lean a built-in scenario asks for (trim
     # -0.085 rad, 2 m/s leans ~0.2 rad). It is not the controller's limit: without the
@@ -186,6 +191,7 @@ def SafetySupervisor_(T):
             initial = np.zeros(_STATUS_SIZE)
             initial[_T_SAFE] = -1.0
             self.status_state = self.DeclareDiscreteState(initial)
+            self.state_groups = {self.status_state: StateGroup("status", STATUS_STATE_FIELDS)}
             self.DeclarePeriodicDiscreteUpdateEvent(self.config.dt_s, 0.0, self._update)
             status = {self.discrete_state_ticket(self.status_state)}
             self.DeclareVectorOutputPort(

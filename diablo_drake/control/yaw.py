@@ -9,10 +9,11 @@ turns the robot also drives its legs apart. psi_d integrates the yaw-rate comman
 from __future__ import annotations
 
 import dataclasses as dc
+from typing import ClassVar
 
 from diablo_drake.control.antisymmetric import AntisymmetricSchedule, measured_leg_length
 from diablo_drake.signals import COMMAND, ESTIMATE
-from diablo_drake.systems import clamp, held_controller_system, value_of
+from diablo_drake.systems import Coordinate, clamp, held_controller_system, value_of
 
 # Indices looked up once (the law runs at 1 kHz).
 _YAW, _YAW_RATE = ESTIMATE["yaw"], ESTIMATE["yaw_rate"]
@@ -32,9 +33,17 @@ class YawLaw:
     schedule: AntisymmetricSchedule | None = None
     dt_s: float = 0.001
     max_angle_error_rad: float = 0.3  # the yaw reference waits for a robot that lags
+    gain_scale: float = 1.0  # multiplies the gain (or the schedule's): tuning studies
     output_name: str = "wheel_torque_delta"
     output_size: int = 1
     memory_size: int = 1  # psi_d
+    output_fields: ClassVar[tuple[str, ...]] = ("dtau",)
+    memory_fields: ClassVar[tuple[str, ...]] = ("yaw_d",)
+    coordinates: ClassVar[dict] = {
+        "dtau": Coordinate("yaw torque", -1),
+        # read only as yaw_d - yaw (the clamp too)
+        "yaw_d": Coordinate("yaw reference", -1, reference_of="yaw"),
+    }
 
     def step(self, estimate, command, memory):
         yaw = estimate[_YAW]
@@ -49,7 +58,10 @@ class YawLaw:
         )
         gain = self.gain if self.schedule is None else \
             self.schedule.yaw_gains(measured_leg_length(estimate))
-        return [sum(k * e for k, e in zip(gain, error, strict=True))], [yaw_d]
+        torque = sum(k * e for k, e in zip(gain, error, strict=True))
+        if self.gain_scale != 1.0:
+            torque = self.gain_scale * torque
+        return [torque], [yaw_d]
 
 
 YawController_ = held_controller_system("YawController")

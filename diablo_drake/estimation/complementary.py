@@ -13,28 +13,50 @@ speed from the wheels, x = R (pitch + hip + wheel), averaged over the two legs (
 :mod:`diablo_drake.model.kinematics`).
 """
 
-from __future__ import annotations
+# No `from __future__ import annotations`: Drake's YAML loader reads this module's
+# config dataclasses' real types (diablo_drake/config.py).
 
 import dataclasses as dc
 import math
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem_
+from pydrake.systems.framework import EventStatus, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from diablo_drake.params import GRAVITY, Geometry
 from diablo_drake.signals import ESTIMATE, IMU, JOINTS, SIDES
-from diablo_drake.systems import SCALARS, as_array, value_of
+from diablo_drake.systems import SCALARS, Coordinate, SidePair, StateGroup, as_array, value_of
 
 # Internal filter state: up vector (3), yaw, x offset (x reads 0 at start), the hip's
 # previous forward speed, filtered forward acceleration.
 _UP, _YAW, _X0, _V_PREV, _A_FWD = slice(0, 3), 3, 4, 5, 6
 _FILTER_SIZE = 7
+FILTER_FIELDS = ("up_x", "up_y", "up_z", "yaw", "x0", "v_prev", "a_fwd")
+
+# The held states as the closed-loop analysis names them (systems.StateGroup): what mode
+# labels say, and the parity under the robot's left/right mirror.
+FILTER_GROUP = StateGroup("filter", FILTER_FIELDS, {
+    "up_x": Coordinate("estimator pitch", 1), "up_y": Coordinate("estimator roll", -1),
+    "up_z": Coordinate("estimator pitch", 1), "yaw": Coordinate("estimator yaw", -1),
+    "x0": Coordinate("estimator x offset", 1),
+    "v_prev": Coordinate("estimator accel filter", 1),
+    "a_fwd": Coordinate("estimator accel filter", 1)})
+_SIGNAL_GROUPS = {"pitch": ("pitch", "pitch_rate"), "mean pendulum": ("pendulum", "pendulum_rate"),
+                  "x": ("x", "speed"), "roll": ("roll", "roll_rate"),
+                  "yaw": ("yaw", "yaw_rate"), "split": ("split", "split_rate")}
+ESTIMATE_GROUP = StateGroup("estimate", tuple(ESTIMATE.names), {
+    **{name: Coordinate(group, -1 if group in ("roll", "yaw", "split") else 1)
+       for group, names in _SIGNAL_GROUPS.items() for name in names},
+    **{(f"{name}_left", f"{name}_right"): SidePair("mean pendulum", "split")
+       for name in ("pendulum", "pendulum_rate")},
+    **{(f"{name}_left", f"{name}_right"): SidePair("leg length", "leg length difference")
+       for name in ("leg_length", "leg_rate", "knee")}})
 
 
 @dc.dataclass
 class EstimatorConfig:
-    dt_s: float = 0.001
+    # The controller period, set by the builder (controllers.balance.dt_s); not a YAML field.
+    dt_s: float = dc.field(default=0.001, metadata={"yaml": False})
     # Attitude crossover [est]: 0.5 s trusts the gyro over the accelerometer for motions
     # faster than ~0.3 Hz; a 0.005 rad/s gyro bias then costs 0.0025 rad of pitch.
     attitude_time_constant_s: float = 0.5
@@ -93,7 +115,8 @@ def StateEstimator_(T):
             - estimate
 
         ``imu``: ``IMU`` layout; ``joints``: ``JOINTS`` layout; ``estimate``: ``ESTIMATE``
-        layout, held between updates. Start it with :meth:`prime` (a reading at rest).
+        layout, held between updates. It starts itself from its first readings (an
+        initialization event; :meth:`prime` does the same from given readings).
         """
 
         def _construct(self, config: EstimatorConfig = None, geometry: Geometry = None,
@@ -106,7 +129,13 @@ def StateEstimator_(T):
             self.filter_state = self.DeclareDiscreteState(_FILTER_SIZE)
             self.estimate_state = self.DeclareDiscreteState(ESTIMATE.size)
             self.DeclarePeriodicDiscreteUpdateEvent(self.config.dt_s, 0.0, self._update)
+            # Boot-time calibration from the first readings. An unrestricted update: Drake's
+            # Simulator runs those before the initialization discrete updates, in which the
+            # controllers read this estimate (systems.held_controller_system).
+            self.DeclareInitializationUnrestrictedUpdateEvent(self._initialize)
             self.DeclareStateOutputPort("estimate", self.estimate_state)
+            self.state_groups = {self.filter_state: FILTER_GROUP,
+                                 self.estimate_state: ESTIMATE_GROUP}
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other.config, other.geometry, converter=converter)
@@ -123,6 +152,10 @@ def StateEstimator_(T):
 
         def _update(self, context, discrete_state):
             self._step(context, discrete_state, initializing=False)
+
+        def _initialize(self, context, state):
+            self._step(context, state.get_mutable_discrete_state(), initializing=True)
+            return EventStatus.Succeeded()
 
         def _legs(self, pitch, pitch_rate, joints):
             """Per side: (rod angle, its rate, leg length, knee, leg rate, wheel travel,

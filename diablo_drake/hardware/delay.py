@@ -15,7 +15,7 @@ from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from diablo_drake.signals import IMU, JOINTS
-from diablo_drake.systems import SCALARS, as_array
+from diablo_drake.systems import SCALARS, StateGroup, as_array, value_of
 
 _FRAME = IMU.size + JOINTS.size
 # A delay within this of a whole number of periods is taken as whole (round-off in d / dt).
@@ -66,10 +66,21 @@ def SensorDelay_(T):
             self.imu_port = self.DeclareVectorInputPort("imu", IMU.size)
             self.joints_port = self.DeclareVectorInputPort("joints", JOINTS.size)
             self.buffer_state = self.DeclareDiscreteState(max(self.size, 1) * _FRAME)
+            # 1 once the buffer holds readings: before that (at initialisation) the outputs
+            # pass the input on, so that the estimator's boot calibration, simultaneous with
+            # the buffer's filling, reads the robot at rest rather than zeros.
+            self.filled_state = self.DeclareDiscreteState(1)
+            frame = (*IMU.names, *JOINTS.names)  # u[k - j], j = 1 .. (most recent first)
+            self.state_groups = {
+                self.buffer_state: StateGroup("buffer", tuple(
+                    f"{name}[k-{j}]" for j in range(1, max(self.size, 1) + 1) for name in frame)),
+                self.filled_state: StateGroup("filled", ("filled",))}
             self.DeclarePeriodicDiscreteUpdateEvent(self.dt_s, 0.0, self._update)
-            # No feedthrough once the whole delay is at least one period.
-            deps = ({self.discrete_state_ticket(self.buffer_state)} if self.n >= 1
-                    else {self.all_sources_ticket()})
+            self.DeclareInitializationUnrestrictedUpdateEvent(self._initialize)
+            # No feedthrough once the buffer is filled and the whole delay is at least one
+            # period; Drake's declared structure cannot say "once filled", so the ports
+            # depend on the input too (there is no loop through them: the estimator holds).
+            deps = {self.all_sources_ticket()}
             self.DeclareVectorOutputPort("imu", IMU.size, self._calc_imu,
                                          prerequisites_of_calc=deps)
             self.DeclareVectorOutputPort("joints", JOINTS.size, self._calc_joints,
@@ -89,6 +100,8 @@ def SensorDelay_(T):
             return buf[(j - 1) * _FRAME: j * _FRAME]
 
         def _delayed(self, context):
+            if value_of(context.get_discrete_state(self.filled_state).GetAtIndex(0)) < 0.5:
+                return self._input(context)
             out = self._frame(context, self.n)
             if self.a > 0.0:
                 out = (1.0 - self.a) * out + self.a * self._frame(context, self.n + 1)
@@ -107,10 +120,19 @@ def SensorDelay_(T):
             shifted = np.concatenate([self._input(context), buf[:-_FRAME]])
             discrete_state.set_value(self.buffer_state, as_array(shifted))
 
+        def _initialize(self, context, state):
+            from pydrake.systems.framework import EventStatus
+
+            values = state.get_mutable_discrete_state()
+            values.set_value(self.buffer_state, np.tile(self._input(context), max(self.size, 1)))
+            values.set_value(self.filled_state, np.ones(1))
+            return EventStatus.Succeeded()
+
         def prime(self, context, imu, joints):
             """Fill the buffer with one reading (the robot at rest before t = 0)."""
             frame = np.concatenate([np.asarray(imu, float), np.asarray(joints, float)])
             context.SetDiscreteState(self.buffer_state, np.tile(frame, max(self.size, 1)))
+            context.SetDiscreteState(self.filled_state, np.ones(1))
 
     return Impl
 

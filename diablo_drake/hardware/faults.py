@@ -17,7 +17,8 @@ Motor fault (:class:`MotorFaults`, between the motor envelope and the plant):
   driver in current limit, a hot winding).
 """
 
-from __future__ import annotations
+# No `from __future__ import annotations`: Drake's YAML loader reads this module's
+# config dataclasses' real types (diablo_drake/config.py).
 
 import dataclasses as dc
 import math
@@ -27,7 +28,7 @@ from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from diablo_drake.signals import ACTUATORS, IMU, JOINTS
-from diablo_drake.systems import SCALARS, as_array, clamp
+from diablo_drake.systems import SCALARS, StateGroup, as_array, clamp
 
 SENSOR_KINDS = ("imu_dropout", "imu_stuck", "imu_nan", "encoder_stuck")
 MOTOR_KINDS = ("motor_weak",)
@@ -36,17 +37,23 @@ IMU_TARGETS = {"all": tuple(range(IMU.size)), "gyro": (0, 1, 2), "accel": (3, 4,
 MOTOR_TARGETS = ("all", *ACTUATORS.names)
 
 
-@dc.dataclass(frozen=True)
+@dc.dataclass
 class Fault:
     """One fault; see the module docstring for the kinds and targets."""
 
-    kind: str
-    t: float
-    duration_s: float
+    kind: str = ""
+    t: float = 0.0
+    duration_s: float = 0.1
     target: str = "all"
     fraction: float | None = None  # motor_weak only: the torque limit / stall torque
 
     def __post_init__(self):
+        # The YAML loader builds an empty Fault and fills it in; it is validated after.
+        if self.kind:
+            self.validate()
+
+    def validate(self) -> None:
+        """Raise ``ValueError`` naming the field, its value and what is allowed."""
         if self.kind not in KINDS:
             raise ValueError(f"kind={self.kind!r}: expected one of {', '.join(KINDS)}")
         for name in ("t", "duration_s"):
@@ -104,7 +111,10 @@ def SensorFaults_(T):
             self.imu_port = self.DeclareVectorInputPort("imu", IMU.size)
             self.joints_port = self.DeclareVectorInputPort("joints", JOINTS.size)
             self.last_state = self.DeclareDiscreteState(_FRAME)
+            self.state_groups = {self.last_state: StateGroup("last", (*IMU.names, *JOINTS.names))}
             self.DeclarePeriodicDiscreteUpdateEvent(self.dt_s, 0.0, self._update)
+            # The last frame before t = 0 is the first reading (what a stuck channel holds).
+            self.DeclareInitializationUnrestrictedUpdateEvent(self._initialize)
             self.DeclareVectorOutputPort("imu", IMU.size, self._calc_imu)
             self.DeclareVectorOutputPort("joints", JOINTS.size, self._calc_joints)
 
@@ -140,6 +150,13 @@ def SensorFaults_(T):
 
         def _update(self, context, discrete_state):
             discrete_state.set_value(self.last_state, as_array(self.frame(context)))
+
+        def _initialize(self, context, state):
+            from pydrake.systems.framework import EventStatus
+
+            frame = np.concatenate([self.imu_port.Eval(context), self.joints_port.Eval(context)])
+            state.get_mutable_discrete_state().set_value(self.last_state, frame)
+            return EventStatus.Succeeded()
 
         def prime(self, context, imu, joints):
             """The last frame before t = 0: the resting readings."""

@@ -12,7 +12,7 @@ import dataclasses as dc
 import math
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem_
+from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from diablo_drake.signals import ACTUATORS, IMU, JOINTS
@@ -127,7 +127,10 @@ def ImuSensor_(T):
             s = self.noise.scale
             self._sigma = np.array([self.noise.gyro_sigma_radps * s] * 3
                                    + [self.noise.accel_sigma_mps2 * s] * 3)
-            self._bias, self._sigma_list = self.bias.tolist(), self._sigma.tolist()
+            self._sigma_list = self._sigma.tolist()
+            # The biases are a parameter (a new seed changes them without a rebuild).
+            self.bias_index = self.DeclareNumericParameter(
+                BasicVector_[T]([T(b) for b in self.bias]))
             self.gyro_port = self.DeclareVectorInputPort("angular_velocity", 3)
             self.accel_port = self.DeclareVectorInputPort("specific_force", 3)
             self.noise_port = self.DeclareVectorInputPort("noise", 6)
@@ -136,13 +139,19 @@ def ImuSensor_(T):
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other.noise, other.bias, converter=converter)
 
+        def set_bias(self, context, bias) -> None:
+            """The biases (gyro xyz, accel xyz) in this system's ``context``."""
+            context.get_mutable_numeric_parameter(self.bias_index).SetFromVector(
+                np.asarray(bias, dtype=float))
+
         def _calc(self, context, output):
             ideal = self.gyro_port.Eval(context).tolist() + self.accel_port.Eval(context).tolist()
             if self.noise.enabled:
                 # (y + b) + k e per entry on Python scalars (cheaper than 6-vectors; the
                 # same operations in the same order as the vector form)
+                bias = context.get_numeric_parameter(self.bias_index).CopyToVector().tolist()
                 ideal = [(y + b) + k * e for y, b, k, e in zip(
-                    ideal, self._bias, self._sigma_list,
+                    ideal, bias, self._sigma_list,
                     self.noise_port.Eval(context).tolist(), strict=True)]
             output.SetFromVector(as_array(ideal))
 

@@ -13,9 +13,11 @@ Joints, bodies and actuators are looked up by name (:data:`SIDES` x ``hip``, ``k
 ``knee_passive``, ``wheel``, ``coupler``); never by index.
 """
 
-from __future__ import annotations
+# No `from __future__ import annotations`: Drake's YAML loader reads this module's
+# config dataclasses' real types (diablo_drake/config.py).
 
 import dataclasses as dc
+import importlib.resources
 import math
 from pathlib import Path
 
@@ -44,13 +46,15 @@ from pydrake.systems.framework import DiagramBuilder
 
 from diablo_drake.model import kinematics
 from diablo_drake.params import BalanceDesign, Geometry
+from diablo_drake.signals import ACTUATORS, SIDES
 
 PACKAGE_NAME = "diablo_drake_models"
-MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
+#: The model folder (``models/`` at the repository root), installed as the package data of
+#: ``diablo_drake.models`` (setup.py): found in a wheel as in an editable install.
+MODELS_DIR = Path(str(importlib.resources.files("diablo_drake.models")))
 PACKAGE_XML = MODELS_DIR / "package.xml"
 MODEL_URL = f"package://{PACKAGE_NAME}/diablo.urdf"
 
-SIDES = ("left", "right")
 LEG_JOINTS = ("hip", "knee", "knee_passive", "wheel", "coupler")
 ACTUATED = ("hip", "knee", "wheel")
 ROLLERS = ("front_left", "front_right", "rear_left", "rear_right")
@@ -74,7 +78,7 @@ _DEFAULT_LENGTH = {"flat": 0.0, "slope": 1.5, "step": 0.5}  # m: slope plateau, 
 SLOPE_WIDTH_M = 0.16  # the slope's ramps and plateau, centred on one wheel track
 
 
-@dc.dataclass(frozen=True)
+@dc.dataclass
 class TerrainConfig:
     """The ground the robot runs on; always a flat half-space at z = 0, plus:
 
@@ -119,7 +123,7 @@ class TerrainConfig:
         """A slope's (y of the wheel track it lies under, ramp run in x, x where the
         plateau starts, x where it ends)."""
         sign = 1.0 if self.side == "left" else -1.0
-        y = sign * (geometry.hip_offset_y_m + geometry.wheel_offset_y_m)
+        y = sign * geometry.half_track_m
         run = self.height_m / math.tan(math.radians(self.angle_deg))
         x1 = self.start_x_m + run
         return y, run, x1, x1 + self.length
@@ -274,6 +278,8 @@ def add_diablo(
     X_WH: RigidTransform | None = None,
     geometry: Geometry = _GEOMETRY,
     parser: Parser | None = None,
+    head_mass_scale: float = 1.0,
+    head_com_offset_m=(0.0, 0.0, 0.0),
 ) -> DiabloHandles:
     """Add DIABLO (and the terrain, unless ``terrain=None``) to an unfinalised plant.
 
@@ -288,7 +294,11 @@ def add_diablo(
         parser = Parser(plant)
     parser.package_map().AddPackageXml(str(PACKAGE_XML))
     ids_before = set(plant.GetConstraintIds())
-    (model,) = parser.AddModelsFromUrl(MODEL_URL)
+    if head_mass_scale == 1.0 and not any(head_com_offset_m):
+        (model,) = parser.AddModelsFromUrl(MODEL_URL)
+    else:  # a variation of the robot is a variation of its model file
+        text = head_variation_urdf(head_mass_scale, head_com_offset_m)
+        (model,) = parser.AddModelsFromString(text, "urdf")
     new_ids = [i for i in plant.GetConstraintIds() if i not in ids_before]
     if len(new_ids) != len(SIDES):
         raise RuntimeError(f"{MODEL_URL}: expected 2 ball constraints, found {len(new_ids)}")
@@ -356,6 +366,55 @@ def add_diablo(
         terrain_geometry_ids=terrain_ids,
         geometry=geometry,
     )
+
+
+def actuation_matrix(plant: MultibodyPlant, handles: DiabloHandles) -> np.ndarray:
+    """The ``(plant.num_actuated_dofs(), 6)`` 0/1 matrix that takes the six motor torques in
+    :data:`~diablo_drake.signals.ACTUATORS` order to the plant's actuation input order."""
+    to_plant = np.zeros((plant.num_actuated_dofs(), ACTUATORS.size))
+    for k, name in enumerate(ACTUATORS.names):
+        to_plant[handles.actuators[name].input_start(), k] = 1.0
+    return to_plant
+
+
+def actuated_state_indices(plant: MultibodyPlant,
+                           handles: DiabloHandles) -> tuple[list[int], list[int]]:
+    """Where the six motor joints' angles and rates (``ACTUATORS`` order) sit in the plant's
+    state vector ``[q, v]`` (the rates offset by ``num_positions``)."""
+    nq = plant.num_positions()
+    joints = [handles.actuators[n].joint() for n in ACTUATORS.names]
+    return [j.position_start() for j in joints], [nq + j.velocity_start() for j in joints]
+
+
+def joint_rate_matrix(plant: MultibodyPlant, handles: DiabloHandles) -> np.ndarray:
+    """The ``(6, plant.num_multibody_states())`` 0/1 matrix that picks the six motor joints'
+    rates (``ACTUATORS`` order) out of the plant's state."""
+    _, vel_idx = actuated_state_indices(plant, handles)
+    select = np.zeros((ACTUATORS.size, plant.num_multibody_states()))
+    for k, i in enumerate(vel_idx):
+        select[k, i] = 1.0
+    return select
+
+
+def head_variation_urdf(mass_scale: float, com_offset_m) -> str:
+    """The model file with the head's mass and rotational inertia (about its CoM) scaled by
+    ``mass_scale`` and its CoM moved by ``com_offset_m`` (head frame, m)."""
+    import re
+
+    text = (MODELS_DIR / "diablo.urdf").read_text()
+    start = text.index('<link name="head"')
+    end = text.index("</inertial>", start)
+    block = text[start:end]
+
+    def scaled(match):
+        return f'{match.group(1)}="{float(match.group(2)) * mass_scale!r}"'
+
+    new = re.sub(r'(value|ixx|ixy|ixz|iyy|iyz|izz)="([-0-9.eE+]+)"', scaled, block)
+    origin = re.search(r'<origin xyz="([^"]+)"', new)
+    xyz = [float(v) + float(d) for v, d in zip(origin.group(1).split(), com_offset_m,
+                                                strict=True)]
+    new = new.replace(origin.group(0), '<origin xyz="{} {} {}"'.format(*map(repr, xyz)), 1)
+    return text[:start] + new + text[end:]
 
 
 def build_plant(

@@ -5,25 +5,23 @@ starts it at rest in the initial pose (noise seeded by the scenario's seed), sim
 and returns a :class:`SimulationResult`: the four logs, the true quantities evaluated from
 the logged plant state and the metrics (:mod:`diablo_drake.scenarios.metrics`). If the
 simulator throws (e.g. the contact solver fails after a fall) the run stops there and is
-reported as fallen at that time.
+reported as fallen at that time; any other exception is a software error and raises.
 
 :func:`cli_simulate` is the subcommand: a short human summary, or ``--json`` one object on
 stdout; ``--log`` CSV, ``--plot`` PNG, ``--html`` Meshcat replay. Exit code 0 for a run that
-completed (fallen or not: ``fell`` says which), 2 for bad input (one line on stderr).
+completed (fallen or not: ``fell`` says which), 2 for bad input (one line on stderr), 1 for a
+software error (the traceback on stderr; with ``--json`` also ``{"error": ..., "fell": null}``).
 """
 
 from __future__ import annotations
 
-import dataclasses as dc
 import json
 import sys
-import time
 import warnings
 from pathlib import Path
 
 import numpy as np
 
-from diablo_drake.scenarios import metrics as mx
 from diablo_drake.scenarios.config import (
     Scenario,
     ScenarioWarning,
@@ -31,44 +29,9 @@ from diablo_drake.scenarios.config import (
     load_scenario,
     to_diagram_config,
 )
+from diablo_drake.simulation import Log, SimulationResult, _one_line  # noqa: F401
+from diablo_drake.simulation import DiabloSimulation
 from diablo_drake.yaml_io import ConfigError
-
-
-@dc.dataclass
-class Log:
-    times: np.ndarray  # (N,) s
-    data: np.ndarray  # (signals, N)
-
-
-@dc.dataclass
-class SimulationResult:
-    scenario: Scenario
-    metrics: dict
-    logs: dict  # "state", "torque", "estimate", "command" -> Log (same sample times)
-    truth: dict  # name -> (N,) array, see metrics.TruthEvaluator.evaluate
-    wall_time_s: float  # simulation only (Simulator.AdvanceTo)
-    duration_s: float  # requested
-    failure: tuple | None = None  # (time s, one-line message) if the simulator threw
-
-    @property
-    def times(self) -> np.ndarray:
-        return self.logs["state"].times
-
-    def columns(self) -> dict:
-        """The ``--log`` CSV columns (``safe_mode``: the supervisor's mode, 0 or 1)."""
-        cols = mx.log_columns(self.times, self.truth, self.logs["torque"].data,
-                              self.logs["estimate"].data, self.logs["command"].data)
-        if "supervisor" in self.logs:
-            cols["safe_mode"] = self.logs["supervisor"].data[0]
-        if "mode" in self.logs:  # control/modes.py MODES code, and the jump's phase
-            cols["mode"] = self.logs["mode"].data[0]
-            cols["mode_phase"] = self.logs["mode"].data[1]
-        return cols
-
-
-def _one_line(err: BaseException) -> str:
-    text = " ".join(str(err).split()) or type(err).__name__
-    return f"{type(err).__name__}: {text}"[:300]
 
 
 def run_scenario(scenario: Scenario, *, duration: float | None = None,
@@ -76,57 +39,16 @@ def run_scenario(scenario: Scenario, *, duration: float | None = None,
                  config_overrides: dict | None = None) -> SimulationResult:
     """Simulate ``scenario`` for ``duration`` (default ``scenario.duration_s``) seconds.
 
-    ``config_overrides``: :class:`~diablo_drake.diagram.DiagramConfig` fields replaced after
-    the scenario's (the Monte Carlo's drawn robot, sensors and pushes)."""
-    from pydrake.common import RandomGenerator
-    from pydrake.systems.analysis import Simulator
-
-    from diablo_drake.diagram import build_diablo_diagram, prime
-    from diablo_drake.model import robot
-
+    ``config_overrides``: a nested dict merged over the config (``load_config``'s
+    ``overrides``: the Monte Carlo's drawn robot, sensors and pushes). A software error
+    raises; a solver failure after a fall is reported as a fall (``DiabloSimulation.run``).
+    """
     end = scenario.duration_s if duration is None else check_duration(duration)
     config = to_diagram_config(scenario, end)
     if config_overrides:
-        config = dc.replace(config, **config_overrides)
-    t0 = time.perf_counter()
-    built = build_diablo_diagram(config)
-    simulator = Simulator(built.diagram)
-    context = simulator.get_mutable_context()
-    built.diagram.SetRandomContext(context, RandomGenerator(int(scenario.seed)))
-    plant_context = built.plant.GetMyMutableContextFromRoot(context)
-    ini = scenario.initial
-    if ini.pose == "crawl":
-        robot.crawling_state(built.plant, plant_context, built.robot)
-    else:
-        robot.standing_state(built.plant, plant_context, built.robot,
-                             leg_length_m=ini.leg_length_m, pendulum_rad=ini.pendulum_rad,
-                             pitch_rad=ini.pitch_rad)
-    prime(built, context)
-    simulator.Initialize()
-    build_time = time.perf_counter() - t0
-    failure = None
-    t0 = time.perf_counter()
-    try:
-        simulator.AdvanceTo(end)
-    except (Exception, SystemExit) as err:  # Drake reports some failures as SystemExit
-        failure = (float(context.get_time()), _one_line(err))
-    wall = time.perf_counter() - t0
-
-    logs = {}
-    for name, logger in built.loggers.items():
-        log = logger.FindLog(context)
-        logs[name] = Log(np.array(log.sample_times()), np.array(log.data()))
-    n = min(len(log.times) for log in logs.values())
-    for name, log in logs.items():
-        logs[name] = Log(log.times[:n], log.data[:, :n])
-    truth = mx.TruthEvaluator(built.plant, built.scene_graph, built.robot,
-                             config.terrain).evaluate(logs["state"].data)
-    metrics = mx.compute_metrics(
-        scenario.name, logs["state"].times, truth, logs["torque"].data,
-        logs["estimate"].data, logs["command"].data, duration_s=end, wall_time_s=wall,
-        failure=failure, build_time_s=build_time,
-        status=logs["supervisor"].data if "supervisor" in logs else None)
-    result = SimulationResult(scenario, metrics, logs, truth, wall, end, failure)
+        config = config.replace(config_overrides)
+    sim = DiabloSimulation(config)
+    result = sim.run(end)
     if html is not None:
         from diablo_drake.scenarios.replay import write_html
 
@@ -191,16 +113,45 @@ def _check_output(flag: str, path: str | None) -> None:
         raise ConfigError(f"{flag}={path}: the directory {parent} does not exist")
 
 
-def cli_simulate(args) -> int:
+def config_from_args(args, command: str):
+    """The config of a subcommand's SCENARIO, ``--params YAML`` and ``--set KEY=VALUE``
+    (in that order, each merged over the last), with its warnings on stderr."""
+    from diablo_drake.config import load_config, merge, parse_set
+
+    overrides = {}
+    params = getattr(args, "params", None)
+    if params:
+        from diablo_drake.config import _read_yaml
+
+        data = _read_yaml(Path(params))
+        if not isinstance(data, dict):
+            raise ConfigError(f"--params {params}: expected a mapping of DiabloConfig's "
+                              "fields")
+        overrides = data
+    overrides = merge(overrides, parse_set(getattr(args, "set", None)))
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", ScenarioWarning)
-        scenario = load_scenario(args.scenario)
+        config = load_config(getattr(args, "scenario", None) or "balance", overrides or None)
     for w in caught:
-        print(f"diablo-drake simulate: warning: {w.message}", file=sys.stderr)
+        print(f"diablo-drake {command}: warning: {w.message}", file=sys.stderr)
+    return config
+
+
+def cli_simulate(args) -> int:
+    scenario = config_from_args(args, "simulate")
     duration = None if args.duration is None else check_duration(args.duration)
     for flag in ("log", "plot", "html"):
         _check_output(f"--{flag}", getattr(args, flag))
-    result = run_scenario(scenario, duration=duration, html=args.html)
+    try:
+        result = run_scenario(scenario, duration=duration, html=args.html)
+    except Exception as err:  # a software error: not a fall, not bad input
+        import traceback
+
+        traceback.print_exc(file=sys.stderr)
+        if args.json:
+            print(json.dumps({"scenario": scenario.name, "error": _one_line(err),
+                              "fell": None}))
+        return 1
     written = {}
     if args.html:
         written["html"] = str(args.html)
@@ -213,7 +164,7 @@ def cli_simulate(args) -> int:
         plot_result(result, args.plot)
         written["plot"] = str(args.plot)
     if args.json:
-        print(json.dumps(_finite(dict(result.metrics, outputs=written))))
+        print(json.dumps(_finite(dict(result.metrics, outputs=written, error=None))))
     else:
         print(format_summary(result.metrics))
     out = sys.stderr if args.json else sys.stdout

@@ -1,0 +1,290 @@
+"""``MakeDiabloController``: the controller's side, what the robot's micro-controller runs.
+
+One Diagram named ``controller``::
+
+    imu ─────┐                                             ┌─ torque_command (ACTUATORS)
+    joints ──┤  estimator -> balance, height, roll, yaw,  ├─ estimate       (ESTIMATE)
+    command ─┤  split -> mixer -> modes -> supervisor      ├─ mode           (MODE_STATE)
+    torque ──┘                                             ├─ status         (supervisor)
+                                                           └─ shaped_command (COMMAND)
+
+``command`` is the ``COMMAND`` layout (:func:`diablo_drake.command_vector` builds one from
+named fields); ``torque`` the motor drivers' measured torques (ACTUATORS order), which the
+mode manager's ground-contact estimate reads. The estimator and the five controllers are
+separate LeafSystems; each controller is a plain law object wrapped once as a held,
+AutoDiff-capable system (:func:`diablo_drake.systems.held_controller_system`).
+
+Controllers are *registered*: :func:`default_controllers` returns the five as
+:class:`ControllerSpec` entries, by name. Replace one (``specs["balance"] = ...``) or add
+one, and pass ``controllers=specs``; an added controller with ``mixer_input=None`` runs and
+is logged/linearised but drives nothing.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+import functools
+from collections.abc import Callable
+
+import numpy as np
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
+
+from diablo_drake.config import NOMINAL_LEG_LENGTH_M, DiabloConfig
+from diablo_drake.control.antisymmetric import AntisymmetricSchedule, design_antisymmetric
+from diablo_drake.control.balance import BalanceController, BalanceLaw, BalanceSchedule
+from diablo_drake.control.height import HeightController, HeightLaw
+from diablo_drake.control.mixer import Mixer
+from diablo_drake.control.modes import MODE_STATE, CommandShaper, ModeManager, ModeTorque
+from diablo_drake.control.roll import RollController, RollLaw
+from diablo_drake.control.split import SplitAngleController, SplitLaw
+from diablo_drake.control.supervisor import STATUS, SafetySupervisor
+from diablo_drake.control.yaw import YawController, YawLaw
+from diablo_drake.estimation.complementary import StateEstimator
+from diablo_drake.params import Geometry
+from diablo_drake.systems import held_controller_system
+
+# Once per process (a third of a build's time once the balance schedule is cached).
+_nominal_antisymmetric = functools.lru_cache(maxsize=8)(design_antisymmetric)
+_antisymmetric_schedule = functools.lru_cache(maxsize=8)(AntisymmetricSchedule.design)
+
+
+@functools.lru_cache(maxsize=1)
+def nominal_mass_kg() -> float:
+    """The nominal robot's total mass (the model file's), what the controller knows."""
+    from diablo_drake.model.lumped import _plant
+
+    _, plant, _, _, context = _plant()
+    return float(plant.CalcTotalMass(plant.GetMyContextFromRoot(context)))
+
+
+def _lumped():
+    from diablo_drake.model import planar
+
+    return planar.lumped_parameters(NOMINAL_LEG_LENGTH_M)
+
+
+# --------------------------------------------------------------------------------------------
+# Registration
+# --------------------------------------------------------------------------------------------
+@dc.dataclass(frozen=True)
+class ControllerSpec:
+    """One controller of the stack.
+
+    ``make_law(config) -> law``: the law object (see ``held_controller_system``: ``dt_s``,
+    ``output_name``, ``output_size``, ``memory_size``, ``step``). ``mixer_input``: the
+    :class:`~diablo_drake.control.mixer.Mixer` input its output feeds (``balance_torque``,
+    ``leg_force``, ``leg_force_delta``, ``wheel_torque_delta``, ``rod_torque_delta``), or
+    None. ``system``: the held system class (default: a generic one)."""
+
+    make_law: Callable
+    mixer_input: str | None
+    system: Callable | None = None
+
+
+LawController_ = held_controller_system("LawController")
+LawController = LawController_[None]
+
+
+def _balance_law(config: DiabloConfig):
+    return BalanceLaw(BalanceSchedule.from_params(config.params))
+
+
+def _height_law(config: DiabloConfig):
+    lumped = _lumped()
+    g = config.controllers.height
+    return HeightLaw(carried_mass=lumped.m_head + lumped.m_leg + config.payload_kg,
+                     g=lumped.g, kp=float(g.kp), kd=float(g.kd), dt_s=config.dt_s)
+
+
+def _roll_law(config: DiabloConfig):
+    g = config.controllers.roll
+    return RollLaw(kp=float(g.kp), kd=float(g.kd), dt_s=config.dt_s)
+
+
+def _schedule(config: DiabloConfig):
+    b = config.controllers.balance
+    return _antisymmetric_schedule(config.dt_s, b.leg_length_min_m, b.leg_length_max_m)
+
+
+def _yaw_law(config: DiabloConfig):
+    # Yaw and split are designed together on the antisymmetric model, scheduled over the
+    # leg-length range like the balance gains (the fixed gain is the 0.20 m design's).
+    y = config.controllers.yaw
+    nominal = _nominal_antisymmetric(NOMINAL_LEG_LENGTH_M, config.dt_s)
+    if y.gain is not None:
+        gain, schedule = tuple(float(k) for k in y.gain), None
+    else:
+        gain, schedule = nominal.yaw_gain, _schedule(config)
+    return YawLaw(gain=gain, schedule=schedule, dt_s=config.dt_s,
+                  max_angle_error_rad=float(y.max_angle_error_rad),
+                  gain_scale=float(y.gain_scale))
+
+
+def _split_law(config: DiabloConfig):
+    s = config.controllers.split
+    if s.kp is not None:
+        return SplitLaw(kp=float(s.kp), kd=float(s.kd), dt_s=config.dt_s)
+    nominal = _nominal_antisymmetric(NOMINAL_LEG_LENGTH_M, config.dt_s)
+    return SplitLaw(kp=nominal.split_kp, kd=nominal.split_kd, schedule=_schedule(config),
+                    dt_s=config.dt_s)
+
+
+def default_controllers() -> dict[str, ControllerSpec]:
+    """The paper's five controllers, by name (the system is ``NAME_controller``)."""
+    return {
+        "balance": ControllerSpec(_balance_law, "balance_torque", BalanceController),
+        "height": ControllerSpec(_height_law, "leg_force", HeightController),
+        "roll": ControllerSpec(_roll_law, "leg_force_delta", RollController),
+        "yaw": ControllerSpec(_yaw_law, "wheel_torque_delta", YawController),
+        "split": ControllerSpec(_split_law, "rod_torque_delta", SplitAngleController),
+    }
+
+
+# --------------------------------------------------------------------------------------------
+# The diagram
+# --------------------------------------------------------------------------------------------
+def build_controller(config: DiabloConfig, controllers: dict | None = None):
+    """The controller diagram and its systems by name (see the module docstring)."""
+    specs = default_controllers() if controllers is None else dict(controllers)
+    dt = config.dt_s
+    geometry = Geometry()
+    builder = DiagramBuilder()
+    systems = {}
+    estimator = builder.AddNamedSystem(
+        "estimator", StateEstimator(dc.replace(config.estimator, dt_s=dt), geometry))
+    builder.ExportInput(estimator.GetInputPort("imu"), "imu")
+    builder.ExportInput(estimator.GetInputPort("joints"), "joints")
+    estimate = estimator.GetOutputPort("estimate")
+    systems["estimator"] = estimator
+
+    # The command every controller reads: the modes' shaped command, or the input as is.
+    modes = None if config.linearization else config.modes
+    mixer = builder.AddNamedSystem("mixer", Mixer(geometry))
+    builder.Connect(estimate, mixer.GetInputPort("estimate"))
+    systems["mixer"] = mixer
+    if modes is not None:
+        # A robot that starts seated on its rollers starts in crawl mode.
+        modes = dc.replace(modes, dt_s=dt, initial_mode="crawl" if config.initial.pose ==
+                           "crawl" else modes.initial_mode)
+        lumped = _lumped()
+        manager = builder.AddNamedSystem("mode_manager", ModeManager(
+            modes, geometry.thigh_length_m, 0.5 * lumped.m_wheel,
+            (nominal_mass_kg() + config.payload_kg) * lumped.g))
+        shaper = builder.AddNamedSystem("command_shaper", CommandShaper(modes))
+        command_in = builder.ExportInput(shaper.GetInputPort("command"), "command")
+        builder.ConnectInput(command_in, manager.GetInputPort("command"))
+        builder.Connect(manager.GetOutputPort("mode"), shaper.GetInputPort("mode"))
+        builder.Connect(estimate, manager.GetInputPort("estimate"))
+        builder.ConnectInput("imu", manager.GetInputPort("imu"))
+        builder.ExportInput(manager.GetInputPort("torque"), "torque")
+        shaped = shaper.GetOutputPort("command")
+        systems.update(mode_manager=manager, command_shaper=shaper)
+    else:
+        passthrough = builder.AddNamedSystem(
+            "command_passthrough", _Passthrough(len(_command_layout().names)))
+        builder.ExportInput(passthrough.get_input_port(), "command")
+        shaped = passthrough.get_output_port()
+        builder.ExportInput(builder.AddNamedSystem(
+            "torque_sink", _Sink(6)).get_input_port(), "torque")
+
+    wired = set()
+    for name, spec in specs.items():
+        law = spec.make_law(config)
+        system_class = spec.system or LawController
+        system = builder.AddNamedSystem(f"{name}_controller", system_class(law))
+        builder.Connect(estimate, system.GetInputPort("estimate"))
+        builder.Connect(shaped, system.GetInputPort("command"))
+        systems[name] = system
+        if spec.mixer_input is not None:
+            if spec.mixer_input in wired:
+                raise ValueError(f"controllers[{name!r}].mixer_input={spec.mixer_input!r}: "
+                                 "another controller already feeds it")
+            builder.Connect(system.GetOutputPort(law.output_name),
+                            mixer.GetInputPort(spec.mixer_input))
+            wired.add(spec.mixer_input)
+    for k in range(mixer.num_input_ports()):  # a mixer input nobody feeds adds nothing
+        port = mixer.get_input_port(k)
+        if port.get_name() not in wired and port.get_name() != "estimate":
+            zero = builder.AddNamedSystem(f"no_{port.get_name()}",
+                                          ConstantVectorSource(np.zeros(port.size())))
+            builder.Connect(zero.get_output_port(), port)
+
+    stack_torque = mixer.GetOutputPort("torque_command")
+    if modes is not None:
+        mode_torque = builder.AddNamedSystem("mode_torque", ModeTorque(
+            modes, geometry.thigh_length_m, geometry.wheel_radius_m, geometry.half_track_m,
+            config.robot.motor.stall_torque_nm))
+        for port, source in (("stack_torque", stack_torque),
+                             ("mode", systems["mode_manager"].GetOutputPort("mode")),
+                             ("estimate", estimate), ("command", shaped)):
+            builder.Connect(source, mode_torque.GetInputPort(port))
+        builder.ConnectInput("joints", mode_torque.GetInputPort("joints"))
+        stack_torque = mode_torque.GetOutputPort("torque_command")
+        systems["mode_torque"] = mode_torque
+    supervisor_config = None if config.linearization else config.supervisor
+    if supervisor_config is not None:
+        supervisor_config = dc.replace(
+            supervisor_config, dt_s=dt,
+            # noise-free sensors can repeat a frame at rest
+            check_stale=supervisor_config.check_stale and config.noise.enabled)
+        supervisor = builder.AddNamedSystem("supervisor",
+                                            SafetySupervisor(supervisor_config, geometry))
+        for port, source in (("torque_command", stack_torque), ("estimate", estimate),
+                             ("command", shaped)):
+            builder.Connect(source, supervisor.GetInputPort(port))
+        builder.ConnectInput("joints", supervisor.GetInputPort("joints"))
+        builder.ConnectInput("imu", supervisor.GetInputPort("imu"))
+        stack_torque = supervisor.GetOutputPort("torque_command")
+        status = supervisor.GetOutputPort("status")
+        systems["supervisor"] = supervisor
+    else:
+        status = builder.AddNamedSystem(
+            "no_supervisor", ConstantVectorSource(np.zeros(len(STATUS)))).get_output_port()
+    if "mode_manager" in systems:
+        builder.Connect(status, systems["mode_manager"].GetInputPort("supervisor_status"))
+        mode = systems["mode_manager"].GetOutputPort("mode")
+    else:
+        no_mode = np.zeros(MODE_STATE.size)
+        mode = builder.AddNamedSystem("no_modes", ConstantVectorSource(no_mode)
+                                      ).get_output_port()
+
+    builder.ExportOutput(stack_torque, "torque_command")
+    builder.ExportOutput(estimate, "estimate")
+    builder.ExportOutput(mode, "mode")
+    builder.ExportOutput(status, "status")
+    builder.ExportOutput(shaped, "shaped_command")
+    diagram = builder.Build()
+    diagram.set_name("controller")
+    return diagram, systems
+
+
+def MakeDiabloController(config: DiabloConfig, controllers: dict | None = None):
+    """The controller diagram: inputs ``imu``, ``joints``, ``command``, ``torque``; outputs
+    ``torque_command``, ``estimate``, ``mode``, ``status``, ``shaped_command``.
+
+    ``controllers``: the registered controllers (default :func:`default_controllers`)."""
+    return build_controller(config, controllers)[0]
+
+
+def _command_layout():
+    from diablo_drake.signals import COMMAND
+
+    return COMMAND
+
+
+def _Passthrough(size: int):
+    from pydrake.systems.primitives import PassThrough
+
+    return PassThrough(size)
+
+
+def _Sink(size: int):
+    """An input that goes nowhere (the ``torque`` input without a mode manager)."""
+    from pydrake.systems.primitives import PassThrough
+
+    return PassThrough(size)
+
+
+__all__ = ["ControllerSpec", "LawController", "MakeDiabloController", "build_controller",
+           "default_controllers", "nominal_mass_kg"]

@@ -1,0 +1,267 @@
+"""``DiabloSimulation``: one object that builds, starts, runs, linearises and renders.
+
+    sim = DiabloSimulation(load_config("balance"))
+    result = sim.run(2.0)            # SimulationResult: .metrics, .fell, .columns()
+    sim.reset(seed=3, initial={"pendulum_rad": 0.2})
+    lin = sim.linearize()            # closed-loop linearisation, named states, modes
+
+The start-up sequence is the systems' own (initialization events); ``reset`` only puts the
+context back to its defaults (the config's initial pose at rest), applies a new seed or
+pose, clears the logs and calls ``Simulator.Initialize``.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+import time
+from pathlib import Path
+
+import numpy as np
+
+from diablo_drake.config import DiabloConfig, check_duration, load_config
+
+
+@dc.dataclass
+class Log:
+    times: np.ndarray  # (N,) s
+    data: np.ndarray  # (signals, N)
+
+
+@dc.dataclass
+class SimulationResult:
+    """A run's logs (200 Hz), the true quantities evaluated from the logged plant state and
+    the metrics (the keys of ``diablo-drake simulate --json``)."""
+
+    scenario: DiabloConfig
+    metrics: dict
+    logs: dict  # "state", "torque", "estimate", "command" (+ "mode", "supervisor") -> Log
+    truth: dict  # name -> (N,) array, see metrics.TruthEvaluator.evaluate
+    wall_time_s: float  # simulation only (Simulator.AdvanceTo)
+    duration_s: float  # requested
+    failure: tuple | None = None  # (time s, one-line message) if the simulator threw
+
+    @property
+    def config(self) -> DiabloConfig:
+        return self.scenario
+
+    @property
+    def fell(self) -> bool:
+        return bool(self.metrics["fell"])
+
+    @property
+    def times(self) -> np.ndarray:
+        return self.logs["state"].times
+
+    def columns(self) -> dict:
+        """The ``--log`` CSV columns as arrays (``safe_mode``: the supervisor's mode)."""
+        from diablo_drake.scenarios import metrics as mx
+
+        cols = mx.log_columns(self.times, self.truth, self.logs["torque"].data,
+                              self.logs["estimate"].data, self.logs["command"].data)
+        if "supervisor" in self.logs:
+            cols["safe_mode"] = self.logs["supervisor"].data[0]
+        if "mode" in self.logs:  # control/modes.py MODES code, and the jump's phase
+            cols["mode"] = self.logs["mode"].data[0]
+            cols["mode_phase"] = self.logs["mode"].data[1]
+        return cols
+
+    def to_dataframe(self):
+        """The columns as a pandas DataFrame (pandas is optional)."""
+        try:
+            import pandas as pd
+        except ImportError:
+            raise ImportError("SimulationResult.to_dataframe needs pandas: "
+                              "pip install pandas") from None
+        return pd.DataFrame(self.columns())
+
+    def __repr__(self) -> str:
+        m = self.metrics
+        state = f"fell at {m['fell_time_s']:.3f} s" if m["fell"] else "did not fall"
+        return (f"<SimulationResult {m['scenario']!r}: {m['simulated_s']:.2f} s, {state}, "
+                f"max |pitch| {m['max_abs_pitch_rad']:.4f} rad, speed rmse "
+                f"{m['speed_rmse_mps']:.4f} m/s>")
+
+
+def _one_line(err: BaseException) -> str:
+    text = " ".join(str(err).split()) or type(err).__name__
+    return f"{type(err).__name__}: {text}"[:300]
+
+
+class DiabloSimulation:
+    """The whole diagram of a config, a ``Simulator`` on it and its context.
+
+    Parameters
+    ----------
+    config:
+        A :class:`DiabloConfig`, or a built-in scenario name / path / dict for
+        :func:`load_config`.
+    meshcat:
+        A ``Meshcat`` to draw the robot and its contact forces in.
+    export_command:
+        Leave the controller's ``command`` input to the caller (teleop, a planner, a test):
+        ``sim.diagram.get_input_port()`` or :meth:`command_port`.
+    controllers:
+        The registered controllers (:func:`diablo_drake.controller.default_controllers`).
+
+    Attributes: ``config``, ``built`` (the :class:`~diablo_drake.diagram.DiabloDiagram`),
+    ``diagram``, ``plant``, ``simulator``, ``context``.
+    """
+
+    def __init__(self, config="balance", *, meshcat=None, export_command: bool = False,
+                 controllers: dict | None = None):
+        if not isinstance(config, DiabloConfig):
+            config = load_config(config)
+        self._options = dict(meshcat=meshcat, export_command=export_command,
+                             controllers=controllers)
+        self._build(config)
+        self.reset()
+
+    def _build(self, config: DiabloConfig) -> None:
+        from pydrake.systems.analysis import Simulator
+
+        from diablo_drake.diagram import build_diablo_diagram
+
+        t0 = time.perf_counter()
+        self.config = config
+        self.built = build_diablo_diagram(config, **self._options)
+        self.diagram = self.built.diagram
+        self.plant = self.built.plant
+        self.simulator = Simulator(self.diagram)
+        self.context = self.simulator.get_mutable_context()
+        self.build_time_s = time.perf_counter() - t0
+
+    def __repr__(self) -> str:
+        return (f"<DiabloSimulation {self.config.name!r} at t={self.context.get_time():.3f} s;"
+                f" {self.built!r}>")
+
+    # -- driving ---------------------------------------------------------------------------
+    def command_port(self):
+        """The exported ``command`` input (``export_command=True``)."""
+        if not self._options["export_command"]:
+            raise ValueError("command_port: this simulation has its scenario's command "
+                             "source; build it with export_command=True")
+        return self.diagram.GetInputPort("command")
+
+    def reset(self, seed: int | None = None, initial: dict | None = None) -> None:
+        """Back to t = 0 at rest in the config's initial pose (or ``initial``'s: the YAML's
+        ``initial`` fields, with ``pose: trim`` or ``crawl``), with the noise of ``seed``
+        (default the config's), logs cleared, and the systems initialised."""
+        from diablo_drake.station import imu_bias, initial_positions
+
+        if initial is not None:
+            new = self.config.replace({"initial": dict(initial)})
+            if (new.initial.pose == "crawl") != (self.config.initial.pose == "crawl"):
+                self._build(new)  # crawl starts the mode manager in another mode
+            self.config = new
+        self.diagram.SetDefaultContext(self.context)
+        self.context.SetTime(0.0)
+        systems = self.built.systems
+        if seed is not None:
+            if isinstance(seed, bool) or not isinstance(seed, int | np.integer) \
+                    or not 0 <= int(seed) < 2**32:
+                raise ValueError(f"reset: seed={seed!r}: allowed range [0, {2**32 - 1}]")
+            for name in ("encoder_noise", "imu_noise"):
+                source = systems[name]
+                if hasattr(source, "set_seed"):
+                    source.set_seed(source.GetMyMutableContextFromRoot(self.context), int(seed))
+            imu = systems["imu"]
+            imu.set_bias(imu.GetMyMutableContextFromRoot(self.context),
+                         imu_bias(self.config, int(seed)))
+            self.seed = int(seed)
+        else:
+            self.seed = int(self.config.seed)
+        if initial is not None:
+            plant_context = self.plant.GetMyMutableContextFromRoot(self.context)
+            self.plant.SetPositions(plant_context, initial_positions(
+                self.config, self.plant, self.built.robot))
+        for logger in self.built.loggers.values():
+            logger.FindMutableLog(self.context).Clear()
+        self.failure = None
+        self.simulator.Initialize()
+
+    def run(self, duration_s: float | None = None) -> SimulationResult:
+        """Advance by ``duration_s`` (default: the config's ``duration_s``) and return the
+        result of the whole run since :meth:`reset`.
+
+        A software error inside the simulation raises (it is a bug, not a fall). If the
+        simulator fails after the robot fell (on the ground: tilted past the fall bound or
+        its head down), the run ends there and is reported as fallen (``result.failure``).
+        """
+        duration = self.config.duration_s if duration_s is None else check_duration(duration_s)
+        end = self.context.get_time() + duration
+        t0 = time.perf_counter()
+        try:
+            self.simulator.AdvanceTo(end)
+        except (Exception, SystemExit) as err:  # Drake reports some failures as SystemExit
+            if not self._on_the_ground():
+                raise
+            self.failure = (float(self.context.get_time()), _one_line(err))
+        wall = time.perf_counter() - t0
+        return self.result(end, wall)
+
+    def _on_the_ground(self) -> bool:
+        """The fall check on the plant's state now (after a failed step)."""
+        from diablo_drake.scenarios import metrics as mx
+
+        state = self.plant.GetPositionsAndVelocities(
+            self.plant.GetMyContextFromRoot(self.context))
+        logs = self._logs()
+        states = state[:, None]
+        times = np.array([self.context.get_time()])
+        if logs and logs["state"].data.shape[1]:
+            states = np.column_stack([logs["state"].data, state])
+            times = np.append(logs["state"].times, times)
+        truth = mx.TruthEvaluator(self.plant, self.built.scene_graph, self.built.robot,
+                                  self.config.terrain).evaluate(states)
+        return bool(mx.fall_check(times, truth)[0])
+
+    def _logs(self) -> dict:
+        logs = {}
+        for name, logger in self.built.loggers.items():
+            log = logger.FindLog(self.context)
+            logs[name] = Log(np.array(log.sample_times()), np.array(log.data()))
+        if not logs:
+            return logs
+        n = min(len(log.times) for log in logs.values())
+        return {name: Log(log.times[:n], log.data[:, :n]) for name, log in logs.items()}
+
+    def result(self, duration_s: float | None = None, wall_time_s: float = float("nan")
+               ) -> SimulationResult:
+        """The result of the run so far (logs, truth, metrics)."""
+        from diablo_drake.scenarios import metrics as mx
+
+        end = self.context.get_time() if duration_s is None else duration_s
+        logs = self._logs()
+        truth = mx.TruthEvaluator(self.plant, self.built.scene_graph, self.built.robot,
+                                  self.config.terrain).evaluate(logs["state"].data)
+        metrics = mx.compute_metrics(
+            self.config.name, logs["state"].times, truth, logs["torque"].data,
+            logs["estimate"].data, logs["command"].data, duration_s=end,
+            wall_time_s=wall_time_s, failure=self.failure, build_time_s=self.build_time_s,
+            status=logs["supervisor"].data if "supervisor" in logs else None)
+        return SimulationResult(self.config, metrics, logs, truth, wall_time_s, end,
+                                self.failure)
+
+    # -- analysis --------------------------------------------------------------------------
+    def linearize(self, *, settle_s: float = 3.0):
+        """The closed loop's linearisation about standing balance at the config's leg
+        length (:func:`diablo_drake.analysis.closed_loop.linearize_config`): ``Phi`` with
+        named states, the fixed point, the modal analysis and its neutral modes."""
+        from diablo_drake.analysis.closed_loop import linearize_config
+
+        return linearize_config(self.config, settle_s=settle_s,
+                                controllers=self._options["controllers"])
+
+    def controllability(self, *, settle_s: float = 3.0):
+        """The 3D plant's controllability at the balancing fixed point
+        (:func:`diablo_drake.analysis.controllability.plant_controllability`)."""
+        from diablo_drake.analysis.controllability import plant_controllability
+
+        lin = self.linearize(settle_s=settle_s)
+        return plant_controllability(lin.built, lin.linearization)
+
+    def render(self, out_dir, *, formats=("svg",)) -> list[Path]:
+        """Draw *this* diagram (and its station and controller) into ``out_dir``."""
+        from diablo_drake.analysis.render import render_diagram
+
+        return render_diagram(self.built, out_dir, formats=formats)
