@@ -77,23 +77,12 @@ def plant_only_wall(duration_s: float) -> float:
 
 
 def _balance_after(t_s: float):
-    """The balance diagram (noise on), primed and simulated to ``t_s``: (built, context)."""
-    from pydrake.common import RandomGenerator
-    from pydrake.systems.analysis import Simulator
+    """The balance diagram (noise on), started and simulated to ``t_s``: (built, context)."""
+    from diablo_drake.simulation import DiabloSimulation
 
-    from diablo_drake.diagram import build_diablo_diagram, prime
-    from diablo_drake.model import robot
-    from diablo_drake.scenarios.config import load_scenario, to_diagram_config
-
-    scenario = load_scenario("balance", warn=False)
-    built = build_diablo_diagram(to_diagram_config(scenario, scenario.duration_s))
-    simulator = Simulator(built.diagram)
-    root = simulator.get_mutable_context()
-    built.diagram.SetRandomContext(root, RandomGenerator(0))
-    robot.standing_state(built.plant, built.plant.GetMyMutableContextFromRoot(root), built.robot)
-    prime(built, root)
-    simulator.Initialize()
-    simulator.AdvanceTo(t_s)
+    sim = DiabloSimulation("balance")
+    sim.simulator.AdvanceTo(t_s)
+    built, simulator, root = sim.built, sim.simulator, sim.context
     return built, simulator, root
 
 
@@ -352,7 +341,7 @@ def _rows(r: dict) -> list[tuple[str, float | None, str]]:
         out.append(("plant step, standing in the closed loop's state, torques held",
                     rt["plant_standing"]["us_per_tick"], "µs/tick"))
         out.append(("closed-loop tick (`balance`)", rt["balance"]["us_per_tick"], "µs/tick"))
-        out.append(("diagram build + prime (`balance`)", rt["balance"]["build_s"], "s"))
+        out.append(("diagram build + start (`balance`)", rt["balance"]["build_s"], "s"))
     pt = r.get("per_tick")
     if pt:
         out.append(("our Python systems, sum", pt["python_systems_us_per_tick"], "µs/tick"))

@@ -30,10 +30,9 @@ class UsageError(Exception):
 def _cmd_analyze(args) -> int:
     import json
 
-    from diablo_drake.params import load_params
     from diablo_drake.scenarios.config import TILT_LIMIT_RAD  # the scenarios' tilt limit
 
-    params = load_params(args.params)
+    params = _analyze_params(args)
     _check_analyze_params(params)
     if not (math.isfinite(args.pitch) and abs(args.pitch) <= TILT_LIMIT_RAD):
         raise UsageError(f"--pitch={args.pitch}: allowed range [-{TILT_LIMIT_RAD}, "
@@ -53,6 +52,40 @@ def _cmd_analyze(args) -> int:
                             measure_delay=getattr(args, "delay_margin", False))
     print(json.dumps(report) if args.json else format_planar(report))
     return 0
+
+
+def _analyze_params(args):
+    """--params in the first wave's form (``balance: {...}``, the parameters of
+    diablo_drake/params.py) or as config fields (``controllers: {balance: {...}}``), then
+    --set on the config tree; the design's parameters of the result."""
+    import dataclasses as dc
+
+    from diablo_drake.params import DiabloParams, load_params
+
+    legacy = {f.name for f in dc.fields(DiabloParams)}
+    overrides = {}
+    if args.params:
+        from pathlib import Path
+
+        from diablo_drake.config import _read_yaml
+
+        data = _read_yaml(Path(args.params))
+        if isinstance(data, dict) and set(data) <= legacy:
+            params = load_params(args.params)
+            if not args.set:
+                return params
+            overrides = {"controllers": {"balance": dc.asdict(params.balance)},
+                         "robot": {"motor": dc.asdict(params.motor)}}
+            if params != DiabloParams(motor=params.motor, balance=params.balance):
+                return params  # geometry or gravity: refused by the check that follows
+        else:
+            overrides = data
+    if not overrides and not args.set:
+        return DiabloParams()
+    from diablo_drake.config import load_config, merge, parse_set
+
+    config = load_config("balance", merge(overrides, parse_set(args.set)), warn=False)
+    return config.params
 
 
 def _check_analyze_params(params) -> None:
@@ -131,6 +164,17 @@ def _version() -> str:
         return __version__
 
 
+def _config_flags(parser) -> None:
+    """--params and --set: the one configuration door (diablo_drake.config.load_config)."""
+    parser.add_argument("--params", default=None, metavar="YAML",
+                        help="a YAML file of config fields merged over the scenario (any "
+                             "part of the tree: controllers, robot, sensors, ...)")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="a config field by dotted path, e.g. "
+                             "controllers.yaw.gain_scale=2 or sensors.noise=false "
+                             "(repeatable; applied after --params)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="diablo-drake",
@@ -155,6 +199,10 @@ def build_parser() -> argparse.ArgumentParser:
     analyze.add_argument("--delay-margin", action="store_true",
                          help="2d: also bisect the sensor delay the 3D diagram survives "
                               "(about 10 balance runs)")
+    analyze.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                         help="a config field by dotted path, e.g. "
+                              "controllers.balance.Q_diag=[400,4,4,1,0.25,1,100,1] "
+                              "(repeatable; after --params)")
     analyze.set_defaults(func=_cmd_analyze)
 
     simulate = sub.add_parser("simulate", help="simulate a scenario (built-in name or YAML)")
@@ -166,6 +214,7 @@ def build_parser() -> argparse.ArgumentParser:
     simulate.add_argument("--plot", default=None, metavar="PNG", help="write a figure")
     simulate.add_argument("--html", default=None, metavar="HTML",
                           help="write a standalone Meshcat replay")
+    _config_flags(simulate)
     simulate.set_defaults(func=_cmd_simulate)
 
     scenarios = sub.add_parser("scenarios", help="list the built-in scenarios")
@@ -193,6 +242,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="override the scenario's duration_s")
     mc.add_argument("--first-seed", type=int, default=0, metavar="S",
                     help="seeds S .. S+N-1 (default 0); --n 1 --first-seed S reruns one")
+    _config_flags(mc)
     mc.set_defaults(func=_cmd_montecarlo)
 
     roa = sub.add_parser("roa", help="region of attraction: certified (SOS, 2D) and simulated "

@@ -533,8 +533,6 @@ def _check_vector(src, name, values, n, lo, hi):
 
 
 def _validate_controllers(src, config: DiabloConfig) -> None:
-    import numpy as np
-
     b = config.controllers.balance
     _check(src, "controllers.balance.dt_s", b.dt_s, 0.0, 0.01, lo_open=True)
     _check_vector(src, "controllers.balance.Q_diag", b.Q_diag, 8, 0.0, 1e9)
@@ -567,7 +565,6 @@ def _validate_controllers(src, config: DiabloConfig) -> None:
     if (c.split.kp is None) != (c.split.kd is None):
         raise ConfigError(f"{src}: controllers.split: set both kp and kd, or neither (the "
                           "designed schedule)")
-    del np
 
 
 def validate(config: DiabloConfig) -> list[str]:
@@ -620,8 +617,6 @@ def validate(config: DiabloConfig) -> list[str]:
         config.terrain.validate()
     except ValueError as err:
         raise ConfigError(f"{src}: {str(err).replace('TerrainConfig.', 'terrain.')}") from None
-    if config.terrain.kind != "slope" and False:  # keep the field list readable
-        pass
     _check(src, "payload_kg", config.payload_kg, 0.0, MAX_PAYLOAD_KG)
     s = config.sensors
     _check(src, "sensors.delay_s", s.delay_s, 0.0, MAX_SENSOR_DELAY_S)

@@ -153,8 +153,10 @@ class DiabloSimulation:
             if (new.initial.pose == "crawl") != (self.config.initial.pose == "crawl"):
                 self._build(new)  # crawl starts the mode manager in another mode
             self.config = new
-        self.diagram.SetDefaultContext(self.context)
-        self.context.SetTime(0.0)
+        # A fresh default context, copied in: SetDefaultContext leaves the plant's sampled
+        # outputs (an abstract state) at the last step's values, and the IMU's first
+        # reading would then be the old run's acceleration.
+        self.context.SetTimeStateAndParametersFrom(self.diagram.CreateDefaultContext())
         systems = self.built.systems
         if seed is not None:
             if isinstance(seed, bool) or not isinstance(seed, int | np.integer) \

@@ -16,7 +16,6 @@ import pytest
 from diablo_drake.analysis import closed_loop as cl
 from diablo_drake.analysis.controllability import plant_controllability
 from diablo_drake.control import design
-from diablo_drake.estimation.complementary import EstimatorConfig
 from diablo_drake.params import DiabloParams
 
 LEG = 0.20
@@ -96,8 +95,7 @@ def test_sagittal_modes_match_the_design_model(gyro_only):
     eig(Ad - Bd K); with the attitude filter taken out the tolerance is the relative part only.
     """
     params = DiabloParams()
-    overrides = {"estimator": EstimatorConfig(attitude_time_constant_s=1e9)} if gyro_only \
-        else None
+    overrides = {"estimator": {"attitude_time_constant_s": 1e9}} if gyro_only else None
     op = cl.operating_point(params, LEG, config_overrides=overrides)
     lin = cl.linearize_closed_loop(op.built, op.context)
     modes = cl.modal_analysis(op.built, lin).modes
@@ -160,9 +158,9 @@ def test_cli_analyze_3d_json():
 
 
 def test_linearize_refuses_the_simulation_build():
-    from diablo_drake.diagram import DiagramConfig, build_diablo_diagram
+    from diablo_drake.diagram import build_diablo_diagram
 
-    built = build_diablo_diagram(DiagramConfig(commands=cl.standing_commands(LEG)))
+    built = build_diablo_diagram(cl.standing_config(leg_length_m=LEG))
     with pytest.raises(cl.ClosedLoopError, match="linearization"):
         cl.linearize_closed_loop(built, built.diagram.CreateDefaultContext())
 

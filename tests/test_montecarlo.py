@@ -15,27 +15,30 @@ from diablo_drake.analysis import montecarlo as mc
 DURATION = 1.0
 
 
-def _built(**fields):
-    from diablo_drake.analysis.closed_loop import standing_commands
-    from diablo_drake.diagram import DiagramConfig, build_diablo_diagram
+def _built(**robot_fields):
+    """The standing diagram (constant commands at 0.2 m) with these ``robot.*`` fields."""
+    from diablo_drake.config import load_config
+    from diablo_drake.diagram import build_diablo_diagram
 
-    return build_diablo_diagram(DiagramConfig(commands=standing_commands(0.2), **fields))
+    return build_diablo_diagram(load_config({"robot": robot_fields}, warn=False))
 
 
 def test_head_variation_changes_the_plant_as_asked():
-    from diablo_drake.diagram import set_head_variation
+    """The variation is baked into the model at build time: against the nominal build."""
+    def mass_properties(built):
+        plant_context = built.plant.CreateDefaultContext()
+        head = built.robot.head
+        return (head.get_mass(plant_context), built.plant.CalcTotalMass(plant_context),
+                head.CalcCenterOfMassInBodyFrame(plant_context))
 
-    built = _built(head_mass_scale=1.2, head_com_offset_m=(0.02, -0.01, 0.0))
-    context = built.diagram.CreateDefaultContext()
-    plant_context = built.plant.GetMyContextFromRoot(context)
-    head = built.robot.head
-    m0, total0 = head.get_mass(plant_context), built.plant.CalcTotalMass(plant_context)
-    com0 = head.CalcCenterOfMassInBodyFrame(plant_context)
-    set_head_variation(built, context)
-    assert head.get_mass(plant_context) == pytest.approx(1.2 * m0)
-    assert built.plant.CalcTotalMass(plant_context) == pytest.approx(total0 + 0.2 * m0)
-    np.testing.assert_allclose(head.CalcCenterOfMassInBodyFrame(plant_context) - com0,
-                               [0.02, -0.01, 0.0], atol=1e-12)
+    nominal = _built()
+    built = _built(head_mass_scale=1.2, head_com_offset_m=[0.02, -0.01, 0.0])
+    m0, total0, com0 = mass_properties(nominal)
+    m, total, com = mass_properties(built)
+    assert built.robot.head.default_mass() == pytest.approx(m)
+    assert m == pytest.approx(1.2 * m0)
+    assert total == pytest.approx(total0 + 0.2 * m0)
+    np.testing.assert_allclose(com - com0, [0.02, -0.01, 0.0], atol=1e-12)
 
 
 @pytest.mark.parametrize("mu", [0.3, 0.8, 1.2])

@@ -114,7 +114,7 @@ def test_commands_carry_fields_forward(tmp_path):
         "         {t: 9.0, duration_s: 0.1, force_n: [40.0, 0.0, 0.0]}]\n"
         "sensors: {noise: false}\n")
     config = to_diagram_config(load_scenario(path), duration=5.0)
-    profile = config.commands
+    profile = config.command_profile()
     assert profile.times == (0.0, 1.0, 3.0)
     v = profile.values
     assert v["speed_mps"] == (0.5, 1.0, 1.0)  # kept after t = 1
@@ -124,7 +124,7 @@ def test_commands_carry_fields_forward(tmp_path):
     assert v["yaw_rate_radps"] == (0.0, 0.0, 0.0) and v["split_rad"] == (0.0, 0.0, 0.0)
     assert profile.split_amplitude_rad == 0.1 and profile.split_start_s == 1.0
     assert [p.t for p in config.pushes] == [2.0]  # the push after 5 s never acts
-    assert config.pushes[0].force_n == (40.0, 0.0, 0.0)
+    assert config.pushes[0].force_n == [40.0, 0.0, 0.0]
     assert config.noise.enabled is False
     from diablo_drake.signals import COMMAND
 

@@ -2,6 +2,7 @@
 periods), converts to AutoDiff, keeps the diagram's single period, and the closed loop
 still balances with a few milliseconds of delay."""
 
+import dataclasses as dc
 import math
 
 import numpy as np
@@ -56,9 +57,30 @@ def test_output_is_the_input_delay_s_late(delay_s):
             np.testing.assert_allclose(y, _signal(t - delay_s), atol=9.0 * DT**2 / 8)
 
 
+def _output_for_inputs(system, context, frames):
+    out = []
+    for u in frames:
+        system.GetInputPort("imu").FixValue(context, u[:IMU.size])
+        system.GetInputPort("joints").FixValue(context, u[IMU.size:])
+        out.append(np.concatenate([system.GetOutputPort("imu").Eval(context),
+                                   system.GetOutputPort("joints").Eval(context)]))
+    return out
+
+
 def test_feedthrough_only_under_one_period():
-    assert not SensorDelay(0.002, DT).HasAnyDirectFeedthrough()
-    assert SensorDelay(0.0005, DT).HasAnyDirectFeedthrough()
+    """Once initialised the input now reaches the output only for a delay under one period.
+    (The declared structure has feedthrough throughout: before initialisation the outputs
+    pass the input on.)"""
+    frames = (_signal(0.0), _signal(1.0))
+    for delay_s, feedthrough in ((0.002, False), (0.001, False), (0.0005, True)):
+        system = SensorDelay(delay_s, DT)
+        context = system.CreateDefaultContext()
+        before = _output_for_inputs(system, context, frames)  # not initialised: the input
+        for y, u in zip(before, frames, strict=True):
+            np.testing.assert_array_equal(y, u)
+        system.prime(context, _signal(-DT)[:IMU.size], _signal(-DT)[IMU.size:])
+        first, second = _output_for_inputs(system, context, frames)
+        assert (not np.array_equal(first, second)) == feedthrough, delay_s
 
 
 def test_bad_delay_is_refused():
@@ -70,31 +92,32 @@ def test_bad_delay_is_refused():
 def test_diagram_with_delay_converts_and_balances():
     from pydrake.systems.analysis import Simulator
 
-    from diablo_drake.analysis.closed_loop import standing_commands
-    from diablo_drake.diagram import DiagramConfig, build_diablo_diagram, prime
-    from diablo_drake.hardware.sensors import SensorNoise
-    from diablo_drake.model import robot
+    from diablo_drake.config import load_config
+    from diablo_drake.diagram import build_diablo_diagram
 
     delay_s = 0.005
-    built = build_diablo_diagram(DiagramConfig(
-        commands=standing_commands(0.2), noise=SensorNoise(enabled=False),
-        sensor_delay_s=delay_s))
+    # standing at 0.2 m (constant commands), leant 0.05 rad: the plant's default state
+    built = build_diablo_diagram(load_config({
+        "initial": {"leg_length_m": 0.2, "pendulum_rad": 0.05},
+        "sensors": {"noise": False, "delay_s": delay_s}}, warn=False))
     assert "sensor_delay" in built.systems
     # one shared period, so the closed-loop tools still apply
     assert built.diagram.GetUniquePeriodicDiscreteUpdateAttribute().period_sec() == DT
-    built.diagram.ToAutoDiffXd()
+    # the simulation build holds the (Python) push source: convert the same graph's
+    # linearisation build, which keeps the delay line
+    lin_config = dc.replace(built.config, linearization=True)
+    lin = build_diablo_diagram(lin_config)
+    assert "sensor_delay" in lin.systems
+    lin.diagram.ToAutoDiffXd()
     sim = Simulator(built.diagram)
     context = sim.get_mutable_context()
     plant_context = built.plant.GetMyMutableContextFromRoot(context)
-    robot.standing_state(built.plant, plant_context, built.robot, leg_length_m=0.2,
-                         pendulum_rad=0.05)
-    prime(built, context)
     sim.Initialize()
     sim.AdvanceTo(1.0)
     # what the controller reads is the frame five periods old in the buffer
     delay = built.systems["sensor_delay"]
     dctx = delay.GetMyContextFromRoot(context)
-    buf = dctx.get_discrete_state(0).CopyToVector()
+    buf = dctx.get_discrete_state(delay.buffer_state).CopyToVector()
     seen = delay.GetOutputPort("joints").Eval(dctx)
     n_frame = IMU.size + JOINTS.size
     np.testing.assert_array_equal(seen, buf[4 * n_frame + IMU.size: 5 * n_frame])
@@ -111,7 +134,7 @@ def test_scenario_field(tmp_path):
 
     path = tmp_path / "d.yaml"
     path.write_text("sensors: {noise: false, delay_s: 0.003}\n")
-    assert to_diagram_config(load_scenario(path)).sensor_delay_s == 0.003
+    assert to_diagram_config(load_scenario(path)).sensors.delay_s == 0.003
     path.write_text("sensors: {delay_s: 0.5}\n")
     with pytest.raises(ConfigError, match=r"sensors\.delay_s=0\.5"):
         load_scenario(path)

@@ -185,11 +185,11 @@ _CACHE = {}
 
 
 def _built():
-    from diablo_drake.analysis.closed_loop import standing_commands
-    from diablo_drake.diagram import DiagramConfig, build_diablo_diagram
+    from diablo_drake.config import load_config
+    from diablo_drake.diagram import build_diablo_diagram
 
-    if "b" not in _CACHE:
-        _CACHE["b"] = build_diablo_diagram(DiagramConfig(commands=standing_commands(0.2)))
+    if "b" not in _CACHE:  # the defaults: standing at 0.2 m, constant commands, noise on
+        _CACHE["b"] = build_diablo_diagram(load_config({}, warn=False))
     return _CACHE["b"]
 
 

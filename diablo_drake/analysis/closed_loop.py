@@ -3,7 +3,8 @@
 Every periodic event of the diagram (plant 1 ms, estimator and controllers 1 ms) shares one
 period, so one call of ``EvalUniquePeriodicDiscreteUpdate`` is the closed loop's one-tick
 map ``x_{k+1} = f(x_k)`` over the concatenation of every discrete state group (plant,
-estimator filter and held estimate, each controller's held output and memory). Drake's
+estimator filter and held estimate, each controller's held output and memory, named as the
+systems declare them: :mod:`~diablo_drake.analysis.linearization`). Drake's
 ``Linearize`` refuses several discrete groups, so we AutoDiff through that map instead:
 ``Phi = d f / d x`` at the balancing fixed point.
 
@@ -15,181 +16,52 @@ steps ``x <- x - (Phi - I)^+ (f(x) - x)`` on the linearisation build. The pseudo
 leaves the neutral directions (below) alone and brings the rest to round-off.
 
 Neutral modes (|lambda| = 1) are identified by an explicit basis, not by guessing from the
-spectrum: the unit quaternion's norm, the three controllers' unused memory slots, the
-robot's position x, y and heading on flat ground, the estimator's yaw together with the yaw
-reference, the wheel angles together with the estimator's x offset, the balance's x_d
-together with that offset, and the four free-spinning rollers (angle and rate: a Jordan
-block). Their span is Phi-invariant; the rest of the spectrum is that of Phi on the
+spectrum: the unit quaternion's norm, the robot's position x, y and heading on flat
+ground, the estimator's yaw together with the yaw reference, the wheel angles together with
+the estimator's x offset, the balance's x_d together with that offset (the references are
+those the controllers declare), and the four free-spinning rollers (angle and rate: a
+Jordan block). Their span is Phi-invariant; the rest of the spectrum is that of Phi on the
 quotient space, and there every mode must lie strictly inside the unit circle.
 
 Mode labels come from participation factors ``p_i = conj(w_i) v_i / (w^H v)`` (left and
 right eigenvectors) in physical coordinates: the plant's quaternion and joint coordinates
 mapped to roll, pitch, yaw, x, y, z, mean pendulum, split, leg lengths, wheel travel and
 loop-closure errors (left/right sums and differences), the estimator's and controllers'
-states grouped by what they hold. ``sagittal`` is the share of a mode on the coordinates
-that are symmetric under the robot's left/right mirror.
+states grouped by what they hold (their declarations). ``sagittal`` is the share of a mode
+on the coordinates that are symmetric under the robot's left/right mirror.
 """
 
 from __future__ import annotations
 
 import dataclasses as dc
-import math
 import time
 
 import numpy as np
 
-from diablo_drake.signals import ESTIMATE
+# The diagram's named state, its linearisation, physical coordinates and neutral directions
+# live in analysis/linearization.py (shared with controllability and margins, which import
+# no closed_loop); re-exported here, the closed loop's API.
+from diablo_drake.analysis.linearization import (
+    ClosedLoopError,
+    ClosedLoopLinearization,
+    NeutralMode,
+    linearize_closed_loop,
+    neutral_directions,
+    physical_coordinates,
+    set_state,
+)
+from diablo_drake.analysis.linearization import Coordinates as Coordinates
+from diablo_drake.analysis.linearization import get_state as get_state
+from diablo_drake.analysis.linearization import held_groups as held_groups
+from diablo_drake.analysis.linearization import state_layout as state_layout
+from diablo_drake.analysis.linearization import step as step
+from diablo_drake.analysis.margins import delayed_design_loop
 
 #: Eigenvalues of the deflated closed loop must have |lambda| <= 1 - STABILITY_MARGIN.
 STABILITY_MARGIN = 1e-9
 #: A neutral direction n must satisfy |(Phi - I) n| <= NEUTRAL_TOL |n| (rollers' rates:
 #: after removing their angles' share, which is dt exactly).
 NEUTRAL_TOL = 1e-6
-
-_CONTROLLERS = ("balance", "height", "roll", "yaw", "split")
-_FILTER_FIELDS = ("up_x", "up_y", "up_z", "yaw", "x0", "v_prev", "a_fwd")
-_GROUP_FIELDS = {
-    ("estimator", 0): _FILTER_FIELDS,
-    ("estimator", 1): tuple(ESTIMATE.names),
-    ("balance", 0): ("tau_H", "tau_w"),
-    ("balance", 1): ("int_pitch", "int_x", "x_d"),
-    ("height", 0): ("F_left", "F_right"),
-    ("height", 1): ("unused",),
-    ("roll", 0): ("dF_left", "dF_right"),
-    ("roll", 1): ("unused",),
-    ("yaw", 0): ("dtau",),
-    ("yaw", 1): ("yaw_d",),
-    ("split", 0): ("delta",),
-    ("split", 1): ("unused",),
-}
-_GROUP_KIND = {0: "out", 1: "mem"}
-
-
-class ClosedLoopError(ValueError):
-    """The closed loop cannot be linearised as asked; the message says why."""
-
-
-# --------------------------------------------------------------------------------------------
-# The diagram's discrete state as one vector
-# --------------------------------------------------------------------------------------------
-def _subsystems(built) -> list[tuple[str, object]]:
-    return [("plant", built.plant), ("estimator", built.systems["estimator"])] + [
-        (name, built.systems[name]) for name in _CONTROLLERS]
-
-
-def get_state(context) -> np.ndarray:
-    """All discrete state groups of a diagram context, concatenated (diagram order)."""
-    values = context.get_discrete_state()
-    return np.concatenate([values.get_vector(i).CopyToVector()
-                           for i in range(values.num_groups())])
-
-
-def set_state(context, x) -> None:
-    """Inverse of :func:`get_state` (any scalar type the context holds)."""
-    values = context.get_mutable_discrete_state()
-    k = 0
-    for i in range(values.num_groups()):
-        n = values.get_vector(i).size()
-        values.get_mutable_vector(i).SetFromVector(x[k:k + n])
-        k += n
-    if k != len(x):
-        raise ClosedLoopError(f"state vector has {len(x)} entries, the context {k}")
-
-
-def _values_vector(values) -> np.ndarray:
-    return np.concatenate([values.get_vector(i).CopyToVector()
-                           for i in range(values.num_groups())])
-
-
-def state_layout(built) -> tuple[list[str], dict[str, slice]]:
-    """Names of the concatenated state's entries and slices of each subsystem group, found by
-    writing markers into a scratch context (no assumption on Drake's group order)."""
-    diagram = built.diagram
-    context = diagram.CreateDefaultContext()
-    n = len(get_state(context))
-    set_state(context, np.arange(n, dtype=float))
-    names = [""] * n
-    slices = {}
-    for label, system in _subsystems(built):
-        sub = system.GetMyContextFromRoot(context)
-        for g in range(sub.num_discrete_state_groups()):
-            idx = sub.get_discrete_state(g).CopyToVector().astype(int)
-            if label == "plant":
-                key, fields = "plant", list(system.GetStateNames())
-                fields = [f.removeprefix("diablo_") for f in fields]
-            else:
-                key = f"{label}.{'filter' if (label, g) == ('estimator', 0) else 'estimate'}" \
-                    if label == "estimator" else f"{label}.{_GROUP_KIND[g]}"
-                fields = _GROUP_FIELDS[(label, g)]
-            if len(fields) != len(idx) or np.any(np.diff(idx) != 1):
-                raise ClosedLoopError(f"unexpected discrete state layout of {key}")
-            slices[key] = slice(int(idx[0]), int(idx[-1]) + 1)
-            for i, field in zip(idx, fields, strict=True):
-                names[i] = f"{key}.{field}" if key != "plant" else f"plant.{field}"
-    if "" in names:
-        raise ClosedLoopError("the diagram holds discrete state outside the known systems: "
-                              + ", ".join(str(i) for i, s in enumerate(names) if not s))
-    return names, slices
-
-
-# --------------------------------------------------------------------------------------------
-# Linearisation
-# --------------------------------------------------------------------------------------------
-@dc.dataclass
-class ClosedLoopLinearization:
-    """Phi = d x_{k+1} / d x_k of the whole diagram at x_star (time time_s)."""
-
-    Phi: np.ndarray
-    x_star: np.ndarray
-    f_star: np.ndarray  # f(x_star): the fixed point's image
-    state_names: list[str]
-    slices: dict[str, slice]
-    dt_s: float
-    time_s: float
-
-    @property
-    def residual(self) -> np.ndarray:
-        return self.f_star - self.x_star
-
-    def index(self, name: str) -> int:
-        return self.state_names.index(name)
-
-
-def linearize_closed_loop(built, context) -> ClosedLoopLinearization:
-    """AutoDiff the diagram's one-period discrete update at the context's state.
-
-    ``built`` must be a linearisation build (``config.for_linearization()``): the
-    simulation build's sampled plant ports are abstract state that the vector ``x`` does not
-    hold, so its Jacobian would miss that dependence.
-    """
-    from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
-
-    if not built.config.linearization:
-        raise ClosedLoopError("linearize_closed_loop: built.config.linearization must be True "
-                              "(the simulation build's sampled ports are abstract state)")
-    if context.num_abstract_states() or context.num_continuous_states():
-        raise ClosedLoopError("linearize_closed_loop: the diagram must hold discrete state only")
-    diagram = built.diagram
-    period = diagram.GetUniquePeriodicDiscreteUpdateAttribute()
-    if period is None:
-        raise ClosedLoopError("linearize_closed_loop: the periodic events do not share one "
-                              "period (EvalUniquePeriodicDiscreteUpdate needs one)")
-    x = get_state(context)
-    ad = diagram.ToAutoDiffXd()
-    ad_context = ad.CreateDefaultContext()
-    ad_context.SetTimeStateAndParametersFrom(context)
-    set_state(ad_context, InitializeAutoDiff(x)[:, 0])
-    out = _values_vector(ad.EvalUniquePeriodicDiscreteUpdate(ad_context))
-    Phi = ExtractGradient(out)
-    f = ExtractValue(out).ravel()
-    names, slices = state_layout(built)
-    return ClosedLoopLinearization(Phi, x, f, names, slices, float(period.period_sec()),
-                                   float(context.get_time()))
-
-
-def step(built, context) -> np.ndarray:
-    """f(x) in double: the state one period later."""
-    return _values_vector(built.diagram.EvalUniquePeriodicDiscreteUpdate(context))
 
 
 # --------------------------------------------------------------------------------------------
@@ -202,13 +74,6 @@ def standing_commands(leg_length_m: float):
     values = {f: (0.0,) for f in COMMAND_FIELDS}
     values["leg_length_m"] = (float(leg_length_m),)
     return CommandProfile(times=(0.0,), values=values)
-
-
-def _copy_state_by_system(src_built, src_context, dst_built, dst_context) -> None:
-    for (_, a), (_, b) in zip(_subsystems(src_built), _subsystems(dst_built), strict=True):
-        ca, cb = a.GetMyContextFromRoot(src_context), b.GetMyMutableContextFromRoot(dst_context)
-        for g in range(ca.num_discrete_state_groups()):
-            cb.SetDiscreteState(g, ca.get_discrete_state(g).CopyToVector())
 
 
 @dc.dataclass
@@ -326,274 +191,6 @@ def operating_point(params=None, leg_length_m: float = 0.2, *, settle_s: float =
 
 
 # --------------------------------------------------------------------------------------------
-# Physical coordinates, mirror parity and neutral directions
-# --------------------------------------------------------------------------------------------
-@dc.dataclass
-class Coordinates:
-    """z = T dx: named coordinates of a state perturbation, each with a group (what a mode
-    label says) and its parity under the left/right mirror (+1, -1; 0: neither)."""
-
-    T: np.ndarray
-    names: list[str]
-    groups: list[str]
-    parity: np.ndarray
-
-
-def _plant_indices(built):
-    plant, h = built.plant, built.robot
-    nq = plant.num_positions()
-    base = h.base_joint
-    pos = {"quat": list(range(base.position_start(), base.position_start() + 4))}
-    vel = {"w": list(range(base.velocity_start(), base.velocity_start() + 3)),
-           "v": list(range(base.velocity_start() + 3, base.velocity_start() + 6))}
-    pos["p"] = list(range(base.position_start() + 4, base.position_start() + 7))
-    for name, joint in h.joints.items():
-        pos[name] = joint.position_start()
-        vel[name] = joint.velocity_start()
-    return nq, pos, vel
-
-
-def _nu_transform(built, knee: float, R_WB: np.ndarray | None = None):
-    """20 x 20 map of velocity-level coordinates (floating base w, v; joints) to named ones.
-
-    The base's angular and linear velocities are in world axes; the named roll, pitch, yaw,
-    x, y, z are along the head's axes ``R_WB`` (at a heading other than zero, world x and y
-    are not forward and left)."""
-    plant, g = built.plant, built.robot.geometry
-    _, _, vel = _plant_indices(built)
-    nv = plant.num_velocities()
-    R_head = np.eye(3) if R_WB is None else np.asarray(R_WB)
-    rows, names, groups, parity = [], [], [], []
-
-    def row(name, group, par, terms):
-        r = np.zeros(nv)
-        for idx, c in terms:
-            r[idx] += c
-        rows.append(r)
-        names.append(name)
-        groups.append(group)
-        parity.append(par)
-
-    w, v = vel["w"], vel["v"]
-
-    def along(indices, axis, c=1.0):  # the component along the head's axis of a world vector
-        return [(i, c * R_head[k, axis]) for k, i in enumerate(indices)]
-
-    pitch_rate = along(w, 1)
-    row("roll", "roll", -1, along(w, 0))
-    row("pitch", "pitch", 1, pitch_rate)
-    row("yaw", "yaw", -1, along(w, 2))
-    row("x", "x", 1, along(v, 0))
-    row("y", "y", -1, along(v, 1))
-    row("z", "z (tyre bounce)", 1, along(v, 2))
-    for end in ("front", "rear"):
-        left, right = vel[f"{end}_left_roller"], vel[f"{end}_right_roller"]
-        # absolute spin about the axle (the head's y): what a free roller keeps
-        row(f"{end} rollers mean", "rollers", 1, [(left, 0.5), (right, 0.5)] + pitch_rate)
-        row(f"{end} rollers difference", "rollers", -1, [(left, -0.5), (right, 0.5)])
-
-    def legs(joint, c_sum, c_diff):
-        left, right = vel[f"left_{joint}"], vel[f"right_{joint}"]
-        return [(left, c_sum), (right, c_sum)], [(left, -c_diff), (right, c_diff)]
-
-    hip_s, hip_d = legs("hip", 0.5, 1.0)
-    knee_s, knee_d = legs("knee", 0.5, 1.0)
-    row("mean pendulum", "mean pendulum", 1,
-        pitch_rate + hip_s + [(i, 0.5 * c) for i, c in knee_s])
-    row("split", "split", -1, hip_d + [(i, 0.5 * c) for i, c in knee_d])
-    dL = -g.thigh_length_m * math.sin(0.5 * knee)  # d(leg length) / d(knee)
-    row("mean leg length", "leg length", 1, [(i, dL * c) for i, c in knee_s])
-    row("leg length difference", "leg length difference", -1, [(i, dL * c) for i, c in knee_d])
-    R = g.wheel_radius_m
-    wheel_s, wheel_d = legs("wheel", 0.5, 1.0)
-    row("wheel travel", "x", 1,
-        along(w, 1, R) + [(i, R * c) for i, c in hip_s + wheel_s])
-    row("wheel travel difference", "yaw", -1, [(i, R * c) for i, c in hip_d + wheel_d])
-    for joint, sign in (("knee_passive", 1.0), ("coupler", -1.0)):
-        js, jd = legs(joint, 0.5, 0.5)
-        ks, kd = legs("knee", 0.5, 0.5)
-        row(f"loop {joint} mean", "loop closure", 1, js + [(i, sign * c) for i, c in ks])
-        row(f"loop {joint} difference", "loop closure", -1,
-            jd + [(i, sign * c) for i, c in kd])
-    T = np.array(rows)
-    if T.shape != (nv, nv) or np.linalg.cond(T) > 1e8:
-        raise ClosedLoopError("the plant's velocity coordinates do not map to the named ones")
-    return T, names, groups, parity
-
-
-_ESTIMATE_GROUPS = {
-    "pitch": "pitch", "pitch_rate": "pitch", "pendulum": "mean pendulum",
-    "pendulum_rate": "mean pendulum", "x": "x", "speed": "x", "roll": "roll",
-    "roll_rate": "roll", "yaw": "yaw", "yaw_rate": "yaw", "split": "split",
-    "split_rate": "split",
-}
-_ESTIMATE_PAIRS = {"pendulum": "mean pendulum", "pendulum_rate": "mean pendulum",
-                   "leg_length": "leg length", "leg_rate": "leg length", "knee": "leg length"}
-_PAIR_DIFF_GROUP = {"mean pendulum": "split", "leg length": "leg length difference"}
-
-
-def physical_coordinates(built, lin: ClosedLoopLinearization) -> Coordinates:
-    """The named coordinates (see the module docstring) as one invertible T."""
-    plant = built.plant
-    n = len(lin.x_star)
-    T = np.zeros((n, n))
-    names, groups, parity = [""] * n, [""] * n, np.zeros(n)
-    sp = lin.slices["plant"]
-    nq, pos, _ = _plant_indices(built)
-    context = plant.CreateDefaultContext()
-    plant.SetPositionsAndVelocities(context, lin.x_star[sp])
-    nv = plant.num_velocities()
-    Nplus = np.column_stack([plant.MapQDotToVelocity(context, e) for e in np.eye(nq)])
-    knee = float(np.mean([lin.x_star[sp][pos[f"{s}_knee"]] for s in ("left", "right")]))
-    R_WB = plant.EvalBodyPoseInWorld(context, built.robot.head).rotation().matrix()
-    Tnu, nu_names, nu_groups, nu_par = _nu_transform(built, knee, R_WB)
-    q_star = lin.x_star[sp][:nq]
-    o = sp.start
-    # positions: quaternion norm, then the named coordinates of N+ dq; velocities: named.
-    quat = np.zeros(nq)
-    quat[pos["quat"]] = q_star[pos["quat"]] / np.linalg.norm(q_star[pos["quat"]])
-    T[o, o:o + nq] = quat
-    names[o], groups[o] = "quaternion norm", "quaternion norm"
-    T[o + 1:o + 1 + nv, o:o + nq] = Tnu @ Nplus
-    T[o + nq:o + nq + nv, o + nq:o + nq + nv] = Tnu
-    for k in range(nv):
-        for off, suffix in ((o + 1 + k, ""), (o + nq + k, " rate")):
-            names[off], groups[off], parity[off] = nu_names[k] + suffix, nu_groups[k], nu_par[k]
-
-    def set_row(i, name, group, par, terms):
-        for j, c in terms:
-            T[i, j] = c
-        names[i], groups[i], parity[i] = name, group, par
-
-    def idx(name):
-        return lin.index(name)
-
-    f = "estimator.filter."
-    for field, group, par in (("up_x", "estimator pitch", 1), ("up_y", "estimator roll", -1),
-                              ("up_z", "estimator pitch", 1), ("yaw", "estimator yaw", -1),
-                              ("x0", "estimator x offset", 1),
-                              ("v_prev", "estimator accel filter", 1),
-                              ("a_fwd", "estimator accel filter", 1)):
-        set_row(idx(f + field), f + field, group, par, [(idx(f + field), 1.0)])
-    e = "estimator.estimate."
-    for field, group in _ESTIMATE_GROUPS.items():
-        par = -1 if group in ("roll", "yaw", "split") else 1
-        set_row(idx(e + field), e + field, group, par, [(idx(e + field), 1.0)])
-    for field, group in _ESTIMATE_PAIRS.items():
-        left, right = idx(f"{e}{field}_left"), idx(f"{e}{field}_right")
-        set_row(left, f"{e}{field} mean", group, 1, [(left, 0.5), (right, 0.5)])
-        set_row(right, f"{e}{field} difference", _PAIR_DIFF_GROUP[group], -1,
-                [(left, -1.0), (right, 1.0)])
-    for name, group, par in (("balance.out.tau_H", "balance torque", 1),
-                             ("balance.out.tau_w", "balance torque", 1),
-                             ("balance.mem.int_pitch", "pitch integral", 1),
-                             ("balance.mem.int_x", "x integral", 1),
-                             ("balance.mem.x_d", "x reference", 1),
-                             ("yaw.out.dtau", "yaw torque", -1),
-                             ("yaw.mem.yaw_d", "yaw reference", -1),
-                             ("split.out.delta", "split torque", -1)):
-        set_row(idx(name), name, group, par, [(idx(name), 1.0)])
-    for ctrl, field in (("height", "F"), ("roll", "dF")):
-        left, right = idx(f"{ctrl}.out.{field}_left"), idx(f"{ctrl}.out.{field}_right")
-        set_row(left, f"{ctrl}.out mean", f"{ctrl} force", 1, [(left, 0.5), (right, 0.5)])
-        set_row(right, f"{ctrl}.out difference", f"{ctrl} force", -1,
-                [(left, -1.0), (right, 1.0)])
-    for ctrl in ("height", "roll", "split"):
-        i = idx(f"{ctrl}.mem.unused")
-        set_row(i, f"{ctrl}.mem.unused", "unused memory", 0, [(i, 1.0)])
-    missing = [lin.state_names[i] for i in range(n) if not names[i]]
-    if missing:
-        raise ClosedLoopError(f"no physical coordinate for {missing}")
-    if np.linalg.cond(T) > 1e10:
-        raise ClosedLoopError("the physical coordinates are not independent")
-    return Coordinates(T, names, groups, parity)
-
-
-@dc.dataclass
-class NeutralMode:
-    label: str
-    reason: str
-    vector: np.ndarray
-    jordan_of: int | None = None  # index of the mode this one is a generalised vector of
-    residual: float = 0.0  # |(Phi - I) n| / |n|, after removing the Jordan partner's share
-
-
-def neutral_directions(built, lin: ClosedLoopLinearization) -> list[NeutralMode]:
-    """The closed loop's exact symmetries and free states (|lambda| = 1), as vectors."""
-    h = built.robot
-    n = len(lin.x_star)
-    sp = lin.slices["plant"]
-    nq, pos, vel = _plant_indices(built)
-    o = sp.start
-    q = lin.x_star[sp][pos["quat"]]
-    R = built.config.estimator.rolling_radius(h.geometry)  # the estimator's odometry radius
-    modes: list[NeutralMode] = []
-
-    def vec(terms):
-        v = np.zeros(n)
-        for i, c in terms:
-            v[i] += c
-        return v
-
-    def quat_index(k):
-        return o + pos["quat"][k]
-
-    modes.append(NeutralMode(
-        "quaternion norm", "the floating base's quaternion is normalised where it is used",
-        vec([(quat_index(k), q[k]) for k in range(4)])))
-    for ctrl in ("height", "roll", "split"):
-        modes.append(NeutralMode(
-            f"{ctrl} controller's unused memory slot",
-            "a one-entry memory group declared for a law without memory; nothing reads it",
-            vec([(lin.index(f"{ctrl}.mem.unused"), 1.0)])))
-    for k, axis in enumerate("xy"):
-        modes.append(NeutralMode(
-            f"base position {axis}", "flat ground: the robot's position is a symmetry, and "
-            "nothing senses it (x enters only through the wheel encoders)",
-            vec([(o + pos["p"][k], 1.0)])))
-    # Heading: rotate the whole robot about world z: dq = 0.5 [0, 0, 0, 1] (x) q.
-    w, x, y, z = q
-    dq = 0.5 * np.array([-z, -y, x, w])
-    modes.append(NeutralMode(
-        "heading (world yaw)", "gravity and flat ground are invariant about z, and the IMU "
-        "senses only the yaw rate",
-        vec([(quat_index(k), dq[k]) for k in range(4)])))
-    modes.append(NeutralMode(
-        "estimator yaw with the yaw reference", "the yaw controller acts on yaw_d - yaw: a "
-        "common offset of the estimator's yaw and the yaw reference is invisible",
-        vec([(lin.index("estimator.filter.yaw"), 1.0),
-             (lin.index("estimator.estimate.yaw"), 1.0), (lin.index("yaw.mem.yaw_d"), 1.0)])))
-    for side in ("left", "right"):
-        modes.append(NeutralMode(
-            f"{side} wheel angle with the estimator's x offset", "the wheel is a sphere to the "
-            "ground; the estimator's x = R (pitch + hip + wheel) - x0 does not change when "
-            "x0 follows the wheel",
-            vec([(o + pos[f"{side}_wheel"], 1.0),
-                 (lin.index("estimator.filter.x0"), 0.5 * R)])))
-    modes.append(NeutralMode(
-        "x reference with the estimator's x offset", "x_d - x is all the balance sees of "
-        "position: shifting x_d and the estimated x together (through x0) changes nothing",
-        vec([(lin.index("balance.mem.x_d"), 1.0), (lin.index("estimator.estimate.x"), 1.0),
-             (lin.index("estimator.filter.x0"), -1.0)])))
-    for roller in ("front_left", "front_right", "rear_left", "rear_right"):
-        angle = len(modes)
-        modes.append(NeutralMode(
-            f"{roller} roller angle", "a free (undamped) roller clear of the ground",
-            vec([(o + pos[f"{roller}_roller"], 1.0)])))
-        modes.append(NeutralMode(
-            f"{roller} roller rate", "the roller spins freely (Jordan block with its angle)",
-            vec([(o + nq + vel[f"{roller}_roller"], 1.0)]), jordan_of=angle))
-    I = np.eye(n)
-    for m in modes:
-        r = (lin.Phi - I) @ m.vector
-        if m.jordan_of is not None:
-            partner = modes[m.jordan_of].vector
-            r = r - partner * (partner @ r) / (partner @ partner)
-        m.residual = float(np.linalg.norm(r) / np.linalg.norm(m.vector))
-    return modes
-
-
-# --------------------------------------------------------------------------------------------
 # Modes
 # --------------------------------------------------------------------------------------------
 @dc.dataclass
@@ -689,23 +286,6 @@ SLOW_MODE_MAGNITUDE = 0.9
 #: odometry used the tyre's rolling radius). 25 % was set when that residual was 20 %, and
 #: kept. See ``analyze_3d``'s ``design_sagittal_modes``.
 RELATIVE_TOLERANCE = 0.25
-
-
-def delayed_design_loop(result) -> np.ndarray:
-    """The design closed loop in the diagram's pipeline: the estimate holds the plant's
-    state one tick, the controller's held output another (u_k = -K X_{k-2}), and the
-    integrals run in the controller by forward Euler on the held estimate.
-
-    State [s (6), estimate (6), integrals (2), held torque (2)].
-    """
-    Ad6, Bd6, K, dt = result.Ad[:6, :6], result.Bd[:6], result.K, result.dt_s
-    A = np.zeros((16, 16))
-    A[0:6, 0:6], A[0:6, 14:16] = Ad6, Bd6
-    A[6:12, 0:6] = np.eye(6)
-    A[12:14, 12:14] = np.eye(2)
-    A[12, 6] = A[13, 8] = dt  # int(gamma), int(x) of the held estimate
-    A[14:16, 6:12], A[14:16, 12:14] = -K[:, :6], -K[:, 6:]
-    return A
 
 
 def _nearest(s: complex, candidates: list[complex]) -> int:

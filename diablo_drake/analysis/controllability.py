@@ -7,7 +7,7 @@ dynamics, in three steps:
 
 1. the quaternion's norm is not a coordinate: map dq = N(q) dnu (``MapVelocityToQDot``), so
    the state is [dnu_q (20), dv (20)];
-2. named coordinates (those of :mod:`diablo_drake.analysis.closed_loop`: roll, pitch, yaw,
+2. named coordinates (those of :mod:`diablo_drake.analysis.linearization`: roll, pitch, yaw,
    x, y, z, rollers, mean pendulum, split, leg lengths, wheel travel, loop-closure errors);
 3. SAP enforces the two ball constraints and the contact compliantly: a direction that
    violates them relaxes within a step or two (|lambda| = 0.5 for the loops' position
@@ -30,6 +30,8 @@ import dataclasses as dc
 import time
 
 import numpy as np
+
+from diablo_drake.analysis.linearization import _nu_transform, set_state
 
 REDUCTION_THRESHOLD = 0.8
 RANK_TOL = 1e-8
@@ -106,8 +108,6 @@ def _plant_taylor(built, lin):
 
 def lin_context(built, lin):
     """A context of ``built``'s diagram holding the linearisation's state."""
-    from diablo_drake.analysis.closed_loop import set_state
-
     context = built.diagram.CreateDefaultContext()
     context.SetTime(lin.time_s)
     set_state(context, lin.x_star)
@@ -116,8 +116,6 @@ def lin_context(built, lin):
 
 def _named_plant_coordinates(built, plant, x0):
     """z = T dx_reduced on [dnu_q, dv], and E, P mapping the 41-vector to it and back."""
-    from diablo_drake.analysis.closed_loop import _nu_transform
-
     nq, nv = plant.num_positions(), plant.num_velocities()
     context = plant.CreateDefaultContext()
     plant.SetPositionsAndVelocities(context, x0)

@@ -32,7 +32,7 @@ import math
 
 import numpy as np
 
-from diablo_drake.analysis.closed_loop import delayed_design_loop
+from diablo_drake.analysis.linearization import neutral_directions
 from diablo_drake.control import design
 from diablo_drake.params import DiabloParams
 
@@ -46,6 +46,23 @@ DELAY_RUN_S = 3.0  # each 3D run (the balance scenario's 0.1 rad start, noise on
 #: past the linear delay margin the head limit-cycles against the torque limits long
 #: before the robot falls, so "did not fall" alone overstates the margin.
 PITCH_BOUND_RAD = 0.05
+
+
+def delayed_design_loop(result) -> np.ndarray:
+    """The design closed loop in the diagram's pipeline: the estimate holds the plant's
+    state one tick, the controller's held output another (u_k = -K X_{k-2}), and the
+    integrals run in the controller by forward Euler on the held estimate.
+
+    State [s (6), estimate (6), integrals (2), held torque (2)].
+    """
+    Ad6, Bd6, K, dt = result.Ad[:6, :6], result.Bd[:6], result.K, result.dt_s
+    A = np.zeros((16, 16))
+    A[0:6, 0:6], A[0:6, 14:16] = Ad6, Bd6
+    A[6:12, 0:6] = np.eye(6)
+    A[12:14, 12:14] = np.eye(2)
+    A[12, 6] = A[13, 8] = dt  # int(gamma), int(x) of the held estimate
+    A[14:16, 6:12], A[14:16, 12:14] = -K[:, :6], -K[:, 6:]
+    return A
 
 
 @dc.dataclass
@@ -354,12 +371,10 @@ def diagram_loop(built, lin) -> Loop:
 
     ``A`` is Phi with the held torque's columns cut, ``B`` those columns, ``C`` picks the
     held torque (closing ``u = y`` gives Phi back). The closed loop's neutral directions
-    (``closed_loop.neutral_directions``: positions, heading, rollers, offsets) hold no
+    (``linearization.neutral_directions``: positions, heading, rollers, offsets) hold no
     torque and are fixed by Phi, so in the basis [neutral, rest] A is block triangular
     with C zero on the neutral block; the loop transfer is exactly that of the rest, which
     is what is kept (and what the eigenvalue checks need: the neutral |lambda| = 1 stay)."""
-    from diablo_drake.analysis import closed_loop as cl
-
     y = lin.slices["balance.out"]
     n = len(lin.x_star)
     A = lin.Phi.copy()
@@ -367,7 +382,7 @@ def diagram_loop(built, lin) -> Loop:
     B = lin.Phi[:, y].copy()
     C = np.zeros((2, n))
     C[:, y] = np.eye(2)
-    N = np.column_stack([m.vector for m in cl.neutral_directions(built, lin)])
+    N = np.column_stack([m.vector for m in neutral_directions(built, lin)])
     Q, _ = np.linalg.qr(np.column_stack([N, np.eye(n)]))
     Qp = Q[:, N.shape[1]:n]
     return Loop(Qp.T @ A @ Qp, Qp.T @ B, C @ Qp, lin.dt_s)

@@ -126,24 +126,25 @@ def draw(seed: int, duration_s: float) -> Draw:
 
 
 def config_overrides(d: Draw, scenario) -> dict:
-    """The :class:`~diablo_drake.diagram.DiagramConfig` fields a draw sets."""
-    from diablo_drake.diagram import Push
-    from diablo_drake.hardware.sensors import SensorNoise
-
-    pushes = (*_scenario_pushes(scenario), Push(d.push_t_s, PUSH_DURATION_S, d.push_force_n))
-    return dict(
-        head_mass_scale=d.head_mass_scale, head_com_offset_m=d.head_com_offset_m,
-        wheel_friction=d.wheel_friction,
-        noise=SensorNoise(enabled=bool(scenario.sensors.noise), scale=d.imu_noise_scale),
-        imu_bias=d.imu_bias, sensor_delay_s=d.sensor_delay_s,
-        motor_torque_scale=d.motor_torque_scale, pushes=pushes, seed=d.seed)
+    """The :class:`~diablo_drake.config.DiabloConfig` fields a draw sets (a nested dict for
+    ``load_config``'s ``overrides``)."""
+    pushes = [*_scenario_pushes(scenario),
+              {"t": d.push_t_s, "duration_s": PUSH_DURATION_S, "force_n": list(d.push_force_n)}]
+    return {
+        "seed": d.seed,
+        "robot": {"head_mass_scale": d.head_mass_scale,
+                  "head_com_offset_m": list(d.head_com_offset_m),
+                  "wheel_friction": d.wheel_friction,
+                  "motor_torque_scale": list(d.motor_torque_scale)},
+        "sensors": {"noise_model": {"scale": d.imu_noise_scale}, "imu_bias": list(d.imu_bias),
+                    "delay_s": d.sensor_delay_s},
+        "pushes": pushes,
+    }
 
 
 def _scenario_pushes(scenario):
-    from diablo_drake.diagram import Push
-
-    return [Push(float(p.t), float(p.duration_s), tuple(float(f) for f in p.force_n))
-            for p in scenario.pushes]
+    return [{"t": float(p.t), "duration_s": float(p.duration_s),
+             "force_n": [float(f) for f in p.force_n]} for p in scenario.pushes]
 
 
 def simulate_run(scenario, d: Draw, duration_s: float) -> dict:
@@ -304,7 +305,7 @@ def _progress_line(done, total, failed, elapsed):
 
 
 def cli_montecarlo(args) -> int:
-    from diablo_drake.scenarios.config import check_duration, load_scenario
+    from diablo_drake.scenarios.config import check_duration
     from diablo_drake.yaml_io import ConfigError
 
     if args.n < 1:
@@ -326,7 +327,9 @@ def cli_montecarlo(args) -> int:
         except ImportError:
             raise ConfigError(f"--out={out}: Parquet needs pyarrow (pip install pyarrow); "
                               "or write .csv") from None
-    scenario = load_scenario(args.scenario, warn=False)
+    from diablo_drake.scenarios.run import config_from_args
+
+    scenario = config_from_args(args, "montecarlo")
     duration = None if args.duration is None else check_duration(args.duration)
     rows, summary = run_campaign(scenario, args.n, first_seed=args.first_seed,
                                  duration_s=duration, workers=args.workers,

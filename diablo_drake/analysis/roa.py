@@ -349,46 +349,16 @@ def survives(leg_length_m: float, pendulum_rad: float, pitch_rad: float = 0.0,
     """One 3D run from rest at this tilt: did the robot not fall? ``supervisor=False``
     leaves the safety supervisor out (its 0.8 rad tilt trip), to see the controller's own
     limit."""
-    from diablo_drake.scenarios.config import Initial, Scenario, Sensors
+    from diablo_drake.config import load_config
     from diablo_drake.scenarios.run import run_scenario
 
-    scenario = Scenario(name="roa", duration_s=duration_s,
-                        initial=Initial(pendulum_rad=pendulum_rad, pitch_rad=pitch_rad,
-                                        leg_length_m=leg_length_m),
-                        sensors=Sensors(noise=noise))
-    if supervisor:
-        return not run_scenario(scenario).metrics["fell"]
-    return not _fell_without_supervisor(scenario)
-
-
-def _fell_without_supervisor(scenario) -> bool:
-    """run_scenario's start and fall check, on the diagram without the supervisor."""
-    from pydrake.systems.analysis import Simulator
-
-    from diablo_drake.diagram import build_diablo_diagram, prime
-    from diablo_drake.model import robot
-    from diablo_drake.scenarios import metrics as mx
-    from diablo_drake.scenarios.config import to_diagram_config
-
-    config = dc.replace(to_diagram_config(scenario, scenario.duration_s), supervisor=None)
-    built = build_diablo_diagram(config)
-    simulator = Simulator(built.diagram)
-    context = simulator.get_mutable_context()
-    ini = scenario.initial
-    robot.standing_state(built.plant, built.plant.GetMyMutableContextFromRoot(context),
-                         built.robot, leg_length_m=ini.leg_length_m,
-                         pendulum_rad=ini.pendulum_rad, pitch_rad=ini.pitch_rad)
-    prime(built, context)
-    simulator.Initialize()
-    failure = None
-    try:
-        simulator.AdvanceTo(scenario.duration_s)
-    except (Exception, SystemExit) as err:  # Drake reports some failures as SystemExit
-        failure = (float(context.get_time()), str(err)[:200])
-    log = built.loggers["state"].FindLog(context)
-    truth = mx.TruthEvaluator(built.plant, built.scene_graph, built.robot,
-                              config.terrain).evaluate(np.array(log.data()))
-    return bool(mx.fall_check(np.array(log.sample_times()), truth, failure)[0])
+    config = load_config({
+        "name": "roa", "duration_s": float(duration_s),
+        "initial": {"pendulum_rad": float(pendulum_rad), "pitch_rad": float(pitch_rad),
+                    "leg_length_m": float(leg_length_m)},
+        "sensors": {"noise": bool(noise)},
+        **({} if supervisor else {"supervisor": None})}, warn=False)
+    return not run_scenario(config).metrics["fell"]
 
 
 def bisect_tilt(holds, direction: float, tol: float = SIM_TOLERANCE_RAD,

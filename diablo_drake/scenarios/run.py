@@ -26,11 +26,9 @@ from diablo_drake.scenarios.config import (
     Scenario,
     ScenarioWarning,
     check_duration,
-    load_scenario,
     to_diagram_config,
 )
-from diablo_drake.simulation import Log, SimulationResult, _one_line  # noqa: F401
-from diablo_drake.simulation import DiabloSimulation
+from diablo_drake.simulation import DiabloSimulation, Log, SimulationResult, _one_line  # noqa: F401
 from diablo_drake.yaml_io import ConfigError
 
 
