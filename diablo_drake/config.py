@@ -673,6 +673,7 @@ def validate(config: DiabloConfig) -> list[str]:
             _check(src, f"supervisor.{name}", getattr(sv, name), 0.0, 100.0, lo_open=True)
         for name in ("min_clearance_m", "wheel_damping_nms", "joint_damping_nms"):
             _check(src, f"supervisor.{name}", getattr(sv, name), 0.0, 100.0)
+    _check_finite(src, config, "")
     if config.modes is not None:
         from diablo_drake.control.modes import MODE
 
@@ -680,6 +681,20 @@ def validate(config: DiabloConfig) -> list[str]:
             raise ConfigError(f"{src}: modes.initial_mode={config.modes.initial_mode!r}: "
                               f"allowed {sorted(MODE)}")
     return out
+
+
+def _check_finite(src, obj, where) -> None:
+    """No NaN or infinity anywhere in the tree (a silent NaN is worse than an error)."""
+    if dc.is_dataclass(obj):
+        for f in dc.fields(obj):
+            if f.metadata.get("yaml", True):
+                name = f"{where}.{f.name}" if where else f.name
+                _check_finite(src, getattr(obj, f.name), name)
+    elif isinstance(obj, list | tuple):
+        for k, v in enumerate(obj):
+            _check_finite(src, v, f"{where}[{k}]")
+    elif isinstance(obj, float) and not math.isfinite(obj):
+        raise ConfigError(f"{src}: {where}={obj!r}: must be finite")
 
 
 def command_limit_warnings(speed, yaw_rate, where: str, v_max: float, half_track: float):
@@ -768,3 +783,59 @@ def _type_name(t) -> str:
     if typing.get_origin(t) is list:
         return f"list of {_type_name(typing.get_args(t)[0])}"
     return getattr(t, "__name__", str(t))
+
+
+_UNITS = (("_mps2", "m/s^2"), ("_radps", "rad/s"), ("_mps", "m/s"), ("_rad", "rad"),
+          ("_deg", "deg"), ("_nms", "N m s/rad"), ("_nm", "N m"), ("_kg", "kg"), ("_hz", "Hz"),
+          ("_rpm", "rpm"), ("_s", "s"), ("_m", "m"), ("_n", "N"), ("_v", "V"))
+
+#: The allowed values of each field, as validate() checks them (dotted path -> text).
+ALLOWED = {
+    "duration_s": "(0, 3600]", "seed": "[0, 2^32 - 1]",
+    "initial.pendulum_rad": "(-1.2, 1.2)", "initial.pitch_rad": "(-1.2, 1.2)",
+    "initial.leg_length_m": "[leg_length_min_m, leg_length_max_m] = [0.06, 0.2681]",
+    "initial.pose": "standing, trim, crawl",
+    "commands[].t": ">= 0; the first 0, then increasing",
+    "commands[].speed_mps": "[-10, 10]; beyond +-2.15 clamped with a warning",
+    "commands[].yaw_rate_radps": "[-50, 50]; beyond +-8.9 clamped with a warning",
+    "commands[].leg_length_m": "[0.06, 0.2681]", "commands[].pitch_rad": "[-1.2, 1.2]",
+    "commands[].roll_rad": "[-1.2, 1.2]", "commands[].split_rad": "[-1.2, 1.2]",
+    "commands[].mode": "balance, crawl, stand_up, sit_down, jump",
+    "split_wave.amplitude_rad": "[0, 1.2]", "split_wave.frequency_hz": "(0, 50]",
+    "split_wave.start_s": ">= 0", "terrain.kind": "flat, slope, step",
+    "terrain.angle_deg": "(0, 60]", "terrain.height_m": "(0, 0.3]",
+    "terrain.side": "left, right", "terrain.start_x_m": "[-100, 100]",
+    "terrain.length_m": "(0, 100]; null: 1.5 (slope plateau), 0.5 (step)",
+    "payload_kg": "[0, 30]", "pushes[].t": ">= 0", "pushes[].duration_s": "(0, 3600]",
+    "pushes[].force_n": "3 numbers in [-1e4, 1e4], world x y z, on the head",
+    "sensors.delay_s": "[0, 0.1]", "sensors.imu_bias": "6 numbers in [-10, 10] or null",
+    "faults[].kind": "imu_dropout, imu_stuck, imu_nan, encoder_stuck, motor_weak",
+    "faults[].target": "imu kinds: all, gyro, accel; others: all or a motor (left_knee, ...)",
+    "faults[].fraction": "motor_weak only: [0, 1]",
+    "robot.head_mass_scale": "[0.1, 3]", "robot.head_com_offset_m": "3 numbers in [-0.1, 0.1]",
+    "robot.wheel_friction": "(0, 1.6) or null (the model's 0.8)",
+    "robot.motor_torque_scale": "6 numbers in [0, 2], ACTUATORS order",
+    "controllers.balance.dt_s": "(0, 0.01]", "controllers.balance.Q_diag": "8 numbers >= 0",
+    "controllers.balance.R_diag": "2 numbers > 0",
+    "controllers.balance.schedule_fit_degree": "[1, 10]",
+    "controllers.balance.schedule_points": "(fit degree, 1000]",
+    "controllers.yaw.gain": "4 numbers or null (the designed schedule)",
+    "controllers.yaw.gain_scale": "[0, 100]",
+    "controllers.split.kp": ">= 0 or null (the designed schedule); set kd with it",
+    "modes.initial_mode": "balance, crawl, stand_up, sit_down, jump, recovery, safe",
+    "modes": "null: no mode manager (balance only)", "supervisor": "null: no supervisor",
+}
+
+
+def schema_markdown() -> str:
+    """The complete schema as a Markdown table (the README's "Scenario files")."""
+    lines = ["| field | type | default | unit | allowed |", "|---|---|---|---|---|"]
+    for name, type_name, default, _ in schema_rows():
+        leaf = name.rsplit(".", 1)[-1]
+        unit = next((u for suffix, u in _UNITS if leaf.endswith(suffix)), "")
+        allowed = ALLOWED.get(name, "finite" if type_name.startswith("float") else "")
+        if not default:  # a section
+            lines.append(f"| **`{name}`** | {type_name} | | | |")
+            continue
+        lines.append(f"| `{name}` | {type_name} | `{default}` | {unit} | {allowed} |")
+    return "\n".join(lines)

@@ -61,6 +61,11 @@ def test_jacobian_matches_finite_differences(standing):
 
 
 def test_neutral_directions_are_invariant(modal):
+    # 16: the quaternion norm, base x and y, heading, the estimator's yaw with the yaw
+    # reference, two wheel angles with the x offset, x_d with that offset, four rollers'
+    # angles and rates. (19 until the memoryless height, roll and split laws stopped holding
+    # a one-entry dummy memory group: their three "unused memory slot" modes went with it.)
+    assert len(modal.neutral) == 16, [m.label for m in modal.neutral]
     assert modal.invariance_error < 1e-9
     for mode in modal.neutral:
         assert mode.residual < cl.NEUTRAL_TOL, mode.label

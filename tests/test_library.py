@@ -165,3 +165,10 @@ def test_readme_quick_start_runs(tmp_path, monkeypatch):
     assert len(code.strip().splitlines()) <= 20
     monkeypatch.chdir(tmp_path)
     exec(compile(code, "README quick start", "exec"), {})
+
+
+def test_readme_schema_is_current():
+    from diablo_drake.config import schema_markdown
+
+    text = (ROOT / "README.md").read_text()
+    assert schema_markdown() in text, "README schema: paste diablo_drake.config.schema_markdown()"
