@@ -146,6 +146,12 @@ def _cmd_roa(args) -> int:
     return cli_roa(args)
 
 
+def _cmd_faults(args) -> int:
+    from diablo_drake.analysis.faults import cli_faults
+
+    return cli_faults(args)
+
+
 def _cmd_jump_limit(args) -> int:
     from diablo_drake.analysis.jump_limit import cli_jump_limit
 
@@ -257,6 +263,12 @@ def build_parser() -> argparse.ArgumentParser:
                                              "envelope allows (docs/jump.md)")
     jump.add_argument("--json", action="store_true", help="print one JSON object")
     jump.set_defaults(func=_cmd_jump_limit)
+
+    faults = sub.add_parser("faults", help="the fault cases on the 3D diagram, as a Markdown "
+                                           "table (docs/results.md)")
+    faults.add_argument("--duration", type=float, default=3.0, metavar="S",
+                        help="each run's length (default 3 s; the fault comes at 1 s)")
+    faults.set_defaults(func=_cmd_faults)
 
     render = sub.add_parser("render", help="write the diagram graphs (.dot, .svg)")
     render.add_argument("--out", default="diagrams", metavar="DIR",

@@ -72,7 +72,9 @@ class ControllerSpec:
     """One controller of the stack.
 
     ``make_law(config) -> law``: the law object (see ``held_controller_system``: ``dt_s``,
-    ``output_name``, ``output_size``, ``memory_size``, ``step``). ``mixer_input``: the
+    ``output_name``, ``output_size``, ``memory_size``, ``output_fields``,
+    ``memory_fields``, ``step``; optionally ``coordinates`` and ``initial_memory``).
+    ``mixer_input``: the
     :class:`~diablo_drake.control.mixer.Mixer` input its output feeds (``balance_torque``,
     ``leg_force``, ``leg_force_delta``, ``wheel_torque_delta``, ``rod_torque_delta``), or
     None. ``system``: the held system class (default: a generic one)."""

@@ -101,25 +101,14 @@ def standing_config(params=None, leg_length_m: float = 0.2, overrides: dict | No
     return load_config(merge(base, overrides or {}), warn=False)
 
 
-def _held_systems(system, prefix=""):
-    """(path name, leaf system) of every leaf system in a diagram, recursively."""
-    from pydrake.systems.framework import Diagram
-
-    out = []
-    for sub in system.GetSystems():
-        name = f"{prefix}/{sub.get_name()}"
-        if isinstance(sub, Diagram):
-            out += _held_systems(sub, name)
-        else:
-            out.append((name, sub))
-    return out
-
-
 def _copy_state_by_name(src_diagram, src_context, dst_diagram, dst_context) -> None:
     """Every discrete state group of the destination's systems from the source's system of
     the same name (the simulation build holds systems the linearisation build has not)."""
-    src = dict(_held_systems(src_diagram))
-    for name, b in _held_systems(dst_diagram):
+    from diablo_drake.analysis.linearization import leaf_systems
+
+    src = {a.GetSystemPathname(): a for a in leaf_systems(src_diagram)}
+    for b in leaf_systems(dst_diagram):
+        name = b.GetSystemPathname()
         cb = b.GetMyMutableContextFromRoot(dst_context)
         if not cb.num_discrete_state_groups():
             continue

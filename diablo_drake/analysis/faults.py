@@ -1,6 +1,6 @@
-"""The faults tried on the 3D diagram, and what happened: the README's table.
+"""The faults tried on the 3D diagram, and what happened: the table of docs/results.md.
 
-``python -m diablo_drake.analysis.faults [--duration S]`` runs each case of :data:`CASES`
+``diablo-drake faults [--duration S]`` runs each case of :data:`CASES`
 (the robot standing at 0.20 m with noise on, one fault at t = 1 s) and prints a Markdown
 table: whether the supervisor entered safe mode (when, why), whether the robot fell (the
 truth metric: in safe mode it sits down on its rollers, which reads as fallen), the
@@ -9,7 +9,6 @@ largest true |pitch|, and whether every torque stayed finite and the simulator r
 
 from __future__ import annotations
 
-import argparse
 import sys
 import tempfile
 from pathlib import Path
@@ -62,13 +61,12 @@ def table(duration_s: float = 3.0, cases=CASES) -> str:
     return "\n".join(rows)
 
 
-def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--duration", type=float, default=3.0, metavar="S")
-    args = parser.parse_args(argv)
+def cli_faults(args) -> int:
     print(table(args.duration))
     return 0
 
 
-if __name__ == "__main__":
-    sys.exit(main())
+if __name__ == "__main__":  # the first wave's entry point: python -m ...analysis.faults
+    from diablo_drake.cli import main
+
+    sys.exit(main(["faults", *sys.argv[1:]]))

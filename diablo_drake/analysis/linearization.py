@@ -448,7 +448,7 @@ def neutral_directions(built, lin: ClosedLoopLinearization) -> list[NeutralMode]
         what = " and the ".join(group for _, group, _ in refs)
         readers = ", ".join(sorted({system for _, _, system in refs}))
         modes.append(NeutralMode(
-            label.format(refs=what), f"{readers} read the estimated {signal} only against "
+            label.format(refs=what), f"the estimated {signal} enters {readers} only against "
             f"its reference: a common offset of the estimator's {signal} and the {what} is "
             "invisible",
             vec([(lin.index(f"{_ESTIMATOR}.{entry}"), c) for entry, c in shift.items()]

@@ -340,4 +340,6 @@ def cli_montecarlo(args) -> int:
     summary_path.write_text(json.dumps(summary, indent=2) + "\n")
     print(format_summary(summary, rows))
     print(f"wrote table: {out}\nwrote summary: {summary_path}", file=sys.stderr)
-    return 0
+    # A software error in any run is a bug to look at, not a campaign result: exit 1 (the
+    # table and the summary are written all the same, with the errors in their column).
+    return 1 if summary["errors"] else 0
