@@ -15,8 +15,10 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def test_graphs_name_the_systems():
     g = graphs()
-    for name in ("plant", "controller", "motors", "imu", "encoders", "commands"):
+    for name in ("station", "controller", "commands"):
         assert f"name={name}" in g["diablo"]
+    for name in ("plant", "motors", "imu", "encoders"):  # inside the station diagram
+        assert f"name={name}" in g["station"]
     for name in ("estimator", "balance_controller", "height_controller", "roll_controller",
                  "yaw_controller", "split_controller", "mixer"):
         assert f"name={name}" in g["controller"]

@@ -53,10 +53,12 @@ def SensorDelay_(T):
             - imu
             - joints
 
-        ``IMU`` and ``JOINTS`` layouts in and out. One discrete state group, the buffer of
-        past frames (most recent first), updated at ``dt_s``. A delay under one period has
-        direct feedthrough (the blend uses the current input); from one period on the
-        outputs depend on the buffer only.
+        ``IMU`` and ``JOINTS`` layouts in and out. Discrete state: the buffer of past
+        frames (most recent first), updated at ``dt_s``, and a ``filled`` flag set by the
+        initialization event that fills the buffer with the first reading. Until then the
+        outputs pass the input on; after it a delay under one period blends in the current
+        input, and from one period on the outputs read the buffer only (the ports still
+        declare feedthrough: Drake's declared structure cannot say "once filled").
         """
 
         def _construct(self, delay_s: float, dt_s: float, converter=None):

@@ -23,7 +23,7 @@ def write_html(result, path: str | Path, rate_hz: float = REPLAY_RATE_HZ) -> Non
 
     from diablo_drake.model import robot
 
-    terrain = result.scenario.terrain.to_terrain_config()
+    terrain = result.scenario.terrain
     builder, plant, scene_graph, handles = robot.build_plant(terrain=terrain)
     meshcat = Meshcat(MeshcatParams(host="localhost", port=0))
     visualizer = MeshcatVisualizer.AddToBuilder(

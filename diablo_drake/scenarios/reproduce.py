@@ -73,7 +73,7 @@ def _past_step(scenario: str):
     up and down again, puts it on the flat beyond."""
     from diablo_drake.scenarios.config import load_scenario
 
-    terrain = load_scenario(scenario, warn=False).terrain.to_terrain_config()
+    terrain = load_scenario(scenario, warn=False).terrain
     far_side = terrain.start_x_m + terrain.length
 
     def measure(cols, metrics):
