@@ -20,9 +20,9 @@ Multivariable: the balanced disk margin ``alpha = 1 / max_w sigma_max(S - I / 2)
 inputs at once: a lower bound of the simultaneous (diagonal) disk margin. Its gain range
 ``[(1 - a/2) / (1 + a/2), (1 + a/2) / (1 - a/2)]``, phase ``2 atan(a / 2)``. And the
 simultaneous delay margin: the smallest whole number of extra sensor ticks (a delay on the
-estimate of every state, as ``DiagramConfig.sensor_delay_s`` puts it) that destabilises.
+estimate of every state, as the config's ``sensors.delay_s`` puts it) that destabilises.
 
-Measured: :func:`measured_delay_margin` bisects ``sensor_delay_s`` on the 3D diagram.
+Measured: :func:`measured_delay_margin` bisects ``sensors.delay_s`` on the 3D diagram.
 """
 
 from __future__ import annotations

@@ -3,7 +3,8 @@
 # thrusts on the move, clears the edge in the air, lands on the step, rolls off its far side
 # and balances on. The robot has no perception, so the jump is timed by the operator, as a
 # teleoperated DIABLO's would be: asked at 1.00 .. 1.05 s it crosses (seeds 0-2 at 1.05 s),
-# at 1.07 s the wheels meet the edge before takeoff and it falls; 1.02 s is inside that window.
+# from 1.06 s the wheels meet the edge before takeoff and it falls (seed 0:
+# scripts/measure_results.py); 1.02 s is inside that window.
 name: obstacle-jump
 duration_s: 5.0
 seed: 0

@@ -1,0 +1,46 @@
+"""Re-measure two figures of docs/results.md that no subcommand prints:
+
+* ``recovery``: when the robot balances again after standing up (the mode log);
+* ``obstacle-jump``: which jump-request times cross the 8 cm step (seed 0).
+
+Run: ``.venv/bin/python scripts/measure_results.py`` (about a minute on 2 cores).
+"""
+
+import warnings
+
+import numpy as np
+
+import diablo_drake as dd
+from diablo_drake.control.modes import MODE
+
+START = dict(t=0.0, speed_mps=0.0, yaw_rate_radps=0.0, leg_length_m=0.20, pitch_rad=0.0,
+             roll_rad=0.0, split_rad=0.0)
+
+
+def recovery_time() -> float | None:
+    cols = dd.DiabloSimulation("recovery").run().columns()
+    t, mode = cols["t"], cols["mode"]
+    stood = np.flatnonzero(mode == MODE["stand_up"])
+    if not len(stood):
+        return None
+    back = np.flatnonzero((mode == MODE["balance"]) & (t > t[stood[-1]]))
+    return float(t[back[0]]) if len(back) else None
+
+
+def crosses(jump_t: float) -> bool:
+    """The obstacle-jump scenario with the jump asked at ``jump_t`` (>= 1.0 s)."""
+    commands = [START, dict(t=0.2, speed_mps=0.0), dict(t=1.0, speed_mps=1.0)]
+    if jump_t == 1.0:
+        commands[-1] = dict(commands[-1], mode="jump")
+    else:
+        commands.append(dict(t=jump_t, mode="jump"))
+    config = dd.load_config("obstacle-jump", {"commands": commands}, warn=False)
+    return not dd.DiabloSimulation(config).run().fell
+
+
+if __name__ == "__main__":
+    warnings.simplefilter("ignore")
+    print(f"recovery: balancing again at {recovery_time()} s")
+    for jump_t in (1.00, 1.02, 1.04, 1.05, 1.06, 1.07, 1.08):
+        print(f"obstacle-jump, jump asked at {jump_t:.2f} s: "
+              f"{'crosses' if crosses(jump_t) else 'falls'}")
