@@ -170,15 +170,15 @@ def _version() -> str:
         return __version__
 
 
-def _config_flags(parser) -> None:
+def _config_flags(parser, *, params_help: str | None = None,
+                  example: str = "controllers.yaw.gain_scale=2 or sensors.noise=false") -> None:
     """--params and --set: the one configuration door (diablo_drake.config.load_config)."""
     parser.add_argument("--params", default=None, metavar="YAML",
-                        help="a YAML file of config fields merged over the scenario (any "
-                             "part of the tree: controllers, robot, sensors, ...)")
+                        help=params_help or "a YAML file of config fields merged over the "
+                        "scenario (any part of the tree: controllers, robot, sensors, ...)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                        help="a config field by dotted path, e.g. "
-                             "controllers.yaw.gain_scale=2 or sensors.noise=false "
-                             "(repeatable; applied after --params)")
+                        help=f"a config field by dotted path, e.g. {example} (repeatable; "
+                             "applied after --params)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -199,16 +199,13 @@ def build_parser() -> argparse.ArgumentParser:
                          help=f"leg length in m (default {DEFAULT_LEG_LENGTH_M})")
     analyze.add_argument("--pitch", type=float, default=0.0, metavar="RAD",
                          help="head pitch of the trim, rad (default 0; 2d only)")
-    analyze.add_argument("--params", default=None, metavar="YAML",
-                         help="parameter overrides, e.g. balance: {Q_diag: [...]}")
     analyze.add_argument("--json", action="store_true", help="print one JSON object")
     analyze.add_argument("--delay-margin", action="store_true",
                          help="2d: also bisect the sensor delay the 3D diagram survives "
                               "(about 10 balance runs)")
-    analyze.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                         help="a config field by dotted path, e.g. "
-                              "controllers.balance.Q_diag=[400,4,4,1,0.25,1,100,1] "
-                              "(repeatable; after --params)")
+    _config_flags(analyze, params_help="parameter overrides, e.g. balance: {Q_diag: [...]} "
+                  "(or config fields: controllers: {balance: {...}})",
+                  example="controllers.balance.Q_diag=[400,4,4,1,0.25,1,100,1]")
     analyze.set_defaults(func=_cmd_analyze)
 
     simulate = sub.add_parser("simulate", help="simulate a scenario (built-in name or YAML)")

@@ -28,7 +28,7 @@ from collections.abc import Callable
 
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource
+from pydrake.systems.primitives import ConstantVectorSource, PassThrough
 
 from diablo_drake.config import NOMINAL_LEG_LENGTH_M, DiabloConfig
 from diablo_drake.control.antisymmetric import AntisymmetricSchedule, design_antisymmetric
@@ -42,6 +42,7 @@ from diablo_drake.control.supervisor import STATUS, SafetySupervisor
 from diablo_drake.control.yaw import YawController, YawLaw
 from diablo_drake.estimation.complementary import StateEstimator
 from diablo_drake.params import Geometry
+from diablo_drake.signals import ACTUATORS, COMMAND
 from diablo_drake.systems import held_controller_system
 
 # Once per process (a third of a build's time once the balance schedule is cached).
@@ -182,13 +183,12 @@ def build_controller(config: DiabloConfig, controllers: dict | None = None):
         builder.ExportInput(manager.GetInputPort("torque"), "torque")
         shaped = shaper.GetOutputPort("command")
         systems.update(mode_manager=manager, command_shaper=shaper)
-    else:
-        passthrough = builder.AddNamedSystem(
-            "command_passthrough", _Passthrough(len(_command_layout().names)))
+    else:  # the same ports without the modes: the command as is, the torque unread
+        passthrough = builder.AddNamedSystem("command_passthrough", PassThrough(COMMAND.size))
         builder.ExportInput(passthrough.get_input_port(), "command")
         shaped = passthrough.get_output_port()
-        builder.ExportInput(builder.AddNamedSystem(
-            "torque_sink", _Sink(6)).get_input_port(), "torque")
+        sink = builder.AddNamedSystem("torque_unused", PassThrough(ACTUATORS.size))
+        builder.ExportInput(sink.get_input_port(), "torque")
 
     wired = set()
     for name, spec in specs.items():
@@ -267,25 +267,6 @@ def MakeDiabloController(config: DiabloConfig, controllers: dict | None = None):
 
     ``controllers``: the registered controllers (default :func:`default_controllers`)."""
     return build_controller(config, controllers)[0]
-
-
-def _command_layout():
-    from diablo_drake.signals import COMMAND
-
-    return COMMAND
-
-
-def _Passthrough(size: int):
-    from pydrake.systems.primitives import PassThrough
-
-    return PassThrough(size)
-
-
-def _Sink(size: int):
-    """An input that goes nowhere (the ``torque`` input without a mode manager)."""
-    from pydrake.systems.primitives import PassThrough
-
-    return PassThrough(size)
 
 
 __all__ = ["ControllerSpec", "LawController", "MakeDiabloController", "build_controller",

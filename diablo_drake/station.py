@@ -33,7 +33,7 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantVectorSource, MatrixGain
 from pydrake.systems.sensors import Accelerometer, Gyroscope
 
-from diablo_drake.config import NOMINAL_LEG_LENGTH_M, DiabloConfig
+from diablo_drake.config import DiabloConfig
 from diablo_drake.hardware.delay import SensorDelay
 from diablo_drake.hardware.faults import MOTOR_KINDS, SENSOR_KINDS, MotorFaults, SensorFaults
 from diablo_drake.hardware.motor import MotorModel
@@ -299,4 +299,4 @@ def MakeDiabloStation(config: DiabloConfig, builder: DiagramBuilder):
     return builder.AddSystem(parts.diagram)
 
 
-__all__ = ["MakeDiabloStation", "NOMINAL_LEG_LENGTH_M", "StationParts", "build_station"]
+__all__ = ["MakeDiabloStation", "StationParts", "build_station"]

@@ -172,3 +172,25 @@ def test_readme_schema_is_current():
 
     text = (ROOT / "README.md").read_text()
     assert schema_markdown() in text, "README schema: paste diablo_drake.config.schema_markdown()"
+
+
+def test_a_software_error_is_not_a_fall(monkeypatch, capsys):
+    """A KeyError planted in a control law: simulate exits 1 with the traceback, and --json
+    says "error" with fell null (the first wave reported it as a fall, exit 0)."""
+    import json
+
+    from diablo_drake import cli
+    from diablo_drake.control.roll import RollLaw
+
+    def broken(self, estimate, command, memory):
+        raise KeyError("planted")
+
+    monkeypatch.setattr(RollLaw, "step", broken)
+    rc = cli.main(["simulate", "balance", "--duration", "0.05", "--json"])
+    out, err = capsys.readouterr()
+    assert rc == 1
+    report = json.loads(out)
+    assert report["fell"] is None and "KeyError" in report["error"]
+    assert "Traceback" in err and "planted" in err
+    with pytest.raises(KeyError):
+        dd.DiabloSimulation("balance")  # the library raises it: a bug shows as a bug
