@@ -40,16 +40,22 @@ def _cmd_analyze(args) -> int:
     if args.model == "3d" and (args.pitch != 0.0 or getattr(args, "delay_margin", False)):
         raise UsageError("--pitch and --delay-margin apply to --model 2d only")
     leg_length = DEFAULT_LEG_LENGTH_M if args.leg_length is None else args.leg_length
+    from diablo_drake.progress import progress_for
+
+    quiet = getattr(args, "quiet", False)
     if args.model == "3d":
         from diablo_drake.analysis.closed_loop import analyze_3d, format_3d
 
-        report = analyze_3d(params, leg_length)
+        with progress_for("analyze --model 3d", unit="stages", quiet=quiet) as p:
+            report = analyze_3d(params, leg_length, progress=p)
         print(json.dumps(report) if args.json else format_3d(report))
         return 0
     from diablo_drake.analysis.planar_report import analyze_planar, format_planar
 
-    report = analyze_planar(params, leg_length, args.pitch,
-                            measure_delay=getattr(args, "delay_margin", False))
+    with progress_for("analyze --delay-margin", unit="runs", quiet=quiet) as p:
+        report = analyze_planar(params, leg_length, args.pitch,
+                                measure_delay=getattr(args, "delay_margin", False),
+                                progress=p)
     print(json.dumps(report) if args.json else format_planar(report))
     return 0
 
@@ -146,6 +152,12 @@ def _cmd_roa(args) -> int:
     return cli_roa(args)
 
 
+def _cmd_teleop(args) -> int:
+    from diablo_drake.teleop import cli_teleop
+
+    return cli_teleop(args)
+
+
 def _cmd_faults(args) -> int:
     from diablo_drake.analysis.faults import cli_faults
 
@@ -181,6 +193,12 @@ def _config_flags(parser, *, params_help: str | None = None,
                              "applied after --params)")
 
 
+def _quiet_flag(parser) -> None:
+    parser.add_argument("--quiet", action="store_true",
+                        help="no progress on stderr (by default: a bar on a terminal, "
+                             "plain lines otherwise)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="diablo-drake",
@@ -202,7 +220,8 @@ def build_parser() -> argparse.ArgumentParser:
     analyze.add_argument("--json", action="store_true", help="print one JSON object")
     analyze.add_argument("--delay-margin", action="store_true",
                          help="2d: also bisect the sensor delay the 3D diagram survives "
-                              "(about 10 balance runs)")
+                              "(16 balance runs of 3 s)")
+    _quiet_flag(analyze)
     _config_flags(analyze, params_help="parameter overrides, e.g. balance: {Q_diag: [...]} "
                   "(or config fields: controllers: {balance: {...}})",
                   example="controllers.balance.Q_diag=[400,4,4,1,0.25,1,100,1]")
@@ -217,6 +236,16 @@ def build_parser() -> argparse.ArgumentParser:
     simulate.add_argument("--plot", default=None, metavar="PNG", help="write a figure")
     simulate.add_argument("--html", default=None, metavar="HTML",
                           help="write a standalone Meshcat replay")
+    _quiet_flag(simulate)
+    simulate.add_argument("--meshcat", action="store_true",
+                          help="draw the run live in Meshcat (prints its URL), at real time, "
+                               "with a camera following the robot; the run is recorded there")
+    simulate.add_argument("--realtime-rate", type=float, default=None, metavar="R",
+                          help="run at most R times real time (default 1.0 with --meshcat, "
+                               "else as fast as possible)")
+    simulate.add_argument("--hold", type=float, default=None, metavar="S",
+                          help="with --meshcat: keep serving the page S seconds after the run "
+                               "(default: until Enter when interactive, else 0)")
     _config_flags(simulate)
     simulate.set_defaults(func=_cmd_simulate)
 
@@ -229,6 +258,7 @@ def build_parser() -> argparse.ArgumentParser:
                            help="output folder (default out/reproduction)")
     reproduce.add_argument("--workers", type=int, default=2, metavar="N",
                            help="scenarios run in parallel processes (default 2)")
+    _quiet_flag(reproduce)
     reproduce.set_defaults(func=_cmd_reproduce)
 
     mc = sub.add_parser("montecarlo", help="randomised runs of a scenario on dask.distributed")
@@ -245,6 +275,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="override the scenario's duration_s")
     mc.add_argument("--first-seed", type=int, default=0, metavar="S",
                     help="seeds S .. S+N-1 (default 0); --n 1 --first-seed S reruns one")
+    _quiet_flag(mc)
     _config_flags(mc)
     mc.set_defaults(func=_cmd_montecarlo)
 
@@ -254,12 +285,25 @@ def build_parser() -> argparse.ArgumentParser:
                      help="one leg length in m (default: three, 0.10, 0.20 and 0.26 m, a few "
                           "minutes each)")
     roa.add_argument("--json", action="store_true", help="print one JSON object")
+    _quiet_flag(roa)
     roa.set_defaults(func=_cmd_roa)
 
     jump = sub.add_parser("jump-limit", help="the highest jump the motors' torque-speed "
                                              "envelope allows (docs/jump.md)")
     jump.add_argument("--json", action="store_true", help="print one JSON object")
     jump.set_defaults(func=_cmd_jump_limit)
+
+    teleop = sub.add_parser("teleop", help="drive the robot live in Meshcat (buttons, keys "
+                                           "and sliders)")
+    teleop.add_argument("scenario", nargs="?", default="balance",
+                        help="the robot and world of this scenario (default balance; its "
+                             "commands are replaced by yours)")
+    teleop.add_argument("--realtime-rate", type=float, default=None, metavar="R",
+                        help="run at most R times real time (default 1.0)")
+    teleop.add_argument("--duration", type=float, default=None, metavar="S",
+                        help="stop after S simulated seconds (default: at Ctrl-C)")
+    _config_flags(teleop)
+    teleop.set_defaults(func=_cmd_teleop)
 
     faults = sub.add_parser("faults", help="the fault cases on the 3D diagram, as a Markdown "
                                            "table (docs/results.md)")

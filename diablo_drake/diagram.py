@@ -64,7 +64,8 @@ class DiabloDiagram:
 
 def build_diablo_diagram(config: DiabloConfig | str | None = None, *, meshcat=None,
                          export_command: bool = False, controllers: dict | None = None,
-                         builder: DiagramBuilder | None = None) -> DiabloDiagram:
+                         builder: DiagramBuilder | None = None,
+                         command_source=None) -> DiabloDiagram:
     """Station + controller + the config's command source, wired.
 
     Parameters
@@ -72,14 +73,19 @@ def build_diablo_diagram(config: DiabloConfig | str | None = None, *, meshcat=No
     config:
         A :class:`DiabloConfig` (or a built-in name / path for :func:`load_config`).
     meshcat:
-        A ``pydrake.geometry.Meshcat``: adds a ``MeshcatVisualizer`` and a
-        ``ContactVisualizer`` (contact forces as arrows).
+        A ``pydrake.geometry.Meshcat``: adds a ``MeshcatVisualizer``, a
+        ``ContactVisualizer`` (contact forces as arrows) and a camera 3/4 behind the robot
+        that follows its base (:mod:`diablo_drake.viewer`).
     export_command:
         Export the controller's ``command`` input (``COMMAND`` layout, see
         :func:`diablo_drake.command_vector`) instead of the scenario's command source, so
         that teleop, a planner or a test drives the robot.
     controllers:
         The registered controllers (:func:`diablo_drake.controller.default_controllers`).
+    command_source:
+        A system with a ``command`` output port (``COMMAND`` layout) to drive the
+        controller instead of the scenario's commands (e.g.
+        :class:`diablo_drake.teleop.TeleopSource`).
     builder:
         Build into this builder (then ``.diagram`` is None: the caller builds); default a
         new one, built into the diagram ``diablo``.
@@ -103,7 +109,11 @@ def build_diablo_diagram(config: DiabloConfig | str | None = None, *, meshcat=No
                     station.GetInputPort("torque_command"))
     systems = dict(station_parts.systems, **controller_systems, station=station,
                    controller=controller)
-    if export_command:
+    if command_source is not None:  # a system of the caller's (teleop, a planner)
+        source = builder.AddSystem(command_source)
+        builder.Connect(source.GetOutputPort("command"), controller.GetInputPort("command"))
+        systems["command_source"] = source
+    elif export_command:
         builder.ExportInput(controller.GetInputPort("command"), "command")
     else:
         commands = builder.AddNamedSystem("commands", CommandSource(config.command_profile()))
@@ -136,11 +146,15 @@ def build_diablo_diagram(config: DiabloConfig | str | None = None, *, meshcat=No
 
         visualizer = MeshcatVisualizer.AddToBuilder(
             builder, station.GetOutputPort("query_object"), meshcat,
-            MeshcatVisualizerParams(publish_period=1 / 60))
+            MeshcatVisualizerParams(publish_period=1 / 30))
         ContactVisualizer.AddToBuilder(
             builder, station.GetOutputPort("contact_results"),
             station.GetOutputPort("query_object"), meshcat,
-            ContactVisualizerParams(publish_period=1 / 60, newtons_per_meter=200.0))
+            ContactVisualizerParams(publish_period=1 / 30, newtons_per_meter=600.0))
+        from diablo_drake.viewer import add_follower
+
+        systems["camera_follower"] = add_follower(
+            builder, station, meshcat, station_parts.robot.head.index(), visualizer)
     for name, port in outputs.items():
         builder.ExportOutput(port, name)
     builder.ExportOutput(station.GetOutputPort("query_object"), "query_object")

@@ -102,17 +102,19 @@ class DiabloSimulation:
         ``sim.diagram.get_input_port()`` or :meth:`command_port`.
     controllers:
         The registered controllers (:func:`diablo_drake.controller.default_controllers`).
+    command_source:
+        A system with a ``command`` output driving the controller (teleop, a planner).
 
     Attributes: ``config``, ``built`` (the :class:`~diablo_drake.diagram.DiabloDiagram`),
     ``diagram``, ``plant``, ``simulator``, ``context``.
     """
 
     def __init__(self, config="balance", *, meshcat=None, export_command: bool = False,
-                 controllers: dict | None = None):
+                 controllers: dict | None = None, command_source=None):
         if not isinstance(config, DiabloConfig):
             config = load_config(config)
         self._options = dict(meshcat=meshcat, export_command=export_command,
-                             controllers=controllers)
+                             controllers=controllers, command_source=command_source)
         self._build(config)
         self.reset()
 
@@ -135,6 +137,33 @@ class DiabloSimulation:
                 f" {self.built!r}>")
 
     # -- driving ---------------------------------------------------------------------------
+    # -- watching ----------------------------------------------------------------------------
+    def set_realtime_rate(self, rate: float) -> None:
+        """Run at ``rate`` times real time at most (0: as fast as possible)."""
+        if not (rate >= 0.0 and np.isfinite(rate)):
+            raise ValueError(f"realtime_rate={rate!r}: must be finite and >= 0")
+        self.simulator.set_target_realtime_rate(float(rate))
+
+    def start_recording(self) -> None:
+        """Record what the Meshcat shows (the run can then be scrubbed in its page)."""
+        visualizer = self._visualizer()
+        visualizer.StartRecording(set_transforms_while_recording=True)
+        self.built.systems["camera_follower"].start_recording()
+
+    def publish_recording(self) -> None:
+        """Stop recording and publish it to the Meshcat page (its Animations controls)."""
+        visualizer = self._visualizer()
+        visualizer.StopRecording()
+        self.built.systems["camera_follower"].recording = False
+        visualizer.get_mutable_recording().set_autoplay(False)
+        visualizer.PublishRecording()
+
+    def _visualizer(self):
+        if self.built.visualizer is None:
+            raise ValueError("this simulation has no Meshcat: DiabloSimulation(..., "
+                             "meshcat=StartMeshcat())")
+        return self.built.visualizer
+
     def command_port(self):
         """The exported ``command`` input (``export_command=True``)."""
         if not self._options["export_command"]:
@@ -151,6 +180,10 @@ class DiabloSimulation:
         if initial is not None:
             new = self.config.replace({"initial": dict(initial)})
             if (new.initial.pose == "crawl") != (self.config.initial.pose == "crawl"):
+                if self._options["command_source"] is not None:
+                    raise ValueError("reset: a change between crawl and standing rebuilds "
+                                     "the diagram, and a command_source system belongs to "
+                                     "the first one: make a new DiabloSimulation")
                 self._build(new)  # crawl starts the mode manager in another mode
             self.config = new
         # A fresh default context, copied in: SetDefaultContext leaves the plant's sampled

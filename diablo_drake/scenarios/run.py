@@ -16,6 +16,7 @@ software error (the traceback on stderr; with ``--json`` also ``{"error": ..., "
 from __future__ import annotations
 
 import json
+import math
 import sys
 import warnings
 from pathlib import Path
@@ -34,19 +35,28 @@ from diablo_drake.yaml_io import ConfigError
 
 def run_scenario(scenario: Scenario, *, duration: float | None = None,
                  html: str | Path | None = None,
-                 config_overrides: dict | None = None) -> SimulationResult:
+                 config_overrides: dict | None = None, meshcat=None,
+                 realtime_rate: float | None = None) -> SimulationResult:
     """Simulate ``scenario`` for ``duration`` (default ``scenario.duration_s``) seconds.
 
     ``config_overrides``: a nested dict merged over the config (``load_config``'s
-    ``overrides``: the Monte Carlo's drawn robot, sensors and pushes). A software error
-    raises; a solver failure after a fall is reported as a fall (``DiabloSimulation.run``).
+    ``overrides``: the Monte Carlo's drawn robot, sensors and pushes). With a ``meshcat`` the
+    run is drawn live (at ``realtime_rate``, default as fast as possible) and recorded there.
+    A software error raises; a solver failure after a fall is reported as a fall
+    (``DiabloSimulation.run``).
     """
     end = scenario.duration_s if duration is None else check_duration(duration)
     config = to_diagram_config(scenario, end)
     if config_overrides:
         config = config.replace(config_overrides)
-    sim = DiabloSimulation(config)
+    sim = DiabloSimulation(config, meshcat=meshcat)
+    if realtime_rate is not None:
+        sim.set_realtime_rate(realtime_rate)
+    if meshcat is not None:
+        sim.start_recording()
     result = sim.run(end)
+    if meshcat is not None:
+        sim.publish_recording()
     if html is not None:
         from diablo_drake.scenarios.replay import write_html
 
@@ -140,8 +150,18 @@ def cli_simulate(args) -> int:
     duration = None if args.duration is None else check_duration(args.duration)
     for flag in ("log", "plot", "html"):
         _check_output(f"--{flag}", getattr(args, flag))
+    meshcat = None
+    if getattr(args, "meshcat", False):
+        from diablo_drake.viewer import make_meshcat
+
+        meshcat = make_meshcat()  # prints its URL
+    rate = getattr(args, "realtime_rate", None)
+    if rate is not None and not (rate >= 0.0 and math.isfinite(rate)):
+        raise ConfigError(f"--realtime-rate={rate}: must be finite and >= 0")
     try:
-        result = run_scenario(scenario, duration=duration, html=args.html)
+        result = run_scenario(scenario, duration=duration, html=args.html, meshcat=meshcat,
+                              realtime_rate=(1.0 if rate is None else rate) if meshcat
+                              else rate)
     except Exception as err:  # a software error: not a fall, not bad input
         import traceback
 
@@ -168,4 +188,26 @@ def cli_simulate(args) -> int:
     out = sys.stderr if args.json else sys.stdout
     for kind, path in written.items():
         print(f"wrote {kind}: {path}", file=out)
+    if meshcat is not None:
+        _hold(meshcat, getattr(args, "hold", None))
     return 0
+
+
+def _hold(meshcat, hold_s: float | None) -> None:
+    """Keep serving the Meshcat page (its recording can be scrubbed) for ``hold_s`` seconds,
+    or until Enter or Ctrl-C when stdin is a terminal."""
+    import time
+
+    print(f"the run's recording is in the Meshcat page ({meshcat.web_url()}: Open Controls, "
+          "Animations); ", end="", file=sys.stderr)
+    try:
+        if hold_s is None and sys.stdin.isatty():
+            print("press Enter (or Ctrl-C) to quit", file=sys.stderr)
+            input()
+        elif hold_s:
+            print(f"serving it for {hold_s:g} s (Ctrl-C to quit)", file=sys.stderr)
+            time.sleep(hold_s)
+        else:
+            print("exiting (use --hold S to keep it)", file=sys.stderr)
+    except (KeyboardInterrupt, EOFError):
+        pass
