@@ -24,7 +24,8 @@ def test_graphs_name_the_systems():
         assert f"name={name}" in g["controller"]
 
 
-@pytest.mark.parametrize("name", ["diablo", "controller"])
+@pytest.mark.parametrize("name", ["diablo", "station", "controller", "overview",
+                                  "controller_overview", "station_overview"])
 def test_committed_diagrams_are_current(name):
     committed = (ROOT / "diagrams" / f"{name}.dot").read_text().splitlines()
     current = graphs()[name].splitlines()
@@ -49,3 +50,22 @@ def test_render_errors_are_clear(tmp_path):
         render(file)
     with pytest.raises(RenderError, match="graphviz"):
         render(tmp_path / "x", dot_program=str(tmp_path / "no_dot_here"))
+
+
+@pytest.mark.parametrize("name", ["overview", "controller_overview", "station_overview"])
+def test_overviews_fit_a_page(tmp_path, name):
+    """The views for people render at most ~1600 px wide at 96 dpi (dot's PNG default)."""
+    import shutil
+    import struct
+    import subprocess
+
+    if shutil.which("dot") is None:
+        pytest.skip("Graphviz's dot is not installed")
+    dot_path = tmp_path / f"{name}.dot"
+    dot_path.write_text(graphs()[name])
+    png = tmp_path / f"{name}.png"
+    subprocess.run(["dot", "-Tpng", str(dot_path), "-o", str(png)], check=True)
+    with open(png, "rb") as f:
+        f.read(16)
+        width, _ = struct.unpack(">II", f.read(8))
+    assert width <= 1600

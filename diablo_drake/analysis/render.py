@@ -30,6 +30,117 @@ def canonical_ids(dot_text: str) -> str:
     return re.sub(r"(\bs|\bdigraph _|\bcluster|\bclusters)(\d+)", renumber, dot_text)
 
 
+def _quote(text: str) -> str:
+    return '"' + str(text).replace('"', r'\"') + '"'
+
+
+def _kind(system) -> str:
+    """A system's class without the scalar-type suffix (``BalanceController_[float]``)."""
+    name = type(system).__name__
+    return re.sub(r"_?\W*float\W*$|_𝓣.*$", "", name)
+
+
+def _layers(nodes, edges, first=()) -> dict:
+    """Longest-path layer of each node from the sources, feedback edges (those closing a
+    cycle, found depth first from ``first``, then the other sources) left out."""
+    succ = {n: [] for n in nodes}
+    for a, b in edges:
+        succ[a].append(b)
+    back, state = set(), {}
+
+    def visit(n):
+        state[n] = 1
+        for m in succ[n]:
+            if state.get(m) == 1:
+                back.add((n, m))
+            elif m not in state:
+                visit(m)
+        state[n] = 2
+
+    # from the sources (the diagram's inputs, then systems fed by nothing), so that the
+    # edge closing a loop is the one that goes back toward them (e.g. a status fed back)
+    has_input = {b for _, b in edges}
+    for n in sorted(nodes, key=lambda n: (n not in first, n in has_input)):
+        if n not in state:
+            visit(n)
+    layer = dict.fromkeys(nodes, 0)
+    for _ in nodes:  # relax: at most len(nodes) passes on a DAG
+        changed = False
+        for a, b in edges:
+            if (a, b) not in back and layer[b] < layer[a] + 1:
+                layer[b], changed = layer[a] + 1, True
+        if not changed:
+            break
+    return layer, back
+
+
+def overview_dot(diagram, title: str | None = None) -> str:
+    """A compact graph of one diagram level: a box per subsystem (its name and class), an
+    arrow per connection labelled with the signal's name, the diagram's own inputs and
+    outputs as small ellipses, laid out top to bottom in signal order (feedback arrows
+    dashed). Readable at page width where Drake's full port tables are not. Loggers and
+    constant sources are left out (``*_log``, ``no_*``).
+    """
+    from pydrake.systems.framework import InputPortIndex, OutputPortIndex
+
+    def hidden(system):
+        name = system.get_name()
+        return name.endswith("_log") or name.startswith("no_")
+
+    ids, node_lines = {}, []
+    for k, system in enumerate(diagram.GetSystems()):
+        if hidden(system):
+            continue
+        ids[system.get_name()] = f"n{k}"
+        node_lines.append(f"n{k} [label=<<b>{system.get_name()}</b><br/>"
+                          f"<font point-size='8'>{_kind(system)}</font>>];")
+    edges = {}
+    for (dst, _dst_port), (src, src_port) in diagram.connection_map().items():
+        if hidden(src) or hidden(dst):
+            continue
+        key = (ids[src.get_name()], ids[dst.get_name()])
+        edges.setdefault(key, []).append(src.get_output_port(int(src_port)).get_name())
+    for i in range(diagram.num_input_ports()):
+        name = diagram.get_input_port(i).get_name()
+        node_lines.append(f'in{i} [label={_quote(name)}, shape=ellipse, fillcolor="#fff3d6"];')
+        for dst, _ in diagram.GetInputPortLocators(InputPortIndex(i)):
+            if not hidden(dst):
+                edges.setdefault((f"in{i}", ids[dst.get_name()]), []).append("")
+    for i in range(diagram.num_output_ports()):
+        name = diagram.get_output_port(i).get_name()
+        src, _ = diagram.get_output_port_locator(OutputPortIndex(i))
+        if hidden(src):
+            continue
+        node_lines.append(f'out{i} [label={_quote(name)}, shape=ellipse, '
+                          'fillcolor="#e3f5e1"];')
+        edges.setdefault((ids[src.get_name()], f"out{i}"), []).append("")
+    nodes = [line.split(" ", 1)[0] for line in node_lines]
+    # The signal flow starts at the command (the controller) or the torque command (the
+    # station): the loops are closed by what comes back (status, joint rates, sensors).
+    first = [f"in{i}" for i in range(diagram.num_input_ports())
+             if diagram.get_input_port(i).get_name() in ("command", "torque_command")]
+    layer, back = _layers(nodes, sorted(edges), first)
+    # size: at most 16.5 in (1584 px at 96 dpi) wide; graphviz scales down to fit
+    lines = [f"digraph {_quote(title or diagram.get_name())} {{",
+             "rankdir=TB; ranksep=0.45; nodesep=0.2; size=\"16.5,40\";",
+             'node [shape=box, style="rounded,filled", fillcolor="#eef3fb", '
+             'fontname="Helvetica", fontsize=11];',
+             'edge [fontname="Helvetica", fontsize=9, color="#555555"];',
+             f"label={_quote(title or diagram.get_name())}; labelloc=t; fontname=Helvetica;",
+             *node_lines]
+    for rank in sorted(set(layer.values())):
+        same = " ".join(n for n in nodes if layer[n] == rank)
+        lines.append(f"{{rank=same; {same}}}")
+    for (a, b), names in sorted(edges.items()):
+        label = ", ".join(sorted({n for n in names if n}))
+        attrs = [f"label={_quote(label)}"] if label else []
+        if (a, b) in back:
+            attrs += ["style=dashed", "constraint=false"]
+        lines.append(f"{a} -> {b}" + (f" [{', '.join(attrs)}];" if attrs else ";"))
+    lines.append("}")
+    return "\n".join(lines) + "\n"
+
+
 def graphs(built=None) -> dict[str, str]:
     """{"diablo", "station", "controller"} -> dot text of a built diagram (default: the
     ``balance`` scenario's simulation build)."""
@@ -39,9 +150,14 @@ def graphs(built=None) -> dict[str, str]:
 
         built = build_diablo_diagram(load_config("balance", warn=False))
     return {
+        # Drake's own graphs, every port (wide: for reading one system's wiring)
         "diablo": canonical_ids(built.diagram.GetGraphvizString(max_depth=1)),
         "station": canonical_ids(built.station.GetGraphvizString(max_depth=1)),
         "controller": canonical_ids(built.controller.GetGraphvizString(max_depth=1)),
+        # the views for people: one box per system, page-width
+        "overview": overview_dot(built.diagram, "DIABLO: station, controller, commands"),
+        "controller_overview": overview_dot(built.controller, "controller"),
+        "station_overview": overview_dot(built.station, "station"),
     }
 
 
