@@ -99,7 +99,8 @@ class DiabloSimulation:
         A ``Meshcat`` to draw the robot and its contact forces in.
     export_command:
         Leave the controller's ``command`` input to the caller (teleop, a planner, a test):
-        ``sim.diagram.get_input_port()`` or :meth:`command_port`.
+        :meth:`command_port` (``FixValue`` it; until then it holds standing at the initial
+        leg length).
     controllers:
         The registered controllers (:func:`diablo_drake.controller.default_controllers`).
     command_source:
@@ -211,6 +212,13 @@ class DiabloSimulation:
                 self.config, self.plant, self.built.robot))
         for logger in self.built.loggers.values():
             logger.FindMutableLog(self.context).Clear()
+        if self._options["export_command"]:  # until the caller wires or fixes its own
+            from diablo_drake.diagram import command_vector
+
+            port = self.diagram.GetInputPort("command")
+            if not port.HasValue(self.context):
+                port.FixValue(self.context, command_vector(
+                    leg_length_m=float(self.config.initial.leg_length_m)))
         self.failure = None
         self.simulator.Initialize()
 

@@ -240,7 +240,9 @@ class Teleop:
         speed = d.GetOutputPort("estimate").Eval(self.sim.context)[ESTIMATE["speed"]]
         name = MODES[int(mode)] if 0 <= int(mode) < len(MODES) else "balance"
         return (f"{name} | {speed:+.2f} m/s (asked {self.targets.speed_mps:+.2f}) | safe mode "
-                f"{'ON' if status > 0.5 else 'off'} | {self.realtime_factor:.2f}x real time")
+                f"{'ON' if status > 0.5 else 'off'} | " + (
+                    f"{self.realtime_factor:.2f}x real time"
+                    if math.isfinite(self.realtime_factor) else "real time n/a"))
 
     def _sliders(self):
         return set(self.meshcat.GetSliderNames()) if self.meshcat is not None else set()

@@ -194,3 +194,11 @@ def test_a_software_error_is_not_a_fall(monkeypatch, capsys):
     assert "Traceback" in err and "planted" in err
     with pytest.raises(KeyError):
         dd.DiabloSimulation("balance")  # the library raises it: a bug shows as a bug
+
+
+def test_simulation_with_exported_command_starts_standing():
+    sim = dd.DiabloSimulation("balance", export_command=True)
+    assert not sim.run(0.5).fell
+    sim.command_port().FixValue(sim.context, dd.command_vector(speed_mps=0.3))
+    r = sim.run(1.5)
+    assert r.truth["speed"][-1] > 0.15

@@ -4,6 +4,8 @@ against the motors' 17 N m limit, and the legs (length per side, roll, split).""
 
 from __future__ import annotations
 
+import os
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -11,11 +13,55 @@ import numpy as np
 from diablo_drake.signals import ACTUATORS, COMMAND, ESTIMATE
 
 
-def plot_result(result, path: str | Path) -> None:
-    """Write the figure of a :class:`~diablo_drake.scenarios.run.SimulationResult`."""
+def _has_display() -> bool:
+    if sys.platform != "linux":  # macOS, Windows: a GUI backend can always start
+        return True
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def _needs_agg() -> bool:
+    """No display, and no backend chosen yet (``MPLBACKEND``, ``matplotlib.use``, a
+    matplotlibrc) or an interactive one that cannot start. A chosen non-interactive
+    backend (a notebook's inline one, svg, pdf) is left alone."""
     import matplotlib
 
-    matplotlib.use("Agg")
+    if _has_display():
+        return False
+    get = getattr(matplotlib.rcParams, "_get_backend_or_none", None)
+    chosen = get() if get is not None else None
+    if chosen is None:
+        return True
+    try:
+        from matplotlib.backends import BackendFilter, backend_registry
+
+        interactive = backend_registry.list_builtin(BackendFilter.INTERACTIVE)
+    except ImportError:  # matplotlib < 3.9
+        from matplotlib.rcsetup import interactive_bk as interactive
+    return chosen.lower() in {name.lower() for name in interactive}
+
+
+#: pyplot was first imported by :func:`plot_result` (not by its caller): nobody shows its
+#: figures, so the written ones are closed.
+_own_pyplot = False
+
+
+def plot_result(result, path: str | Path | None = None):
+    """The figure of a :class:`~diablo_drake.simulation.SimulationResult`, written to
+    ``path`` when one is given; returns the ``matplotlib.figure.Figure``.
+
+    The backend is left alone when pyplot is already imported (a notebook's inline
+    figures keep working); only a process that has not imported pyplot yet and has no
+    display gets Agg (unless it chose a non-interactive backend itself). The figure stays open in
+    pyplot (for the notebook or ``plt.show()``), except a written one when pyplot was
+    imported by this function rather than by the caller (a script, the CLI).
+    """
+    global _own_pyplot
+    import matplotlib
+
+    if "matplotlib.pyplot" not in sys.modules:
+        _own_pyplot = True
+        if _needs_agg():
+            matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     from diablo_drake.params import DiabloParams
@@ -89,5 +135,8 @@ def plot_result(result, path: str | Path) -> None:
         if m["fell"] and m["fell_time_s"] is not None:
             ax.axvline(m["fell_time_s"], color="r", lw=1, alpha=0.5)
     axes[-1].set_xlim(float(np.min(t)), float(np.max(t)))
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    if path is not None:
+        fig.savefig(path, dpi=110)
+        if _own_pyplot:
+            plt.close(fig)
+    return fig
