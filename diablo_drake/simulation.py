@@ -222,19 +222,26 @@ class DiabloSimulation:
         self.failure = None
         self.simulator.Initialize()
 
-    def run(self, duration_s: float | None = None) -> SimulationResult:
+    def run(self, duration_s: float | None = None, *, progress=None) -> SimulationResult:
         """Advance by ``duration_s`` (default: the config's ``duration_s``) and return the
         result of the whole run since :meth:`reset`.
 
+        ``progress``: a :class:`diablo_drake.progress.Progress` told the simulated seconds.
         A software error inside the simulation raises (it is a bug, not a fall). If the
         simulator fails after the robot fell (on the ground: tilted past the fall bound or
         its head down), the run ends there and is reported as fallen (``result.failure``).
         """
         duration = self.config.duration_s if duration_s is None else check_duration(duration_s)
-        end = self.context.get_time() + duration
+        start = self.context.get_time()
+        end = start + duration
         t0 = time.perf_counter()
         try:
-            self.simulator.AdvanceTo(end)
+            if progress is None:
+                self.simulator.AdvanceTo(end)
+            else:  # a diablo_drake.progress.Progress: simulated seconds, in 0.5 s steps
+                while self.context.get_time() < end - 1e-9:
+                    self.simulator.AdvanceTo(min(end, self.context.get_time() + 0.5))
+                    progress.update(self.context.get_time() - start)
         except (Exception, SystemExit) as err:  # Drake reports some failures as SystemExit
             if not self._on_the_ground():
                 raise

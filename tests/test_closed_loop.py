@@ -152,7 +152,8 @@ def test_cli_analyze_3d_json():
     done = subprocess.run([sys.executable, "-m", "diablo_drake", "analyze", "--model", "3d",
                            "--json"], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
-    report = json.loads(done.stdout)
+    report = json.loads(done.stdout)  # progress (tests/test_progress.py) went to stderr
+    assert "analyze --model 3d: 6/6 stages, done" in done.stderr
     for key in ("closed_loop_spectral_radius", "closed_loop_stable",
                 "closed_loop_dominant_eigenvalues", "neutral_modes", "design_sagittal_modes",
                 "plant_controllability", "leg_length_m"):

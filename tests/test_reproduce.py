@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+from diablo_drake.progress import Progress
 from diablo_drake.scenarios.config import list_scenarios
 from diablo_drake.scenarios.reproduce import ALL_CLAIMS, bounds, paper_scenarios, reproduce
 
@@ -31,7 +32,7 @@ pytestmark = pytest.mark.slow  # ~1.5 min: fifteen scenarios, two processes
 @pytest.fixture(scope="module")
 def report(tmp_path_factory):
     out = tmp_path_factory.mktemp("reproduction")
-    rows = reproduce(out, workers=2, progress=sys.stderr)
+    rows = reproduce(out, workers=2, progress=Progress("reproduce", unit="scenarios"))
     return out, {r["key"]: r for r in rows}
 
 

@@ -334,18 +334,25 @@ def _fixed_point_report(op: OperatingPoint, lin: ClosedLoopLinearization,
             "settle_s": op.settle_s}
 
 
-def analyze_3d(params, leg_length_m: float) -> dict:
+def analyze_3d(params, leg_length_m: float, progress=None) -> dict:
     """The closed loop of the whole diagram, and the plant's controllability, standing at a
-    leg length. JSON-ready."""
+    leg length. JSON-ready. ``progress``: a :class:`diablo_drake.progress.Progress`, told
+    each of the six stages (None: silent)."""
     from diablo_drake.analysis.controllability import plant_controllability
     from diablo_drake.control import design
     from diablo_drake.params import DiabloParams
+    from diablo_drake.progress import silent_if_none
 
     t0 = time.perf_counter()
+    p = silent_if_none(progress)
     params = params or DiabloParams()
     design.check_leg_length(leg_length_m, params)
+    p.expect(6)
+    p.stage("settling")
     op = operating_point(params, leg_length_m)
+    p.stage("linearisation")
     lin = linearize_closed_loop(op.built, op.context)
+    p.stage("modal analysis")
     modal = modal_analysis(op.built, lin)
     result = design.design_balance(leg_length_m, params)
     tau = op.built.config.estimator.attitude_time_constant_s
@@ -353,15 +360,19 @@ def analyze_3d(params, leg_length_m: float) -> dict:
     # The same loop with the attitude filter's accelerometer pull taken out (gyro only):
     # isolates what the filter does to the slow modes.
     gyro = {"estimator": {"attitude_time_constant_s": 1e9}}
+    p.stage("gyro-only variant")
     op_g = operating_point(params, leg_length_m, config_overrides=gyro)
     lin_g = linearize_closed_loop(op_g.built, op_g.context)
     modal_g = modal_analysis(op_g.built, lin_g)
     matches_g = compare_with_design(modal_g.modes, result, None)
+    p.stage("controllability")
     controllability = plant_controllability(op.built, lin)
     from diablo_drake.analysis.margins import design_margins, diagram_margins
 
+    p.stage("margins")
     margins_3d = diagram_margins(op.built, lin)
     margins_2d = design_margins(leg_length_m, params).as_dict()
+    p.finish()
     return {
         "model": "3d",
         "leg_length_m": float(leg_length_m),

@@ -343,16 +343,37 @@ def survives_delay(delay_s: float, duration_s: float = DELAY_RUN_S,
     return not m["fell"] and (pitch_bound is None or m["max_abs_pitch_rad"] <= pitch_bound)
 
 
+def delay_margin_runs(tol_s: float = DELAY_TOL_S, max_s: float = DELAY_MAX_S) -> int:
+    """The 3D runs of one :func:`measured_delay_margin`: the bracket's top, then bisection."""
+    from diablo_drake.progress import bisection_steps
+
+    return 1 + bisection_steps(max_s, tol_s)
+
+
 def measured_delay_margin(tol_s: float = DELAY_TOL_S, max_s: float = DELAY_MAX_S,
-                          leg_length_m: float = 0.20, pitch_bound: float | None = None
-                          ) -> tuple[float, float]:
-    """[survived, fell] sensor delays (s) bracketing the 3D diagram's delay margin."""
+                          leg_length_m: float = 0.20, pitch_bound: float | None = None,
+                          progress=None) -> tuple[float, float]:
+    """[survived, fell] sensor delays (s) bracketing the 3D diagram's delay margin.
+    ``progress`` (a :class:`diablo_drake.progress.Progress`, None: silent) advances per run."""
+    from diablo_drake.progress import silent_if_none
+
+    p = silent_if_none(progress)
+    runs = delay_margin_runs(tol_s, max_s)
+    p.expect(runs)
+    what = "sensor delay" if pitch_bound is None else f"|pitch| <= {pitch_bound} rad, delay"
+
+    def holds(delay_s):
+        ok = survives_delay(delay_s, leg_length_m=leg_length_m, pitch_bound=pitch_bound)
+        p.advance(status=f"{what} {delay_s * 1e3:.2f} ms: {'held' if ok else 'failed'}")
+        return ok
+
     good, bad = 0.0, max_s
-    if survives_delay(max_s, leg_length_m=leg_length_m, pitch_bound=pitch_bound):
+    if holds(max_s):
+        p.advance(runs - 1)  # no bisection
         return max_s, math.inf
     while bad - good > tol_s:
         mid = 0.5 * (good + bad)
-        if survives_delay(mid, leg_length_m=leg_length_m, pitch_bound=pitch_bound):
+        if holds(mid):
             good = mid
         else:
             bad = mid

@@ -35,7 +35,6 @@ import json
 import math
 import os
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -274,34 +273,29 @@ def _client(workers: int | None, scheduler: str | None):
 def run_campaign(scenario, n: int, *, first_seed: int = 0, duration_s: float | None = None,
                  workers: int | None = None, scheduler: str | None = None,
                  progress=None) -> tuple[list[dict], dict]:
-    """Rows (sorted by seed) and the summary of ``n`` runs, seeds first_seed.. ."""
+    """Rows (sorted by seed) and the summary of ``n`` runs, seeds first_seed.. .
+    ``progress`` (a :class:`diablo_drake.progress.Progress`, None: silent) advances per run."""
     from dask.distributed import as_completed
 
+    from diablo_drake.progress import silent_if_none
+
+    p = silent_if_none(progress)
     duration = float(scenario.duration_s if duration_s is None else duration_s)
     client, cluster = _client(workers, scheduler)
+    p.expect(n)  # the runs' clock starts once the cluster is up
     try:
         seeds = list(range(first_seed, first_seed + n))
         futures = client.map(run_one, [scenario] * n, seeds, [duration] * n, pure=False)
-        rows, t0 = [], time.perf_counter()
+        rows = []
         for future in as_completed(futures):
             rows.append(future.result())
-            if progress:
-                progress(len(rows), n, sum(not r["success"] for r in rows),
-                         time.perf_counter() - t0)
+            p.advance(status=f"{sum(not r['success'] for r in rows)} not successful")
     finally:
         client.close()
         if cluster is not None:
             cluster.close()
     rows.sort(key=lambda r: r["seed"])
     return rows, summarize(rows, scenario.name, duration)
-
-
-def _progress_line(done, total, failed, elapsed):
-    width = 30
-    bar = "#" * round(width * done / total)
-    end = "\n" if done == total else ""
-    print(f"\rmontecarlo [{bar:<{width}s}] {done}/{total} runs, {failed} not successful, "
-          f"{elapsed:.0f} s", end=end, file=sys.stderr, flush=True)
 
 
 def cli_montecarlo(args) -> int:
@@ -331,9 +325,13 @@ def cli_montecarlo(args) -> int:
 
     scenario = config_from_args(args, "montecarlo")
     duration = None if args.duration is None else check_duration(args.duration)
-    rows, summary = run_campaign(scenario, args.n, first_seed=args.first_seed,
-                                 duration_s=duration, workers=args.workers,
-                                 scheduler=args.scheduler, progress=_progress_line)
+    from diablo_drake.progress import progress_for
+
+    with progress_for("montecarlo", total=args.n, unit="runs",
+                      quiet=getattr(args, "quiet", False)) as p:
+        rows, summary = run_campaign(scenario, args.n, first_seed=args.first_seed,
+                                     duration_s=duration, workers=args.workers,
+                                     scheduler=args.scheduler, progress=p)
     write_table(rows, out)
     summary_path = out.with_name(out.name + ".summary.json")
     summary["table"] = str(out)

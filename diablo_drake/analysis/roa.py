@@ -37,7 +37,6 @@ import dataclasses as dc
 import functools
 import json
 import math
-import sys
 import time
 
 import numpy as np
@@ -60,6 +59,9 @@ SIM_DURATION_S = 2.5  # enough for a recoverable tilt to come back or a fall to 
 SIM_TOLERANCE_RAD = 0.02  # bisection stops when the bracket is this narrow
 SIM_PITCH_RAD = 0.1  # the "with an initial pitch" runs: head nose-down 0.1 rad (5.7 deg)
 SIM_MAX_RAD = TILT_LIMIT_RAD  # the fall bound of the metrics
+#: For the estimate of the time left: one SOS program of the bisection costs about this many
+#: 3D runs [est: ~15 s against ~1.8 s per 2.5 s run, `roa --leg-length 0.2` on 2 cores].
+SOS_COST_RUNS = 8.0
 
 
 # --------------------------------------------------------------------------------------------
@@ -299,26 +301,55 @@ class Certificate:
         return math.sqrt(rho / self.S[1, 1])
 
 
+def certify_solves(steps: int = RHO_BISECTION_STEPS) -> int:
+    """The SOS programs of one :func:`certify` (the floor holding, as it does here): the
+    ceiling, the floor, then the bisection."""
+    return 2 + steps
+
+
+def certify_work(steps: int = RHO_BISECTION_STEPS) -> float:
+    """Their cost in 3D runs (:data:`SOS_COST_RUNS`; the ceiling's program is quick)."""
+    return 1.0 + (1 + steps) * SOS_COST_RUNS
+
+
 def certify(leg_length_m: float, params: DiabloParams | None = None,
-            steps: int = RHO_BISECTION_STEPS) -> Certificate:
+            steps: int = RHO_BISECTION_STEPS, progress=None) -> Certificate:
     """The certified set at one leg length: log-bisection of rho between the set that
     never saturates (certified by :func:`sos_feasible` with H = -K) and the unsaturated
-    SOS bound (no saturated set can exceed it: the all-LQR vertex is one of the four)."""
+    SOS bound (no saturated set can exceed it: the all-LQR vertex is one of the four).
+    ``progress`` (a :class:`diablo_drake.progress.Progress`, None: silent) advances per SOS
+    program."""
     from pydrake.solvers import ClarabelSolver
 
+    from diablo_drake.progress import silent_if_none
+
+    p = silent_if_none(progress)
+    p.expect(certify_solves(steps), certify_work(steps))
+    where = f"leg {leg_length_m:.3f} m, SOS"
     params = params or DiabloParams()
     t0 = time.perf_counter()
     result = design.design_balance(leg_length_m, params)
     model = polynomial_model(result)
     lim = limits(params, result.parameters)
     solver = ClarabelSolver()
+
+    solved = [0]
+
+    def feasible(rho):
+        ok, H = sos_feasible(model, lim, rho, solver)
+        solved[0] += 1
+        p.advance(status=f"{where} rho {rho:.3e}: {'certified' if ok else 'not certified'}",
+                  work=SOS_COST_RUNS)
+        return ok, H
+
     lo = unsaturated_rho(model, lim)
     hi = min(unsaturated_sos_rho(model, solver), clamp_rho(model, lim))
-    ok, H = sos_feasible(model, lim, lo, solver)
+    p.advance(status=f"{where} ceiling rho {hi:.3e}")
+    ok, H = feasible(lo)
     if not ok:  # the floor must hold: shrink until it does (polynomial field too weak)
         for _ in range(steps):
             lo *= 0.5
-            ok, H = sos_feasible(model, lim, lo, solver)
+            ok, H = feasible(lo)
             if ok:
                 break
         else:
@@ -328,12 +359,15 @@ def certify(leg_length_m: float, params: DiabloParams | None = None,
         a, b = math.log(lo), math.log(hi)
         for _ in range(steps):
             mid = 0.5 * (a + b)
-            ok, H_mid = sos_feasible(model, lim, math.exp(mid), solver)
+            ok, H_mid = feasible(math.exp(mid))
             if ok:
                 a, H = mid, H_mid
             else:
                 b = mid
         rho = math.exp(a)
+    if solved[0] < 1 + steps:  # no bisection: the steps announced are done
+        skipped = 1 + steps - solved[0]
+        p.advance(skipped, status=f"{where}: no bisection", work=skipped * SOS_COST_RUNS)
     S = model.S
     return Certificate(leg_length_m, rho, unsaturated_rho(model, lim), hi, S,
                        float(result.trim.q[1]), math.sqrt(rho / S[1, 1]), H,
@@ -362,11 +396,15 @@ def survives(leg_length_m: float, pendulum_rad: float, pitch_rad: float = 0.0,
 
 
 def bisect_tilt(holds, direction: float, tol: float = SIM_TOLERANCE_RAD,
-                limit: float = SIM_MAX_RAD) -> float:
+                limit: float = SIM_MAX_RAD, progress=None) -> float:
     """Largest |tilt| along ``direction`` (+1 or -1) that ``holds(tilt)``, to ``tol``; the
-    boundary is assumed to be one crossing (a star-shaped region along the line)."""
+    boundary is assumed to be one crossing (a star-shaped region along the line).
+    ``holds`` is called :func:`bisection_runs` times (fewer if upright fails: ``progress``
+    then advances past the runs skipped)."""
     good, bad = 0.0, limit
     if not holds(0.0):
+        if progress is not None:
+            progress.advance(bisection_runs(tol, limit) - 1, status="upright fails")
         return math.nan
     while bad - good > tol:
         mid = 0.5 * (good + bad)
@@ -377,13 +415,31 @@ def bisect_tilt(holds, direction: float, tol: float = SIM_TOLERANCE_RAD,
     return direction * good
 
 
-def simulated_range(leg_length_m: float, pitch_rad: float = 0.0,
-                    tol: float = SIM_TOLERANCE_RAD, supervisor: bool = True) -> list[float]:
-    """[lo, hi] initial pendulum angles (rad) that the 3D diagram recovers from."""
-    def holds(theta):
-        return survives(leg_length_m, theta, pitch_rad, supervisor=supervisor)
+def bisection_runs(tol: float = SIM_TOLERANCE_RAD, limit: float = SIM_MAX_RAD) -> int:
+    """The runs of one :func:`bisect_tilt`: upright, then the bisection."""
+    from diablo_drake.progress import bisection_steps
 
-    return [bisect_tilt(holds, -1.0, tol), bisect_tilt(holds, +1.0, tol)]
+    return 1 + bisection_steps(limit, tol)
+
+
+def simulated_range(leg_length_m: float, pitch_rad: float = 0.0,
+                    tol: float = SIM_TOLERANCE_RAD, supervisor: bool = True,
+                    progress=None) -> list[float]:
+    """[lo, hi] initial pendulum angles (rad) that the 3D diagram recovers from.
+    ``progress`` (a :class:`diablo_drake.progress.Progress`, None: silent) advances per run."""
+    from diablo_drake.progress import silent_if_none
+
+    p = silent_if_none(progress)
+    p.expect(2 * bisection_runs(tol))
+    where = (f"leg {leg_length_m:.3f} m" + (f", pitch {pitch_rad:g} rad" if pitch_rad else "")
+             + ("" if supervisor else ", no supervisor"))
+
+    def holds(theta):
+        ok = survives(leg_length_m, theta, pitch_rad, supervisor=supervisor)
+        p.advance(status=f"{where}, tilt {theta:+.3f} rad: {'held' if ok else 'fell'}")
+        return ok
+
+    return [bisect_tilt(holds, -1.0, tol, progress=p), bisect_tilt(holds, +1.0, tol, progress=p)]
 
 
 # --------------------------------------------------------------------------------------------
@@ -395,10 +451,26 @@ def check_leg_length_flag(leg_length_m: float, params: DiabloParams) -> None:
         raise ValueError(f"--leg-length={leg_length_m}: must be in [{lo}, {hi}] m")
 
 
+def roa_steps(simulate: bool = True) -> int:
+    """The steps of one :func:`roa_report`: SOS programs and 3D runs."""
+    return certify_solves() + (3 * 2 * bisection_runs() if simulate else 0)
+
+
+def roa_work(simulate: bool = True) -> float:
+    """Their cost in 3D runs, for the estimate of the time left."""
+    return certify_work() + (3 * 2 * bisection_runs() if simulate else 0)
+
+
 def roa_report(leg_length_m: float, params: DiabloParams | None = None,
-               simulate: bool = True) -> dict:
+               simulate: bool = True, progress=None) -> dict:
+    """``progress`` (a :class:`diablo_drake.progress.Progress`, None: silent) advances per
+    SOS program and per 3D run (:func:`roa_steps` of them)."""
+    from diablo_drake.progress import silent_if_none
+
+    p = silent_if_none(progress)
+    p.expect(roa_steps(simulate), roa_work(simulate))
     params = params or DiabloParams()
-    cert = certify(leg_length_m, params)
+    cert = certify(leg_length_m, params, progress=p)
     out = {
         "leg_length_m": leg_length_m,
         "method": "certified: SOS on the cubic Taylor model of the 2D closed loop, V = z'Sz "
@@ -419,12 +491,13 @@ def roa_report(leg_length_m: float, params: DiabloParams | None = None,
     }
     if simulate:
         t0 = time.perf_counter()
-        out["simulated_pendulum_rad"] = simulated_range(leg_length_m)
+        out["simulated_pendulum_rad"] = simulated_range(leg_length_m, progress=p)
         out["simulated_pitch_rad"] = SIM_PITCH_RAD
-        out["simulated_pendulum_with_pitch_rad"] = simulated_range(leg_length_m, SIM_PITCH_RAD)
+        out["simulated_pendulum_with_pitch_rad"] = simulated_range(leg_length_m, SIM_PITCH_RAD,
+                                                                   progress=p)
         # the supervisor trips at 0.8 rad of tilt: without it, the controller's own limit
-        out["simulated_pendulum_no_supervisor_rad"] = simulated_range(leg_length_m,
-                                                                      supervisor=False)
+        out["simulated_pendulum_no_supervisor_rad"] = simulated_range(
+            leg_length_m, supervisor=False, progress=p)
         out["sim_tolerance_rad"] = SIM_TOLERANCE_RAD
         out["sim_duration_s"] = SIM_DURATION_S
         out["sim_noise"] = False
@@ -462,11 +535,13 @@ def cli_roa(args) -> int:
         legs = [float(args.leg_length)]
     else:
         legs = list(LEG_LENGTHS_M)
-    rows = []
-    for k, L in enumerate(legs):  # minutes per leg length: say where it is
-        print(f"roa: [{k + 1}/{len(legs)}] leg length {L:.3f} m: SOS certificate and 3D "
-              "bisections ...", file=sys.stderr, flush=True)
-        rows.append(roa_report(L, params))
+    from diablo_drake.progress import progress_for
+
+    # minutes per leg length: a line per SOS program and per 3D run, with the time left
+    with progress_for("roa", unit="steps", quiet=getattr(args, "quiet", False)) as p:
+        p.expect(len(legs) * roa_steps(), len(legs) * roa_work())
+        rows = [roa_report(L, params, progress=p) for L in legs]
+        p.finish()
     if args.json:
         if len(rows) == 1:
             print(json.dumps(rows[0]))

@@ -14,7 +14,6 @@ import dataclasses as dc
 import functools
 import json
 import math
-import sys
 import time
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -285,16 +284,19 @@ def _json_number(x: float):
     return None if not math.isfinite(x) else float(x)
 
 
-def run_all(names: list[str], workers: int, progress=sys.stderr) -> dict[str, ScenarioRun]:
+def run_all(names: list[str], workers: int, progress=None) -> dict[str, ScenarioRun]:
+    """Each scenario run once; ``progress`` (a :class:`diablo_drake.progress.Progress`,
+    None: silent) advances per scenario."""
+    from diablo_drake.progress import silent_if_none
+
+    p = silent_if_none(progress)
+    p.expect(len(names))
     runs = {}
-    t0 = time.perf_counter()
 
     def report(run: ScenarioRun):
         runs[run.name] = run
         state = "FELL" if run.metrics["fell"] else "ok"
-        print(f"[{len(runs)}/{len(names)}] {run.name:<18s} {state:<4s} "
-              f"({run.wall_s:.1f} s; {time.perf_counter() - t0:.0f} s elapsed)",
-              file=progress, flush=True)
+        p.advance(status=f"{run.name} {state} ({run.wall_s:.1f} s)")
 
     if workers <= 1:
         for name in names:
@@ -390,11 +392,14 @@ def plot_run(run: ScenarioRun, path: Path) -> None:
     plt.close(fig)
 
 
-def reproduce(out: str | Path, workers: int = 2, progress=sys.stderr) -> list[dict]:
+def reproduce(out: str | Path, workers: int = 2, progress=None) -> list[dict]:
+    """``progress``: see :func:`run_all` (None: silent)."""
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out={out}: exists and is not a folder")
     runs = run_all(paper_scenarios(), workers, progress)
+    if progress is not None:
+        progress.update(status="writing the report and the figures", force=True)
     rows = [evaluate(claim, runs[claim.scenario]) for claim in ALL_CLAIMS]
     ordered = {name: runs[name] for name in paper_scenarios()}
     write_report(rows, ordered, out)
@@ -406,7 +411,12 @@ def reproduce(out: str | Path, workers: int = 2, progress=sys.stderr) -> list[di
 def cli_reproduce(args) -> int:
     if not isinstance(args.workers, int) or not 1 <= args.workers <= 64:
         raise ValueError(f"--workers={args.workers}: allowed range [1, 64]")
-    rows = reproduce(args.out, args.workers)
+    from diablo_drake.progress import progress_for
+
+    with progress_for("reproduce", unit="scenarios",
+                      quiet=getattr(args, "quiet", False)) as p:
+        rows = reproduce(args.out, args.workers, progress=p)
+        p.finish()
     width = max(len(r["key"]) for r in rows)
     for r in rows:
         print(f"{r['key']:<{width}s}  {'pass' if r['pass'] else 'FAIL'}  "

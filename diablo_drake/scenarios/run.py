@@ -36,7 +36,7 @@ from diablo_drake.yaml_io import ConfigError
 def run_scenario(scenario: Scenario, *, duration: float | None = None,
                  html: str | Path | None = None,
                  config_overrides: dict | None = None, meshcat=None,
-                 realtime_rate: float | None = None) -> SimulationResult:
+                 realtime_rate: float | None = None, progress=None) -> SimulationResult:
     """Simulate ``scenario`` for ``duration`` (default ``scenario.duration_s``) seconds.
 
     ``config_overrides``: a nested dict merged over the config (``load_config``'s
@@ -54,7 +54,7 @@ def run_scenario(scenario: Scenario, *, duration: float | None = None,
         sim.set_realtime_rate(realtime_rate)
     if meshcat is not None:
         sim.start_recording()
-    result = sim.run(end)
+    result = sim.run(end, progress=progress)
     if meshcat is not None:
         sim.publish_recording()
     if html is not None:
@@ -158,10 +158,16 @@ def cli_simulate(args) -> int:
     rate = getattr(args, "realtime_rate", None)
     if rate is not None and not (rate >= 0.0 and math.isfinite(rate)):
         raise ConfigError(f"--realtime-rate={rate}: must be finite and >= 0")
-    try:
-        result = run_scenario(scenario, duration=duration, html=args.html, meshcat=meshcat,
-                              realtime_rate=(1.0 if rate is None else rate) if meshcat
-                              else rate)
+    from diablo_drake.progress import progress_for
+
+    end = scenario.duration_s if duration is None else duration
+    try:  # a bar or lines on stderr, for runs that take more than 10 s of wall time
+        with progress_for("simulate", total=end, unit="s",
+                          quiet=getattr(args, "quiet", False), after_s=10.0) as progress:
+            result = run_scenario(scenario, duration=duration, html=args.html,
+                                  meshcat=meshcat, progress=progress,
+                                  realtime_rate=(1.0 if rate is None else rate) if meshcat
+                                  else rate)
     except Exception as err:  # a software error: not a fall, not bad input
         import traceback
 
