@@ -289,12 +289,12 @@ class Teleop:
         end = None if duration_s is None else start_sim + float(duration_s)
         try:
             while end is None or self.sim.context.get_time() < end - 1e-9:
-                tick_wall = time.perf_counter()
                 dt = poll_period_s if end is None else min(poll_period_s,
                                                            end - self.sim.context.get_time())
                 self.step(dt)
-                if realtime_rate > 0:  # hold the pace: sleep what the step did not use
-                    spare = dt / realtime_rate - (time.perf_counter() - tick_wall)
+                if realtime_rate > 0:  # hold the pace against the wall clock since start
+                    due = start_wall + (self.sim.context.get_time() - start_sim) / realtime_rate
+                    spare = due - time.perf_counter()
                     if spare > 0:
                         time.sleep(spare)
                 wall = time.perf_counter() - start_wall
@@ -327,7 +327,8 @@ def cli_teleop(args) -> int:
     teleop.add_controls()
     keys = ", ".join(f"{'Space' if k == ' ' else k.upper()} {label}"
                      for k, (label, _) in KEYS.items())
-    print(f"diablo-drake teleop: open {meshcat.web_url()} (keys with the page focused: "
+    print(f"diablo-drake teleop: open {meshcat.web_url()} (buttons and sliders under Open "
+          f"Controls; keys with the page focused: "
           f"{keys}); Ctrl-C to quit", file=sys.stderr)
     with warnings.catch_warnings():
         warnings.simplefilter("always", ScenarioWarning)
