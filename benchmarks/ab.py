@@ -38,7 +38,10 @@ else:
 
 def _child(tree: Path, what: str, arg: str, duration: float):
     env = dict(os.environ, PYTHONPATH=str(tree.resolve()))
-    code = _CHILD.format(bench=str(HERE), duration=duration)
+    # each tree's own harness (how a diagram is built and started changes with the API)
+    own = tree.resolve() / "benchmarks"
+    code = _CHILD.format(bench=str(own if (own / "run.py").is_file() else HERE),
+                         duration=duration)
     out = subprocess.run([sys.executable, "-c", code, what, arg], env=env, check=True,
                          capture_output=True, text=True, cwd=tree).stdout
     return json.loads(out.strip().splitlines()[-1])

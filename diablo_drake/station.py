@@ -259,9 +259,10 @@ def build_station(config: DiabloConfig) -> StationParts:
     builder.Connect(actuation.get_output_port(), plant.get_actuation_input_port())
     systems.update(motors=motors, joint_rates=joint_rates, actuation_order=actuation)
 
-    # External forces: the pushes and the optional input. The linearisation build exports
-    # the plant's own port (the Python source has no AutoDiff form, and pushes are off).
-    if lin:
+    # External forces: the pushes and the optional input. Without pushes (and in the
+    # linearisation build, which has none) the plant's own optional port is exported: a
+    # Python source in the loop costs 3 us a tick and has no AutoDiff form.
+    if lin or not config.pushes:
         builder.ExportInput(plant.get_applied_spatial_force_input_port(),
                             "applied_spatial_force")
     else:
