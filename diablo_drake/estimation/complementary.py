@@ -28,10 +28,10 @@ from diablo_drake.signals import ESTIMATE, IMU, JOINTS, SIDES
 from diablo_drake.systems import SCALARS, Coordinate, SidePair, StateGroup, as_array, value_of
 
 # Internal filter state: up vector (3), yaw, x offset (x reads 0 at start), the hip's
-# previous forward speed, filtered forward acceleration.
-_UP, _YAW, _X0, _V_PREV, _A_FWD = slice(0, 3), 3, 4, 5, 6
-_FILTER_SIZE = 7
-FILTER_FIELDS = ("up_x", "up_y", "up_z", "yaw", "x0", "v_prev", "a_fwd")
+# previous forward speed, filtered forward acceleration, the gyro's z bias.
+_UP, _YAW, _X0, _V_PREV, _A_FWD, _BIAS_Z = slice(0, 3), 3, 4, 5, 6, 7
+_FILTER_SIZE = 8
+FILTER_FIELDS = ("up_x", "up_y", "up_z", "yaw", "x0", "v_prev", "a_fwd", "gyro_bias_z")
 
 # The held states as the closed-loop analysis names them (systems.StateGroup): what mode
 # labels say, and the parity under the robot's left/right mirror.
@@ -40,7 +40,8 @@ FILTER_GROUP = StateGroup("filter", FILTER_FIELDS, {
     "up_z": Coordinate("estimator pitch", 1), "yaw": Coordinate("estimator yaw", -1),
     "x0": Coordinate("estimator x offset", 1),
     "v_prev": Coordinate("estimator accel filter", 1),
-    "a_fwd": Coordinate("estimator accel filter", 1)})
+    "a_fwd": Coordinate("estimator accel filter", 1),
+    "gyro_bias_z": Coordinate("estimator gyro bias", -1)})
 _SIGNAL_GROUPS = {"pitch": ("pitch", "pitch_rate"), "mean pendulum": ("pendulum", "pendulum_rate"),
                   "x": ("x", "speed"), "roll": ("roll", "roll_rate"),
                   "yaw": ("yaw", "yaw_rate"), "split": ("split", "split_rate")}
@@ -72,6 +73,18 @@ class EstimatorConfig:
     # and the robot tracked its speed command that much slow. A real robot calibrates the
     # same number from a measured run.
     tyre_deflection_m: float = 0.0011
+    # The gyro's z bias [est], refined while the robot stands still (wheels, legs and body
+    # all but at rest), as a real robot recalibrates its gyro at rest, against the wheels'
+    # odometry: the yaw loop turns the robot until the gyro (less its estimated bias) reads
+    # zero, so the gyro alone cannot see its own z bias, but the wheels see the turn. Left
+    # uncorrected, the 0.003 rad/s z bias of `balance` turned the robot 0.19 rad a minute.
+    # The time constant 2 s averages the odometry's noise (0.01 rad/s at 1 kHz) to about
+    # 2e-4 rad/s. The x and y biases are left to the attitude filter's accelerometer pull
+    # (refining them against a zero rate slowed the balance's position modes by 25 %).
+    # 0 turns it off.
+    gyro_bias_time_constant_s: float = 2.0
+    still_speed_mps: float = 0.05  # |each wheel's ground speed| below this is "still"
+    still_rate_radps: float = 0.1  # |each body rate (less bias)| and the odometry yaw rate
 
     def rolling_radius(self, geometry: Geometry) -> float:
         return geometry.wheel_radius_m - self.tyre_deflection_m
@@ -188,8 +201,11 @@ def StateEstimator_(T):
             joints = self.joints_port.Eval(context).tolist()
             f = context.get_discrete_state(self.filter_state).CopyToVector().tolist()
             prev = context.get_discrete_state(self.estimate_state).CopyToVector().tolist()
-            gx, gy, gz = imu[0:3]
             ax, ay, az = imu[3:6]
+            # the gyro, its z less its estimated bias (zero at start: the boot calibration
+            # is one reading, too short to tell a bias from the body's motion)
+            bias_z = 0.0 * ax if initializing else f[_BIAS_Z]
+            gx, gy, gz = imu[0], imu[1], imu[2] - bias_z
 
             if initializing:
                 a2 = _dot3(ax, ay, az)
@@ -249,6 +265,8 @@ def StateEstimator_(T):
                 k = dt / (cfg.accel_filter_time_constant_s + dt)
                 a_fwd_new = a_fwd + k * ((v_hip - f[_V_PREV]) / dt - a_fwd)
 
+            bias_z = self._refine_bias(bias_z, (gx, gy, gz), left, right, initializing)
+
             estimate = [None] * ESTIMATE.size
             for name, value in (
                     ("pitch", pitch), ("pendulum", 0.5 * (left[0] + right[0])),
@@ -263,7 +281,28 @@ def StateEstimator_(T):
                     estimate[i] = leg[k]
             discrete_state.set_value(self.estimate_state, as_array(estimate))
             discrete_state.set_value(
-                self.filter_state, as_array([up[0], up[1], up[2], yaw, x0, v_hip, a_fwd_new]))
+                self.filter_state,
+                as_array([up[0], up[1], up[2], yaw, x0, v_hip, a_fwd_new, bias_z]))
+
+        def _refine_bias(self, bias_z, rates, left, right, initializing):
+            """The gyro's z bias, moved toward the reading less the wheels' yaw rate while
+            the robot stands still (``rates``: the body rates, z less the bias)."""
+            cfg = self.config
+            if initializing or not cfg.gyro_bias_time_constant_s > 0.0:
+                return bias_z
+            half_track = self.geometry.half_track_m
+            odometry_yaw_rate = (right[6] - left[6]) / (2.0 * half_track)
+            still = (max(abs(value_of(left[6])), abs(value_of(right[6])))
+                     < cfg.still_speed_mps
+                     and max(abs(value_of(left[4])), abs(value_of(right[4])))
+                     < cfg.still_speed_mps
+                     and max(abs(value_of(r)) for r in rates) < cfg.still_rate_radps
+                     and abs(value_of(odometry_yaw_rate)) < cfg.still_rate_radps)
+            if not still:
+                return bias_z
+            k = cfg.dt_s / cfg.gyro_bias_time_constant_s
+            # rates[2] is the reading less the bias: reading - odometry - bias
+            return bias_z + k * (rates[2] - odometry_yaw_rate)
 
     return Impl
 

@@ -191,6 +191,19 @@ def safe_mode_metrics(times, status) -> dict:
     return out
 
 
+def heading_drift(times, yaw, yaw_rate_command) -> float | None:
+    """The true heading's change less the commanded one (the yaw-rate command integrated),
+    per minute of the run (rad/min); None for a run shorter than 1 s."""
+    times = np.asarray(times)
+    if len(times) < 2 or times[-1] - times[0] < 1.0:
+        return None
+    turned = np.unwrap(np.asarray(yaw))
+    commanded = np.concatenate([[0.0], np.cumsum(
+        0.5 * (yaw_rate_command[1:] + yaw_rate_command[:-1]) * np.diff(times))])
+    drift = (turned[-1] - turned[0]) - (commanded[-1] - commanded[0])
+    return float(drift / ((times[-1] - times[0]) / 60.0))
+
+
 def compute_metrics(name, times, truth, torque, estimate, command, *, duration_s,
                     wall_time_s, failure=None, build_time_s=None, status=None) -> dict:
     """The ``--json`` object. ``torque``/``estimate``/``command``: the logs' data (rows are
@@ -240,6 +253,7 @@ def compute_metrics(name, times, truth, torque, estimate, command, *, duration_s
         "max_speed_mps": _max_abs(truth["speed"]),
         "max_abs_split_rad": _max_abs(truth["split"]),
         "yaw_rate_rmse_radps": _rmse(truth["yaw_rate"] - command[COMMAND["yaw_rate"]]),
+        "heading_drift_radpm": heading_drift(times, truth["yaw"], command[COMMAND["yaw_rate"]]),
         "max_abs_wheel_torque_nm": _max_abs(torque[wheels]),
         "max_abs_joint_torque_nm": _max_abs(torque[joints]),
         "estimation_window_start_s": float(times[late][0]) if np.any(late) else None,
