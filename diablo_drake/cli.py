@@ -1,8 +1,10 @@
 """Command line: thin, parses and calls the library. Imports are lazy (fast --help).
 
 Each subcommand's work lives in the library; a function there takes the parsed arguments
-and returns the exit code, raising :class:`UsageError` (or a ``ValueError`` subclass whose
-message names the field) for bad input.
+and returns the exit code, raising :class:`UsageError` or
+:class:`~diablo_drake.yaml_io.ConfigError` (``DesignError``, ``RenderError``: see
+:func:`_bad_input_types`) for bad input: one line, exit code 2. Anything else is a bug: its
+traceback, exit code 1.
 """
 
 from __future__ import annotations
@@ -275,6 +277,11 @@ def build_parser() -> argparse.ArgumentParser:
                     help="override the scenario's duration_s")
     mc.add_argument("--first-seed", type=int, default=0, metavar="S",
                     help="seeds S .. S+N-1 (default 0); --n 1 --first-seed S reruns one")
+    mc.add_argument("--resume", action="store_true",
+                    help="keep the rows of FILE.partial (or FILE) and run only the missing "
+                         "seeds")
+    mc.add_argument("--connect-timeout", type=float, default=30.0, metavar="S",
+                    help="with --scheduler: wait at most S seconds for a worker (default 30)")
     _quiet_flag(mc)
     _config_flags(mc)
     mc.set_defaults(func=_cmd_montecarlo)
@@ -318,20 +325,39 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _bad_input_types() -> tuple:
+    """The exceptions that are bad input (exit 2, one line): ours, each naming the field.
+    Any other exception, a plain ValueError from deep inside included, is a bug: exit 1 and
+    its traceback. The classes of modules not imported cannot have been raised."""
+    from diablo_drake.yaml_io import ConfigError
+
+    kinds = [UsageError, ConfigError]
+    for module, name in (("diablo_drake.control.design", "DesignError"),  # Q, R, leg length
+                         ("diablo_drake.analysis.render", "RenderError")):  # --out, dot
+        loaded = sys.modules.get(module)
+        if loaded is not None:
+            kinds.append(getattr(loaded, name))
+    return tuple(kinds)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     logging.getLogger("drake").addFilter(_DropBenignDrakeWarnings())
     try:
         return args.func(args)
-    except (UsageError, ValueError) as err:  # ours name the field; see each command
-        print(f"diablo-drake {args.command}: error: {err}", file=sys.stderr)
-        return 2
     except BrokenPipeError:  # e.g. `diablo-drake analyze --json | head` (an OSError: first)
         return 0
     except OSError as err:  # an output path that cannot be written, a scheduler not there
         where = f"{err.filename}: " if getattr(err, "filename", None) else ""
         print(f"diablo-drake {args.command}: error: {where}{err.strerror or err}",
               file=sys.stderr)
+        return 2
+    except Exception as err:
+        if not isinstance(err, _bad_input_types()):
+            raise  # a bug: the traceback, exit code 1
+        from diablo_drake.yaml_io import clip
+
+        print(f"diablo-drake {args.command}: error: {clip(err, 2000)}", file=sys.stderr)
         return 2
 
 

@@ -18,6 +18,7 @@ that limit with a :class:`ScenarioWarning` naming the field and the limit; beyon
 
 import copy
 import dataclasses as dc
+import functools
 import math
 import re
 import types
@@ -28,15 +29,18 @@ from pathlib import Path
 
 from diablo_drake.control.commands import COMMAND_FIELDS, CommandProfile
 from diablo_drake.control.modes import ModeConfig
+from diablo_drake.control.speed_shaper import SpeedShaping
 from diablo_drake.control.supervisor import SupervisorConfig
 from diablo_drake.estimation.complementary import EstimatorConfig
 from diablo_drake.hardware.faults import Fault
 from diablo_drake.hardware.sensors import SensorNoise
 from diablo_drake.model.robot import TERRAIN_FRICTION, TerrainConfig
 from diablo_drake.params import BalanceDesign, DiabloParams, Geometry, Motor
-from diablo_drake.yaml_io import ConfigError
+from diablo_drake.yaml_io import ConfigError, load_yaml_text, read_yaml_text
+from diablo_drake.yaml_io import short as _short
 
-MAX_DURATION_S = 3600.0
+MAX_DURATION_S = 3600.0  # s: also the latest command breakpoint
+MIN_BREAKPOINT_SPAN_S = 0.001  # s between command breakpoints: the controller period
 TILT_LIMIT_RAD = 1.2  # the "fell" bound on |pitch| and |pendulum| (metrics.FALL_ANGLE_RAD)
 MAX_PAYLOAD_KG = 30.0
 MAX_SENSOR_DELAY_S = 0.1  # 100 ms: far beyond what balance survives, still a short buffer
@@ -189,6 +193,8 @@ class ControllersConfig:
     roll: RollGains = dc.field(default_factory=RollGains)
     yaw: YawGains = dc.field(default_factory=YawGains)
     split: SplitGains = dc.field(default_factory=SplitGains)
+    # The speed command's acceleration and jerk limits (control/speed_shaper.py).
+    speed_shaping: SpeedShaping = dc.field(default_factory=SpeedShaping)
 
 
 @dc.dataclass
@@ -307,27 +313,17 @@ def resolve(name_or_path: str | Path) -> Path:
     builtin = builtin_dir() / f"{text}.yaml"
     if builtin.is_file():
         return builtin
-    raise ConfigError(f"scenario={text!r}: not a file and not a built-in "
+    raise ConfigError(f"scenario={_short(text)}: not a file and not a built-in "
                       f"(built-ins: {', '.join(list_scenarios()) or 'none'})")
 
 
 def _read_yaml(path: Path):
-    import yaml
-
-    try:
-        text = path.read_text()
-    except OSError as err:
-        raise ConfigError(f"{path}: cannot read the file ({err.strerror})") from None
+    """The data of a YAML file, within yaml_io's limits (size, depth, alias expansion)."""
+    text = read_yaml_text(path)
     if not text.strip():
         raise ConfigError(f"{path}: the file is empty; expected a mapping of "
                           "DiabloConfig's fields")
-    try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError as err:
-        mark = getattr(err, "problem_mark", None)
-        line = f" at line {mark.line + 1}" if mark is not None else ""
-        raise ConfigError(_one_line(f"{path}: invalid YAML{line}: "
-                                    f"{getattr(err, 'problem', err)}")) from None
+    return load_yaml_text(text, str(path))
 
 
 def to_dict(config: DiabloConfig) -> dict:
@@ -385,13 +381,13 @@ def load_config(source="balance", overrides: dict | None = None, *, warn: bool =
         path = resolve(source)
         data, where, name = _read_yaml(path), str(path), path.stem
     else:
-        raise ConfigError(f"load_config: source={source!r}: expected a built-in name, a path, "
-                          "a dict or a DiabloConfig")
+        raise ConfigError(f"load_config: source={_short(source)}: expected a built-in name, "
+                          "a path, a dict or a DiabloConfig")
     if data is None:
         data = {}
     if overrides:
         if not isinstance(overrides, dict):
-            raise ConfigError(f"overrides={overrides!r}: expected a nested dict")
+            raise ConfigError(f"overrides={_short(overrides)}: expected a nested dict")
         _walk(f"{where} (overrides)", DiabloConfig, overrides, "")
         data = merge(data if isinstance(data, dict) else {}, overrides)
     _walk(where, DiabloConfig, data, "")
@@ -406,20 +402,44 @@ def load_config(source="balance", overrides: dict | None = None, *, warn: bool =
 
 
 def _load_typed(data: dict, where: str) -> DiabloConfig:
-    import yaml
-    from pydrake.common.yaml import yaml_load_typed
+    """The typed tree of data that :func:`_walk` has checked, with the semantics of Drake's
+    ``yaml_load_typed`` (a mapping merges over the record's defaults, a list replaces, an
+    integer for a float becomes a float), built directly: dumping the data to YAML for Drake
+    to parse again cost 80 % of the load (4 s of 5 for 20 000 breakpoints)."""
+    return _build(DiabloConfig, data, DiabloConfig())
 
-    try:
-        return yaml_load_typed(schema=DiabloConfig, data=yaml.safe_dump(data),
-                               defaults=DiabloConfig(), allow_schema_with_no_yaml=True)
-    except (RuntimeError, SystemExit, ValueError, TypeError, AssertionError) as err:
-        raise ConfigError(_one_line(f"{where}: {err}")) from None
+
+def _build(schema, data, default):
+    origin = typing.get_origin(schema)
+    if origin in (typing.Union, types.UnionType):
+        if data is None:
+            return None
+        (schema,) = [a for a in typing.get_args(schema) if a is not type(None)]
+        return _build(schema, data, default)
+    if dc.is_dataclass(schema):
+        out = copy.deepcopy(default) if default is not None else schema()
+        hints = _hints(schema)
+        for key, value in data.items():
+            setattr(out, key, _build(hints[key], value, getattr(out, key)))
+        return out
+    if origin is list:
+        (item,) = typing.get_args(schema)
+        return [_build(item, value, None) for value in data]
+    if schema is float:
+        return float(data)
+    return data
+
+
+@functools.cache
+def _hints(cls) -> dict:
+    return typing.get_type_hints(cls)
 
 
 def _one_line(text: str) -> str:
     return " ".join(str(text).split())
 
 
+@functools.cache
 def _yaml_fields(cls):
     return {f.name: f for f in dc.fields(cls) if f.metadata.get("yaml", True)}
 
@@ -439,54 +459,55 @@ def _walk(path, schema, data, where):
     if dc.is_dataclass(schema):
         if not isinstance(data, dict):
             raise ConfigError(f"{path}: {label}: expected a mapping with keys "
-                              f"{sorted(_yaml_fields(schema))}, got {data!r}")
+                              f"{sorted(_yaml_fields(schema))}, got {_short(data)}")
         fields = _yaml_fields(schema)
-        hints = typing.get_type_hints(schema)
+        hints = _hints(schema)
         for key, value in data.items():
             name = f"{where}.{key}" if where else str(key)
             if key not in fields:
-                raise ConfigError(f"{path}: unknown key {name!r} (allowed at {label}: "
+                raise ConfigError(f"{path}: unknown key {_short(name)} (allowed at {label}: "
                                   f"{', '.join(fields)})")
             _walk(path, hints[key], value, name)
     elif origin is list:
         if not isinstance(data, list):
-            raise ConfigError(f"{path}: {label}={data!r}: expected a list")
+            raise ConfigError(f"{path}: {label}={_short(data)}: expected a list")
         for k, item in enumerate(data):
             _walk(path, args[0], item, f"{where}[{k}]")
     elif schema is bool:
         if not isinstance(data, bool):
-            raise ConfigError(f"{path}: {label}={data!r}: expected true or false")
+            raise ConfigError(f"{path}: {label}={_short(data)}: expected true or false")
     elif schema is int:
         if isinstance(data, bool) or not isinstance(data, int):
-            raise ConfigError(f"{path}: {label}={data!r}: expected an integer")
+            raise ConfigError(f"{path}: {label}={_short(data)}: expected an integer")
     elif schema is float:
         if isinstance(data, bool) or not isinstance(data, int | float):
-            raise ConfigError(f"{path}: {label}={data!r}: expected a number")
+            raise ConfigError(f"{path}: {label}={_short(data)}: expected a number")
+        if isinstance(data, int) and not -1e300 < data < 1e300:
+            raise ConfigError(f"{path}: {label}={_short(data)}: must be finite")
     elif schema is str and not isinstance(data, str):
-        raise ConfigError(f"{path}: {label}={data!r}: expected a string")
+        raise ConfigError(f"{path}: {label}={_short(data)}: expected a string")
 
 
 def parse_set(assignments) -> dict:
     """``["controllers.yaw.gain_scale=2", "sensors.noise=false"]`` as a nested dict (values
     read as YAML scalars or flow collections)."""
-    import yaml
-
     out: dict = {}
     for text in assignments or ():
         key, sep, value = text.partition("=")
         if not sep or not key.strip():
-            raise ConfigError(f"--set {text!r}: expected KEY=VALUE with a dotted KEY, e.g. "
+            raise ConfigError(f"--set {_short(text)}: expected KEY=VALUE with a dotted KEY, e.g. "
                               "controllers.yaw.gain_scale=2")
         try:
-            parsed = yaml.safe_load(value)
-        except yaml.YAMLError:
-            raise ConfigError(f"--set {text!r}: the value is not valid YAML") from None
+            parsed = load_yaml_text(value, f"--set {_short(text)}")
+        except ConfigError as err:
+            raise ConfigError(f"--set {_short(text)}: the value is not valid YAML "
+                              f"({str(err).partition(': ')[2]})") from None
         node = out
         parts = key.strip().split(".")
         for part in parts[:-1]:
             node = node.setdefault(part, {})
             if not isinstance(node, dict):
-                raise ConfigError(f"--set {text!r}: {part} is set twice")
+                raise ConfigError(f"--set {_short(text)}: {part} is set twice")
         node[parts[-1]] = parsed
     return out
 
@@ -511,12 +532,12 @@ def _check(src, name, value, lo, hi, lo_open=False, hi_open=False):
     src = f"{src}: " if src else ""
     try:
         v = float(value)
-    except (TypeError, ValueError):
-        raise ConfigError(f"{src}{name}={value!r}: must be a number") from None
+    except (TypeError, ValueError, OverflowError):
+        raise ConfigError(f"{src}{name}={_short(value)}: must be a number") from None
     ok = (math.isfinite(v) and (v > lo if lo_open else v >= lo)
           and (v < hi if hi_open else v <= hi))
     if not ok:
-        raise ConfigError(f"{src}{name}={value!r}: allowed range "
+        raise ConfigError(f"{src}{name}={_short(value)}: allowed range "
                           f"{_fmt(lo, hi, lo_open, hi_open)}")
     return v
 
@@ -527,7 +548,7 @@ def check_duration(value, src="", name="--duration") -> float:
 
 def _check_vector(src, name, values, n, lo, hi):
     if values is None or len(values) != n:
-        raise ConfigError(f"{src}: {name}={values!r}: expected {n} numbers")
+        raise ConfigError(f"{src}: {name}={_short(values)}: expected {n} numbers")
     for i, v in enumerate(values):
         _check(src, f"{name}[{i}]", v, lo, hi)
 
@@ -539,14 +560,14 @@ def _validate_controllers(src, config: DiabloConfig) -> None:
     _check_vector(src, "controllers.balance.R_diag", b.R_diag, 2, 1e-12, 1e9)
     if not 0.04 <= b.leg_length_min_m < b.leg_length_max_m <= 0.2681:
         raise ConfigError(f"{src}: controllers.balance.leg_length_min_m/max_m="
-                          f"{b.leg_length_min_m!r}/{b.leg_length_max_m!r}: allowed "
+                          f"{_short(b.leg_length_min_m)}/{_short(b.leg_length_max_m)}: allowed "
                           "0.04 <= min < max <= 0.2681 (the knee's straight-most limit)")
     if not (isinstance(b.schedule_fit_degree, int) and 1 <= b.schedule_fit_degree <= 10):
         raise ConfigError(f"{src}: controllers.balance.schedule_fit_degree="
-                          f"{b.schedule_fit_degree!r}: allowed [1, 10]")
+                          f"{_short(b.schedule_fit_degree)}: allowed [1, 10]")
     if not (isinstance(b.schedule_points, int)
             and b.schedule_fit_degree + 1 <= b.schedule_points <= 1000):
-        raise ConfigError(f"{src}: controllers.balance.schedule_points={b.schedule_points!r}:"
+        raise ConfigError(f"{src}: controllers.balance.schedule_points={_short(b.schedule_points)}:"
                           f" allowed [{b.schedule_fit_degree + 1}, 1000] (more than the fit "
                           "degree)")
     c = config.controllers
@@ -576,16 +597,16 @@ def validate(config: DiabloConfig) -> list[str]:
     check_duration(config.duration_s, src, "duration_s")
     if isinstance(config.seed, bool) or not isinstance(config.seed, int) \
             or not 0 <= config.seed < 2**32:
-        raise ConfigError(f"{src}: seed={config.seed!r}: allowed range [0, {2**32 - 1}]")
+        raise ConfigError(f"{src}: seed={_short(config.seed)}: allowed range [0, {2**32 - 1}]")
     ini = config.initial
     _check(src, "initial.pendulum_rad", ini.pendulum_rad, -tilt, tilt, True, True)
     _check(src, "initial.pitch_rad", ini.pitch_rad, -tilt, tilt, True, True)
     _check(src, "initial.leg_length_m", ini.leg_length_m, leg_min, leg_max)
     if ini.pose not in POSES:
-        raise ConfigError(f"{src}: initial.pose={ini.pose!r}: allowed {list(POSES)}")
+        raise ConfigError(f"{src}: initial.pose={_short(ini.pose)}: allowed {list(POSES)}")
     for k, point in enumerate(config.commands):
         if point.mode is not None and point.mode not in REQUESTABLE_MODES:
-            raise ConfigError(f"{src}: commands[{k}].mode={point.mode!r}: allowed "
+            raise ConfigError(f"{src}: commands[{k}].mode={_short(point.mode)}: allowed "
                               f"{list(REQUESTABLE_MODES)}")
 
     ranges = {"speed_mps": (-10.0, 10.0), "yaw_rate_radps": (-50.0, 50.0),
@@ -594,13 +615,19 @@ def validate(config: DiabloConfig) -> list[str]:
     prev_t = None
     for k, point in enumerate(config.commands):
         where = f"commands[{k}]"
-        t = _check(src, f"{where}.t", point.t, 0.0, math.inf, hi_open=True)
+        # bounded (t = 1e300 overflowed span**2 in the profile) and spaced (a span of
+        # 1e-200 s divided by zero): MAX_DURATION_S, MIN_BREAKPOINT_SPAN_S
+        t = _check(src, f"{where}.t", point.t, 0.0, MAX_DURATION_S)
         if k == 0 and t != 0.0:
-            raise ConfigError(f"{src}: commands[0].t={point.t!r}: the first breakpoint must "
+            raise ConfigError(f"{src}: commands[0].t={_short(point.t)}: the first breakpoint must "
                               "be at t = 0")
         if prev_t is not None and not t > prev_t:
-            raise ConfigError(f"{src}: {where}.t={point.t!r}: breakpoints must be sorted by "
+            raise ConfigError(f"{src}: {where}.t={_short(point.t)}: breakpoints must be sorted by "
                               f"t, strictly increasing (previous t={prev_t:g})")
+        if prev_t is not None and t - prev_t < MIN_BREAKPOINT_SPAN_S * (1 - 1e-9):
+            raise ConfigError(f"{src}: {where}.t={_short(point.t)}: breakpoints must be at "
+                              f"least {MIN_BREAKPOINT_SPAN_S * 1e3:g} ms apart (the controller "
+                              f"period; previous t={prev_t:g})")
         prev_t = t
         for name, (lo, hi) in ranges.items():
             value = getattr(point, name)
@@ -626,7 +653,7 @@ def validate(config: DiabloConfig) -> list[str]:
         value = getattr(s.noise_model, f.name)
         if f.name == "encoder_counts_per_rev":
             if not (isinstance(value, int) and 16 <= value <= 2**24):
-                raise ConfigError(f"{src}: sensors.noise_model.{f.name}={value!r}: allowed "
+                raise ConfigError(f"{src}: sensors.noise_model.{f.name}={_short(value)}: allowed "
                                   f"[16, {2**24}]")
         else:
             _check(src, f"sensors.noise_model.{f.name}", value, 0.0, 100.0)
@@ -635,7 +662,7 @@ def validate(config: DiabloConfig) -> list[str]:
         _check(src, f"{where}.t", push.t, 0.0, math.inf, hi_open=True)
         _check(src, f"{where}.duration_s", push.duration_s, 0.0, MAX_DURATION_S, lo_open=True)
         if len(push.force_n) != 3:
-            raise ConfigError(f"{src}: {where}.force_n={push.force_n!r}: expected 3 numbers "
+            raise ConfigError(f"{src}: {where}.force_n={_short(push.force_n)}: expected 3 numbers "
                               "(N, world x y z)")
         for i, f in enumerate(push.force_n):
             _check(src, f"{where}.force_n[{i}]", f, -1e4, 1e4)
@@ -665,6 +692,16 @@ def validate(config: DiabloConfig) -> list[str]:
            0.0, 10.0, lo_open=True)
     _check(src, "estimator.accel_trust_band", e.accel_trust_band, 0.0, 10.0)
     _check(src, "estimator.tyre_deflection_m", e.tyre_deflection_m, 0.0, 0.05)
+    _check(src, "estimator.gyro_bias_time_constant_s", e.gyro_bias_time_constant_s, 0.0, 1e6)
+    sh = config.controllers.speed_shaping
+    _check(src, "controllers.speed_shaping.lean_budget_rad", sh.lean_budget_rad, 0.0, 1.2,
+           lo_open=True)
+    _check(src, "controllers.speed_shaping.lean_rate_radps", sh.lean_rate_radps, 0.0, 100.0,
+           lo_open=True)
+    _check(src, "controllers.speed_shaping.bandwidth_radps", sh.bandwidth_radps, 0.0, 500.0,
+           lo_open=True)
+    _check(src, "estimator.still_speed_mps", e.still_speed_mps, 0.0, 10.0, lo_open=True)
+    _check(src, "estimator.still_rate_radps", e.still_rate_radps, 0.0, 10.0, lo_open=True)
     _validate_controllers(src, config)
     if config.supervisor is not None:
         sv = config.supervisor
@@ -678,7 +715,7 @@ def validate(config: DiabloConfig) -> list[str]:
         from diablo_drake.control.modes import MODE
 
         if config.modes.initial_mode not in MODE:
-            raise ConfigError(f"{src}: modes.initial_mode={config.modes.initial_mode!r}: "
+            raise ConfigError(f"{src}: modes.initial_mode={_short(config.modes.initial_mode)}: "
                               f"allowed {sorted(MODE)}")
     return out
 
@@ -694,17 +731,17 @@ def _check_finite(src, obj, where) -> None:
         for k, v in enumerate(obj):
             _check_finite(src, v, f"{where}[{k}]")
     elif isinstance(obj, float) and not math.isfinite(obj):
-        raise ConfigError(f"{src}: {where}={obj!r}: must be finite")
+        raise ConfigError(f"{src}: {where}={_short(obj)}: must be finite")
 
 
 def command_limit_warnings(speed, yaw_rate, where: str, v_max: float, half_track: float):
     """The warnings for a speed or yaw rate beyond what the wheels can do (clamped)."""
     out = []
     if speed is not None and abs(speed) > v_max:
-        out.append(f"{where}speed_mps={speed!r} is beyond the wheels' no-load speed "
+        out.append(f"{where}speed_mps={_short(speed)} is beyond the wheels' no-load speed "
                    f"{v_max:.2f} m/s: clamped to +-{v_max:.2f} m/s")
     if yaw_rate is not None and abs(yaw_rate) * half_track > v_max:
-        out.append(f"{where}yaw_rate_radps={yaw_rate!r} needs a wheel speed beyond the "
+        out.append(f"{where}yaw_rate_radps={_short(yaw_rate)} needs a wheel speed beyond the "
                    f"no-load {v_max:.2f} m/s: clamped to +-{v_max / half_track:.2f} rad/s")
     return out
 
@@ -795,7 +832,7 @@ ALLOWED = {
     "initial.pendulum_rad": "(-1.2, 1.2)", "initial.pitch_rad": "(-1.2, 1.2)",
     "initial.leg_length_m": "[leg_length_min_m, leg_length_max_m] = [0.06, 0.2681]",
     "initial.pose": "standing, trim, crawl",
-    "commands[].t": ">= 0; the first 0, then increasing",
+    "commands[].t": "[0, 3600]; the first 0, then increasing by >= 0.001 (1 ms)",
     "commands[].speed_mps": "[-10, 10]; beyond +-2.15 clamped with a warning",
     "commands[].yaw_rate_radps": "[-50, 50]; beyond +-8.9 clamped with a warning",
     "commands[].leg_length_m": "[0.06, 0.2681]", "commands[].pitch_rad": "[-1.2, 1.2]",

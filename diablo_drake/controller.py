@@ -37,6 +37,7 @@ from diablo_drake.control.height import HeightController, HeightLaw
 from diablo_drake.control.mixer import Mixer
 from diablo_drake.control.modes import MODE_STATE, CommandShaper, ModeManager, ModeTorque
 from diablo_drake.control.roll import RollController, RollLaw
+from diablo_drake.control.speed_shaper import SpeedShaper
 from diablo_drake.control.split import SplitAngleController, SplitLaw
 from diablo_drake.control.supervisor import STATUS, SafetySupervisor
 from diablo_drake.control.yaw import YawController, YawLaw
@@ -161,11 +162,19 @@ def build_controller(config: DiabloConfig, controllers: dict | None = None):
     estimate = estimator.GetOutputPort("estimate")
     systems["estimator"] = estimator
 
-    # The command every controller reads: the modes' shaped command, or the input as is.
+    # The command every controller reads: the input's speed limited to what the balance
+    # can follow (control/speed_shaper.py), then the modes' shaping.
     modes = None if config.linearization else config.modes
     mixer = builder.AddNamedSystem("mixer", Mixer(geometry))
     builder.Connect(estimate, mixer.GetInputPort("estimate"))
     systems["mixer"] = mixer
+    shaping = config.controllers.speed_shaping
+    speed_shaper = None
+    if shaping.enabled and not config.linearization:  # linearised: a constant command
+        speed_shaper = builder.AddNamedSystem("speed_shaper", SpeedShaper(
+            shaping, _balance_law(config).schedule, dt))
+        builder.ExportInput(speed_shaper.get_input_port(), "command")
+        systems["speed_shaper"] = speed_shaper
     if modes is not None:
         # A robot that starts seated on its rollers starts in crawl mode.
         modes = dc.replace(modes, dt_s=dt, initial_mode="crawl" if config.initial.pose ==
@@ -175,8 +184,12 @@ def build_controller(config: DiabloConfig, controllers: dict | None = None):
             modes, geometry.thigh_length_m, 0.5 * lumped.m_wheel,
             (nominal_mass_kg() + config.payload_kg) * lumped.g))
         shaper = builder.AddNamedSystem("command_shaper", CommandShaper(modes))
-        command_in = builder.ExportInput(shaper.GetInputPort("command"), "command")
-        builder.ConnectInput(command_in, manager.GetInputPort("command"))
+        if speed_shaper is not None:
+            builder.Connect(speed_shaper.get_output_port(), shaper.GetInputPort("command"))
+            builder.Connect(speed_shaper.get_output_port(), manager.GetInputPort("command"))
+        else:
+            command_in = builder.ExportInput(shaper.GetInputPort("command"), "command")
+            builder.ConnectInput(command_in, manager.GetInputPort("command"))
         builder.Connect(manager.GetOutputPort("mode"), shaper.GetInputPort("mode"))
         builder.Connect(estimate, manager.GetInputPort("estimate"))
         builder.ConnectInput("imu", manager.GetInputPort("imu"))
@@ -184,9 +197,13 @@ def build_controller(config: DiabloConfig, controllers: dict | None = None):
         shaped = shaper.GetOutputPort("command")
         systems.update(mode_manager=manager, command_shaper=shaper)
     else:  # the same ports without the modes: the command as is, the torque unread
-        passthrough = builder.AddNamedSystem("command_passthrough", PassThrough(COMMAND.size))
-        builder.ExportInput(passthrough.get_input_port(), "command")
-        shaped = passthrough.get_output_port()
+        if speed_shaper is not None:
+            shaped = speed_shaper.get_output_port()
+        else:
+            passthrough = builder.AddNamedSystem("command_passthrough",
+                                                 PassThrough(COMMAND.size))
+            builder.ExportInput(passthrough.get_input_port(), "command")
+            shaped = passthrough.get_output_port()
         sink = builder.AddNamedSystem("torque_unused", PassThrough(ACTUATORS.size))
         builder.ExportInput(sink.get_input_port(), "torque")
 

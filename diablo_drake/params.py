@@ -129,7 +129,7 @@ def load_params(path: str | Path | None = None) -> DiabloParams:
     """Defaults, overridden by the YAML file at ``path`` (unknown keys are an error)."""
     if path is None:
         return DiabloParams()
-    from diablo_drake.yaml_io import ConfigError, load_typed_yaml
+    from diablo_drake.yaml_io import ConfigError, load_typed_yaml, short
 
     params = load_typed_yaml(DiabloParams, path, DiabloParams())
     b = params.balance
@@ -144,5 +144,5 @@ def load_params(path: str | Path | None = None) -> DiabloParams:
     )
     for name, value, allowed, ok in checks:
         if not ok:
-            raise ConfigError(f"{path}: {name}={value!r}: allowed {allowed}")
+            raise ConfigError(f"{path}: {name}={short(value)}: allowed {allowed}")
     return params

@@ -321,7 +321,9 @@ def cli_teleop(args) -> int:
     config = config_from_args(args, "teleop")
     rate = 1.0 if args.realtime_rate is None else args.realtime_rate
     if not (rate >= 0.0 and math.isfinite(rate)):
-        raise ValueError(f"--realtime-rate={rate}: must be finite and >= 0")
+        from diablo_drake.yaml_io import ConfigError
+
+        raise ConfigError(f"--realtime-rate={rate}: must be finite and >= 0")
     meshcat = make_meshcat()
     teleop = Teleop(config, meshcat=meshcat)
     teleop.add_controls()

@@ -101,7 +101,8 @@ def test_campaign_table_and_summary_agree(campaign):
         assert (r["success"] == "True") == success
         assert r["torques_finite"] == "True"
     summary = json.loads(out.with_name(out.name + ".summary.json").read_text())
-    assert summary["runs"] == 8
+    assert summary["runs"] == 8 and summary["complete"] is True
+    assert not out.with_name(out.name + ".partial").exists()  # streamed, then renamed
     assert summary["success_rate"] == pytest.approx(
         sum(r["success"] == "True" for r in rows) / 8)
     for key in ("max_abs_pitch_rad", "max_abs_wheel_torque_nm"):

@@ -66,7 +66,8 @@ def test_teleop_ramps_the_command():
     teleop = Teleop("balance")
     teleop.press("w")
     teleop.run(0.1, realtime_rate=0.0)
-    command = teleop.sim.diagram.GetOutputPort("command").Eval(teleop.sim.context)
+    source = teleop.sim.built.systems["command_source"]  # what the teleop asks for
+    command = source.get_output_port().Eval(source.GetMyContextFromRoot(teleop.sim.context))
     from diablo_drake.signals import COMMAND
 
     # 0.1 s at 1 m/s^2: 0.1 m/s of the 0.25 asked, with the acceleration fed forward

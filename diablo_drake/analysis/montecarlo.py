@@ -29,8 +29,10 @@ fall and safe-mode rates are over the other runs), and p5 / p50 / p95 of
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import dataclasses as dc
+import io
 import json
 import math
 import os
@@ -177,15 +179,31 @@ def run_one(scenario, seed: int, duration_s: float) -> dict:
     try:
         m = simulate_run(scenario, d, duration_s)
     except Exception as err:  # the campaign goes on; the summary counts it
-        row.update(dict.fromkeys(METRICS))
-        row["success"] = False
-        row["error"] = error_line(err)
-        return row
+        return error_row(seed, duration_s, error_line(err))
     row.update({k: m.get(k) for k in METRICS})
     row["success"] = bool(not m["fell"] and not m["safe_mode_entered"]
                           and m["simulator_error"] is None)
     row["error"] = None
     return row
+
+
+def error_row(seed: int, duration_s: float, message: str) -> dict:
+    """The row of a run that ended in a software error ``message``: the draw's columns (empty
+    if the draw itself failed), no metrics, ``success`` false."""
+    try:
+        row = draw(seed, duration_s).columns()
+    except Exception:
+        row = dict.fromkeys(draw(0, 1.0).columns())
+        row["seed"] = int(seed)
+    row.update(dict.fromkeys(METRICS))
+    row["success"] = False
+    row["error"] = message
+    return row
+
+
+def columns(duration_s: float = 1.0) -> list[str]:
+    """The table's columns, in order."""
+    return list(error_row(0, duration_s, ""))
 
 
 # --------------------------------------------------------------------------------------------
@@ -246,56 +264,223 @@ def _seed_list(seeds: list, shown: int = 10) -> str:
     return head + (f", ... ({len(seeds) - shown} more)" if len(seeds) > shown else "")
 
 
-def write_table(rows: list[dict], path: Path) -> None:
-    if path.suffix == ".parquet":
+def write_table(rows: list[dict], path: Path, parquet: bool | None = None) -> None:
+    """The table at ``path``: Parquet if ``parquet`` (default: if ``path`` ends in .parquet),
+    else CSV."""
+    if path.suffix == ".parquet" if parquet is None else parquet:
         import pyarrow as pa
         import pyarrow.parquet as pq
 
         pq.write_table(pa.Table.from_pylist(rows), path)
         return
     with path.open("w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]) if rows else columns())
         writer.writeheader()
         writer.writerows(rows)
 
 
-def _client(workers: int | None, scheduler: str | None):
+def replace_atomically(path: Path, write) -> None:
+    """``write(tmp)`` to a temporary file next to ``path``, then renamed over it: ``path`` is
+    the old file or the new one, never half of one."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def _typed(key: str, text: str):
+    """A CSV cell back to the value :func:`run_one` gave it."""
+    if text == "":
+        return None
+    if key == "seed":
+        return int(text)
+    if text in ("True", "False"):
+        return text == "True"
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+def read_rows(path: Path) -> tuple[list[str], list[dict]]:
+    """The columns and the rows of a campaign's table (CSV, a ``.partial`` too, or Parquet),
+    the values typed as :func:`run_one` returns them. A row cut short (a writer killed in the
+    middle of it) is left out."""
+    if path.suffix == ".parquet":
+        import pyarrow.parquet as pq
+
+        table = pq.read_table(path)
+        return list(table.column_names), table.to_pylist()
+    with path.open(newline="") as f:
+        reader = csv.DictReader(f)
+        rows = []
+        for raw in reader:
+            if None in raw or None in raw.values():
+                continue
+            try:
+                rows.append({k: _typed(k, v) for k, v in raw.items()})
+            except ValueError:  # the seed cut short
+                continue
+        return list(reader.fieldnames or ()), rows
+
+
+class RowStream:
+    """The rows of a campaign appended to a CSV file as they come, each flushed at once (and
+    written in one call: a signal cannot cut one in half). The file is first (re)written with
+    the rows already done."""
+
+    def __init__(self, path: Path, fieldnames: list[str], rows=()):
+        self.path, self.fieldnames, self.rows = path, fieldnames, list(rows)
+
+        def write(tmp):
+            with tmp.open("w", newline="") as f:
+                writer = csv.DictWriter(f, fieldnames=fieldnames)
+                writer.writeheader()
+                writer.writerows(self.rows)
+
+        replace_atomically(path, write)
+        self._file = path.open("a", newline="")
+
+    def write(self, row: dict) -> None:
+        buf = io.StringIO()
+        csv.DictWriter(buf, fieldnames=self.fieldnames).writerow(row)
+        self._file.write(buf.getvalue())
+        self._file.flush()
+        self.rows.append(row)
+
+    def close(self) -> None:
+        self._file.close()
+
+
+class CampaignLostError(RuntimeError):
+    """The cluster went away in the middle of a campaign (the scheduler died, the connection
+    was lost): the runs not done yet have no row."""
+
+
+def _client(workers: int | None, scheduler: str | None, connect_timeout_s: float = 30.0):
+    import dask
     from dask.distributed import Client, LocalCluster
 
+    from diablo_drake.yaml_io import ConfigError
+
     if scheduler:
-        return Client(scheduler), None
-    # One single-threaded process per core: the runs are Python- and plant-step bound.
-    cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, processes=True,
-                           threads_per_worker=1, dashboard_address=None)
-    return Client(cluster), cluster
+        try:
+            client = Client(scheduler, timeout=connect_timeout_s)
+        except OSError as err:  # TimeoutError too
+            raise ConfigError(f"--scheduler={scheduler}: no scheduler answered within "
+                              f"{connect_timeout_s:g} s (--connect-timeout): {err}") from None
+        try:
+            client.wait_for_workers(1, timeout=connect_timeout_s)
+        except (OSError, TimeoutError):
+            client.close()
+            raise ConfigError(f"--scheduler={scheduler}: no worker joined within "
+                              f"{connect_timeout_s:g} s (--connect-timeout)") from None
+        return client, None
+    # A run whose worker dies is tried on one more worker, then it is a row with its error.
+    with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
+        # One single-threaded process per core: the runs are Python- and plant-step bound.
+        cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, processes=True,
+                               threads_per_worker=1, dashboard_address=None)
+    try:
+        return Client(cluster), cluster
+    except BaseException:
+        cluster.close()
+        raise
+
+
+def _close(client, cluster) -> None:
+    """The client, and the local cluster with its worker processes, shut down (a failure to
+    is not the campaign's)."""
+    for closing in (lambda: client.close(timeout=10),
+                    lambda: cluster is not None and cluster.close(timeout=20)):
+        with contextlib.suppress(Exception):  # already on the way out
+            closing()
 
 
 def run_campaign(scenario, n: int, *, first_seed: int = 0, duration_s: float | None = None,
                  workers: int | None = None, scheduler: str | None = None,
-                 progress=None) -> tuple[list[dict], dict]:
+                 progress=None, done_rows=(), on_row=None, connect_timeout_s: float = 30.0,
+                 run=None) -> tuple[list[dict], dict]:
     """Rows (sorted by seed) and the summary of ``n`` runs, seeds first_seed.. .
-    ``progress`` (a :class:`diablo_drake.progress.Progress`, None: silent) advances per run."""
+    ``progress`` (a :class:`diablo_drake.progress.Progress`, None: silent) advances per run.
+
+    ``done_rows``: rows already done (``--resume``); their seeds are not run again.
+    ``on_row(row)`` is called with each new row as it arrives. Each run's result is fetched
+    and released as soon as the run ends (a worker that dies later costs only the runs it was
+    running). A run that raises out of ``run`` (default :func:`run_one`) or whose worker dies
+    is tried once more, then becomes a row with ``error`` set. Raises :class:`CampaignLostError`
+    if the cluster goes away; :class:`ConfigError` if ``scheduler`` has no worker within
+    ``connect_timeout_s``."""
     from dask.distributed import as_completed
 
     from diablo_drake.progress import silent_if_none
 
     p = silent_if_none(progress)
     duration = float(scenario.duration_s if duration_s is None else duration_s)
-    client, cluster = _client(workers, scheduler)
-    p.expect(n)  # the runs' clock starts once the cluster is up
-    try:
-        seeds = list(range(first_seed, first_seed + n))
-        futures = client.map(run_one, [scenario] * n, seeds, [duration] * n, pure=False)
-        rows = []
-        for future in as_completed(futures):
-            rows.append(future.result())
-            p.advance(status=f"{sum(not r['success'] for r in rows)} not successful")
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
-    rows.sort(key=lambda r: r["seed"])
-    return rows, summarize(rows, scenario.name, duration)
+    seeds = range(first_seed, first_seed + n)
+    rows = {r["seed"]: r for r in done_rows if r["seed"] in seeds}
+    todo = [s for s in seeds if s not in rows]
+    if todo:
+        client, cluster = _client(workers, scheduler, connect_timeout_s)
+        try:
+            p.expect(len(todo))  # the runs' clock starts once the cluster is up
+            futures = client.map(run or run_one, [scenario] * len(todo), todo,
+                                 [duration] * len(todo), pure=False, retries=1)
+            seed_of = {f.key: s for f, s in zip(futures, todo, strict=True)}
+            completed = as_completed(futures, with_results=True, raise_errors=False)
+            del futures  # only `completed` holds them, until each is done
+            failed = 0
+            for future, result in completed:
+                seed, status = seed_of.pop(future.key), future.status
+                future.release()  # its result is here: nothing to keep on the worker
+                if status == "cancelled":
+                    raise CampaignLostError(f"lost the cluster ({scheduler or 'local'}) with "
+                                       f"{len(seed_of) + 1} runs to go: {result}")
+                row = (error_row(seed, duration, error_line(result[1]))
+                       if status == "error" else result)
+                rows[seed] = row
+                failed += not row["success"]
+                if on_row is not None:
+                    on_row(row)
+                p.advance(status=f"{failed} not successful")
+        finally:
+            _close(client, cluster)
+    out = [rows[s] for s in seeds]
+    return out, summarize(out, scenario.name, duration)
+
+
+def _resumed_rows(out: Path, partial: Path, expected: list[str], duration: float,
+                  seeds: range) -> list[dict]:
+    """The rows of ``partial`` (or, without it, ``out``) whose seeds are in ``seeds``, checked
+    to be this campaign's: its columns, each row's draw for this ``--duration``."""
+    from diablo_drake.yaml_io import ConfigError
+
+    source = partial if partial.exists() else out
+    if not source.exists():
+        return []
+    fieldnames, rows = read_rows(source)
+    if fieldnames != expected:
+        raise ConfigError(f"--resume: {source} is not a table of this campaign (its columns "
+                          "differ)")
+    kept = {}
+    for r in rows:
+        if r["seed"] not in seeds or r["head_mass_scale"] is None:
+            continue  # another range; a run whose draw failed is run again
+        for key, value in draw(r["seed"], duration).columns().items():
+            if not math.isclose(r[key], value, rel_tol=1e-12, abs_tol=1e-15):
+                raise ConfigError(f"--resume: {source} row of seed {r['seed']} has {key}="
+                                  f"{r[key]!r}, not this campaign's {value!r} (another "
+                                  "--duration?)")
+        kept[r["seed"]] = r
+    return list(kept.values())
+
+
+def _write_summary(path: Path, summary: dict, table: Path, complete: bool) -> None:
+    summary["table"] = str(table)
+    summary["complete"] = complete
+    replace_atomically(path, lambda tmp: tmp.write_text(json.dumps(summary, indent=2) + "\n"))
 
 
 def cli_montecarlo(args) -> int:
@@ -323,19 +508,61 @@ def cli_montecarlo(args) -> int:
                               "or write .csv") from None
     from diablo_drake.scenarios.run import config_from_args
 
+    connect_timeout = getattr(args, "connect_timeout", 30.0)
+    if not (math.isfinite(connect_timeout) and connect_timeout > 0):
+        raise ConfigError(f"--connect-timeout={connect_timeout}: must be a positive number "
+                          "of seconds")
     scenario = config_from_args(args, "montecarlo")
-    duration = None if args.duration is None else check_duration(args.duration)
+    duration = float(scenario.duration_s if args.duration is None
+                     else check_duration(args.duration))
+    seeds = range(args.first_seed, args.first_seed + args.n)
+    # The rows go to FILE.partial as they come; FILE (and its summary) only when all are in.
+    partial = out.with_name(out.name + ".partial")
+    summary_path = out.with_name(out.name + ".summary.json")
+    fieldnames = columns(duration)
+    done = (_resumed_rows(out, partial, fieldnames, duration, seeds)
+            if getattr(args, "resume", False) else [])
+    from diablo_drake.interrupts import Interrupted, interrupts_raise
     from diablo_drake.progress import progress_for
 
-    with progress_for("montecarlo", total=args.n, unit="runs",
-                      quiet=getattr(args, "quiet", False)) as p:
-        rows, summary = run_campaign(scenario, args.n, first_seed=args.first_seed,
-                                     duration_s=duration, workers=args.workers,
-                                     scheduler=args.scheduler, progress=p)
-    write_table(rows, out)
-    summary_path = out.with_name(out.name + ".summary.json")
-    summary["table"] = str(out)
-    summary_path.write_text(json.dumps(summary, indent=2) + "\n")
+    stream = RowStream(partial, fieldnames, done)
+
+    def incomplete(why: str) -> None:
+        so_far = sorted(stream.rows, key=lambda r: r["seed"])
+        _write_summary(summary_path, summarize(so_far, scenario.name, duration), partial,
+                       complete=False)
+        print(f"diablo-drake montecarlo: {why}: {len(so_far)} of {args.n} runs kept in "
+              f"{partial} (summary: {summary_path}, complete: false); --resume runs the "
+              "others", file=sys.stderr)
+
+    try:
+        with interrupts_raise(), progress_for("montecarlo", total=args.n - len(done),
+                                              unit="runs",
+                                              quiet=getattr(args, "quiet", False)) as p:
+            rows, summary = run_campaign(scenario, args.n, first_seed=args.first_seed,
+                                         duration_s=duration, workers=args.workers,
+                                         scheduler=args.scheduler, progress=p,
+                                         done_rows=done, on_row=stream.write,
+                                         connect_timeout_s=connect_timeout)
+    except Interrupted as err:
+        stream.close()
+        incomplete(f"interrupted ({err})")
+        return err.code
+    except CampaignLostError as err:
+        stream.close()
+        incomplete(str(err))
+        return 1
+    except BaseException:
+        stream.close()
+        if not stream.rows:
+            partial.unlink(missing_ok=True)  # e.g. no worker at --scheduler: nothing ran
+        else:
+            incomplete("stopped by an error")
+        raise
+    stream.close()
+    replace_atomically(out, lambda tmp: write_table(rows, tmp, parquet=out.suffix == ".parquet"))
+    _write_summary(summary_path, summary, out, complete=True)
+    partial.unlink(missing_ok=True)
     print(format_summary(summary, rows))
     print(f"wrote table: {out}\nwrote summary: {summary_path}", file=sys.stderr)
     # A software error in any run is a bug to look at, not a campaign result: exit 1 (the

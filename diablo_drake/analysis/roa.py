@@ -448,7 +448,9 @@ def simulated_range(leg_length_m: float, pitch_rad: float = 0.0,
 def check_leg_length_flag(leg_length_m: float, params: DiabloParams) -> None:
     lo, hi = params.balance.leg_length_min_m, params.balance.leg_length_max_m
     if not (math.isfinite(leg_length_m) and lo <= leg_length_m <= hi):
-        raise ValueError(f"--leg-length={leg_length_m}: must be in [{lo}, {hi}] m")
+        from diablo_drake.yaml_io import ConfigError
+
+        raise ConfigError(f"--leg-length={leg_length_m}: must be in [{lo}, {hi}] m")
 
 
 def roa_steps(simulate: bool = True) -> int:

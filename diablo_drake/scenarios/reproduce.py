@@ -10,10 +10,12 @@ so. Each scenario runs once; rows share its run.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses as dc
 import functools
 import json
 import math
+import sys
 import time
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -302,10 +304,49 @@ def run_all(names: list[str], workers: int, progress=None) -> dict[str, Scenario
         for name in names:
             report(run_one(name))
     else:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            for future in as_completed([pool.submit(run_one, n) for n in names]):
-                report(future.result())
+        from diablo_drake.interrupts import interrupts_raise
+
+        pool = ProcessPoolExecutor(max_workers=workers, initializer=_worker_init)
+        try:
+            with interrupts_raise():
+                for future in as_completed([pool.submit(run_one, n) for n in names]):
+                    report(future.result())
+        except BaseException:  # a signal, Ctrl-C, a run that raised: no run is worth waiting
+            _terminate(pool)
+            raise
+        pool.shutdown()
     return runs
+
+
+def _worker_init() -> None:
+    """In each pool process: SIGTERM ends it (not a handler inherited from the parent), Ctrl-C
+    is the parent's to handle, and on Linux it dies with its parent, even one killed by
+    SIGKILL."""
+    import signal
+
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        with contextlib.suppress(OSError, AttributeError):
+            ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+
+
+def _terminate(pool: ProcessPoolExecutor, grace_s: float = 5.0) -> None:
+    """The pool shut down and its processes ended now, even in the middle of a run
+    (``shutdown(wait=False)`` alone would let them finish it, minutes later)."""
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in processes:
+        with contextlib.suppress(Exception):
+            proc.terminate()
+    for proc in processes:
+        with contextlib.suppress(Exception):
+            proc.join(grace_s)
+            if proc.is_alive():
+                proc.kill()
+                proc.join(1.0)
 
 
 def _fmt(x):
@@ -396,7 +437,9 @@ def reproduce(out: str | Path, workers: int = 2, progress=None) -> list[dict]:
     """``progress``: see :func:`run_all` (None: silent)."""
     out = Path(out)
     if out.exists() and not out.is_dir():
-        raise ValueError(f"--out={out}: exists and is not a folder")
+        from diablo_drake.yaml_io import ConfigError
+
+        raise ConfigError(f"--out={out}: exists and is not a folder")
     runs = run_all(paper_scenarios(), workers, progress)
     if progress is not None:
         progress.update(status="writing the report and the figures", force=True)
@@ -410,13 +453,21 @@ def reproduce(out: str | Path, workers: int = 2, progress=None) -> list[dict]:
 
 def cli_reproduce(args) -> int:
     if not isinstance(args.workers, int) or not 1 <= args.workers <= 64:
-        raise ValueError(f"--workers={args.workers}: allowed range [1, 64]")
+        from diablo_drake.yaml_io import ConfigError
+
+        raise ConfigError(f"--workers={args.workers}: allowed range [1, 64]")
+    from diablo_drake.interrupts import Interrupted
     from diablo_drake.progress import progress_for
 
-    with progress_for("reproduce", unit="scenarios",
-                      quiet=getattr(args, "quiet", False)) as p:
-        rows = reproduce(args.out, args.workers, progress=p)
-        p.finish()
+    try:
+        with progress_for("reproduce", unit="scenarios",
+                          quiet=getattr(args, "quiet", False)) as p:
+            rows = reproduce(args.out, args.workers, progress=p)
+            p.finish()
+    except Interrupted as err:  # the pool is shut down, its processes ended
+        print(f"diablo-drake reproduce: interrupted ({err}); no report written",
+              file=sys.stderr)
+        return err.code
     width = max(len(r["key"]) for r in rows)
     for r in rows:
         print(f"{r['key']:<{width}s}  {'pass' if r['pass'] else 'FAIL'}  "

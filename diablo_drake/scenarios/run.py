@@ -113,12 +113,66 @@ def _finite(value):
     return value
 
 
-def _check_output(flag: str, path: str | None) -> None:
+def _check_output(flag: str, path: str | None, inputs=()) -> None:
+    """An output path that can be written, checked before the work (ConfigError): its folder
+    exists, it is not a folder, not one of ``inputs`` (the scenario, --params) and a file can
+    be created there (``/proc/x`` cannot). Nothing is left behind."""
     if path is None:
         return
-    parent = Path(path).resolve().parent
+    target = Path(path)
+    parent = target.resolve().parent
     if not parent.is_dir():
         raise ConfigError(f"{flag}={path}: the directory {parent} does not exist")
+    if target.is_dir():
+        raise ConfigError(f"{flag}={path}: is a folder; give a file name")
+    for source in inputs:
+        try:
+            same = target.exists() and Path(source).exists() and target.samefile(source)
+        except OSError:
+            same = False
+        if same:
+            raise ConfigError(f"{flag}={path}: is the input {source}; it would be "
+                              "overwritten")
+    try:
+        if target.exists():
+            with open(target, "ab"):  # appends nothing, truncates nothing
+                pass
+        else:
+            with open(target, "xb"):
+                pass
+            target.unlink()
+    except OSError as err:
+        raise ConfigError(f"{flag}={path}: cannot be written ({err.strerror or err})") from None
+
+
+def check_outputs(outputs: dict, inputs=()) -> None:
+    """:func:`_check_output` of each ``{flag: path}``, and no two the same file."""
+    seen = {}
+    for flag, path in outputs.items():
+        if path is None:
+            continue
+        _check_output(flag, path, inputs)
+        key = Path(path).resolve()
+        if key in seen:
+            raise ConfigError(f"{flag}={path}: also given to {seen[key]}; each output needs "
+                              "its own file")
+        seen[key] = flag
+    plot = outputs.get("--plot")
+    if plot is not None:
+        _check_plot_format(plot)
+
+
+def _check_plot_format(path: str) -> None:
+    """The --plot file's extension is one matplotlib writes (none: PNG)."""
+    suffix = Path(path).suffix.lower().lstrip(".")
+    if not suffix:
+        return
+    from matplotlib.figure import Figure
+
+    formats = Figure().canvas.get_supported_filetypes()
+    if suffix not in formats:
+        raise ConfigError(f"--plot={path}: unknown figure format .{suffix}; allowed "
+                          f"{', '.join('.' + f for f in sorted(formats))}")
 
 
 def config_from_args(args, command: str):
@@ -148,8 +202,10 @@ def config_from_args(args, command: str):
 def cli_simulate(args) -> int:
     scenario = config_from_args(args, "simulate")
     duration = None if args.duration is None else check_duration(args.duration)
-    for flag in ("log", "plot", "html"):
-        _check_output(f"--{flag}", getattr(args, flag))
+    inputs = [p for p in (scenario.source, getattr(args, "params", None))
+              if p and Path(p).is_file()]
+    check_outputs({f"--{flag}": getattr(args, flag) for flag in ("log", "plot", "html")},
+                  inputs)
     meshcat = None
     if getattr(args, "meshcat", False):
         from diablo_drake.viewer import make_meshcat
@@ -176,24 +232,30 @@ def cli_simulate(args) -> int:
             print(json.dumps({"scenario": scenario.name, "error": _one_line(err),
                               "fell": None}))
         return 1
-    written = {}
+    written, failed = {}, None
     if args.html:
         written["html"] = str(args.html)
-    if args.log:
-        write_csv(result, args.log)
-        written["log"] = str(args.log)
-    if args.plot:
-        from diablo_drake.scenarios.plot import plot_result
+    try:  # checked before the run; should one fail now, --json still prints the metrics
+        if args.log:
+            write_csv(result, args.log)
+            written["log"] = str(args.log)
+        if args.plot:
+            from diablo_drake.scenarios.plot import plot_result
 
-        plot_result(result, args.plot)
-        written["plot"] = str(args.plot)
+            plot_result(result, args.plot)
+            written["plot"] = str(args.plot)
+    except OSError as err:
+        failed = err
     if args.json:
-        print(json.dumps(_finite(dict(result.metrics, outputs=written, error=None))))
+        print(json.dumps(_finite(dict(result.metrics, outputs=written,
+                                      error=None if failed is None else _one_line(failed)))))
     else:
         print(format_summary(result.metrics))
     out = sys.stderr if args.json else sys.stdout
     for kind, path in written.items():
         print(f"wrote {kind}: {path}", file=out)
+    if failed is not None:
+        raise failed  # one line, exit code 2 (cli.main)
     if meshcat is not None:
         _hold(meshcat, getattr(args, "hold", None))
     return 0

@@ -1,0 +1,251 @@
+"""Inputs that cannot hurt (issue 13): alias bombs, deep nesting, breakpoint times that
+overflow, outputs checked before the work, bugs that are not bad input, files that do not
+decode, and loads that stay linear."""
+
+import json
+import time
+import tracemalloc
+
+import pytest
+from helpers import error_lines, run_cli
+
+from diablo_drake import cli
+from diablo_drake.cli import main
+from diablo_drake.config import load_config, parse_set
+from diablo_drake.params import load_params
+from diablo_drake.yaml_io import MAX_QUOTE, ConfigError, short
+
+# The issue's "billion laughs": 9 levels of 9 aliases each, 9**9 "lol"s under one key.
+LAUGHS = "".join(
+    [f"_l0: &l0 [{','.join(['lol'] * 9)}]\n"]
+    + [f"_l{k}: &l{k} [{','.join([f'*l{k - 1}'] * 9)}]\n" for k in range(1, 9)]
+    + [f"name: [{','.join(['*l8'] * 9)}]\n", "# a scenario of 9**9 names\n"])
+
+
+def _file(tmp_path, text, name="in.yaml"):
+    path = tmp_path / name
+    path.write_bytes(text.encode() if isinstance(text, str) else text)
+    return path
+
+
+def _one_line_exit_2(out, *named):
+    lines = error_lines(out.stderr)
+    assert out.returncode == 2, out.stderr[-2000:]
+    assert len(lines) == 1 and "Traceback" not in out.stderr, out.stderr[-2000:]
+    assert len(lines[0]) < 400, lines[0][:400]
+    for text in named:
+        assert text in lines[0], lines[0]
+    return lines[0]
+
+
+# --------------------------------------------------------------------------------------------
+# Billion laughs
+# --------------------------------------------------------------------------------------------
+def test_the_alias_bomb_is_one_line_fast_and_small(tmp_path):
+    assert 450 <= len(LAUGHS) <= 545  # the issue's was 494 bytes
+    path = _file(tmp_path, LAUGHS)
+    tracemalloc.start()
+    start = time.perf_counter()
+    with pytest.raises(ConfigError, match="aliases .* expand to more than") as err:
+        load_config(path)
+    elapsed = time.perf_counter() - start
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    assert elapsed < 2.0 and peak < 50e6, (elapsed, peak)
+    assert str(path) in str(err.value) and "\n" not in str(err.value)
+
+
+def test_the_alias_bomb_exits_2_on_simulate_and_analyze_params(tmp_path, capsys):
+    path = _file(tmp_path, LAUGHS)
+    _one_line_exit_2(run_cli("simulate", str(path), timeout=60), str(path), "aliases")
+    legacy = _file(tmp_path, LAUGHS.replace("name:", "balance:"), "params.yaml")
+    for params in (path, legacy):  # config fields, and the first wave's DiabloParams form
+        assert main(["analyze", "--params", str(params)]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "aliases" in err and str(params) in err
+    with pytest.raises(ConfigError, match="aliases"):
+        load_params(legacy)  # the file Drake's loader would read next
+
+
+def test_a_few_aliases_still_load(tmp_path):
+    text = "_push: &p {t: 1.0, duration_s: 0.1, force_n: [20.0, 0.0, 0.0]}\n" \
+           "pushes: [*p, *p]\n"
+    with pytest.raises(ConfigError, match="unknown key '_push'"):  # no private keys
+        load_config(_file(tmp_path, text))
+    ok = "pushes: [&p {t: 1.0, duration_s: 0.1, force_n: [20.0, 0.0, 0.0]}, *p]\n"
+    assert len(load_config(_file(tmp_path, ok)).pushes) == 2
+
+
+def test_messages_quote_at_most_80_characters(tmp_path):
+    assert short("x" * 10**6) == short("x" * 10**7) and len(short("x" * 10**6)) == MAX_QUOTE
+    assert short(1.5) == "1.5" and short([1.0, float("inf")]) == "[1.0, inf]"
+    path = _file(tmp_path, f"duration_s: {'9' * 5000}x\ncommands: [{'[' * 40}{']' * 40}]\n")
+    with pytest.raises(ConfigError, match="duration_s=") as err:
+        load_config(path)
+    assert len(str(err.value)) < 300
+    with pytest.raises(ConfigError, match=r"duration_s=\['x', 'x'") as err:
+        load_config({"duration_s": ["x"] * 10**6})
+    assert len(str(err.value)) < 300
+
+
+def test_files_beyond_1_mb_are_refused(tmp_path):
+    path = _file(tmp_path, "# " + "x" * 1_000_001 + "\nname: big\n")
+    with pytest.raises(ConfigError, match="larger than 1000 kB"):
+        load_config(path)
+
+
+# --------------------------------------------------------------------------------------------
+# Deep nesting
+# --------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("text", [
+    "name: " + "[" * 1000 + "]" * 1000 + "\n",  # flow
+    "".join(" " * i + f"k{i}:\n" for i in range(1000)) + " " * 1000 + "x\n",  # block
+    "name: " + "[" * 200 + "]" * 200 + "\n",
+])
+def test_deep_nesting_is_one_line(tmp_path, text):
+    path = _file(tmp_path, text)
+    with pytest.raises(ConfigError, match="nest") as err:
+        load_config(path)
+    assert "\n" not in str(err.value)
+    with pytest.raises(ConfigError, match="nested deeper"):
+        parse_set(["name=" + "[" * 500 + "]" * 500])
+
+
+def test_deep_nesting_exits_2_without_a_traceback(tmp_path):
+    text = "".join(" " * i + f"k{i}:\n" for i in range(1000)) + " " * 1000 + "x\n"
+    _one_line_exit_2(run_cli("simulate", str(_file(tmp_path, text)), timeout=60), "nested")
+
+
+# --------------------------------------------------------------------------------------------
+# Breakpoint times
+# --------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("text, match", [
+    ("commands: [{t: 0.0}, {t: 1.0e+300, speed_mps: 1.0}]\n",
+     r"commands\[1\].t=1e\+300: allowed range \[0, 3600\]"),
+    ("commands: [{t: 0.0}, {t: 1.0e-200, speed_mps: 1.0}]\n",
+     r"commands\[1\].t=1e-200: breakpoints must be at least 1 ms apart"),
+    ("commands: [{t: 0.0}, {t: 1.0}, {t: 1.0005}]\n", r"commands\[2\].t=1.0005: .*1 ms"),
+])
+def test_breakpoint_times_are_bounded_and_spaced(tmp_path, text, match):
+    with pytest.raises(ConfigError, match=match):
+        load_config(_file(tmp_path, text))
+
+
+def test_breakpoint_times_exit_2_on_simulate(tmp_path):
+    path = _file(tmp_path, "commands: [{t: 0.0}, {t: 1.0e+300, speed_mps: 1.0}]\n")
+    _one_line_exit_2(run_cli("simulate", str(path), timeout=60), "commands[1].t=1e+300")
+
+
+def test_breakpoints_1_ms_apart_load_and_evaluate(tmp_path):
+    points = ", ".join(f"{{t: {k * 0.001:.3f}, speed_mps: {k * 0.01:.2f}}}" for k in range(40))
+    config = load_config(_file(tmp_path, f"commands: [{points}]\n"))
+    profile = config.command_profile()
+    assert len(profile.times) == 40
+    assert profile.evaluate(0.0395)[0] == pytest.approx(0.385, abs=0.01)
+
+
+# --------------------------------------------------------------------------------------------
+# Outputs checked before the work
+# --------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("flag, path, named", [
+    ("--log", "{tmp}", "is a folder"),
+    ("--log", "/proc/x", "cannot be written"),
+    ("--html", "/proc/x.html", "cannot be written"),
+    ("--plot", "{tmp}/figure.bogus", "unknown figure format .bogus"),
+    ("--log", "{scenario}", "is the input"),
+])
+def test_bad_outputs_fail_before_the_run(tmp_path, flag, path, named):
+    scenario = _file(tmp_path, "duration_s: 600.0\n", "long.yaml")  # minutes if it ran
+    before = scenario.read_text()
+    path = path.format(tmp=tmp_path, scenario=scenario)
+    start = time.perf_counter()
+    out = run_cli("simulate", str(scenario), "--json", flag, path, timeout=120)
+    assert time.perf_counter() - start < 60
+    _one_line_exit_2(out, flag, named)
+    assert out.stdout == "" and scenario.read_text() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["long.yaml"]
+
+
+def test_json_is_printed_when_the_plot_fails_late(tmp_path, capsys, monkeypatch):
+    from diablo_drake.scenarios import plot
+
+    def fail(result, path):
+        raise OSError(28, "No space left on device", str(path))
+
+    monkeypatch.setattr(plot, "plot_result", fail)
+    png = tmp_path / "f.png"
+    assert main(["simulate", "balance", "--duration", "0.05", "--json", "--quiet",
+                 "--plot", str(png)]) == 2
+    out = capsys.readouterr()
+    report = json.loads(out.out)
+    assert report["fell"] is False and "No space left" in report["error"]
+    assert "No space left on device" in out.err
+
+
+# --------------------------------------------------------------------------------------------
+# Bugs are not bad input
+# --------------------------------------------------------------------------------------------
+def test_a_plain_value_error_inside_is_a_bug_not_bad_input(monkeypatch):
+    def bug(args):
+        raise ValueError("an internal invariant broke")
+
+    monkeypatch.setattr(cli, "_cmd_scenarios", bug)
+    monkeypatch.setattr(cli, "build_parser", _parser_with(bug))
+    with pytest.raises(ValueError, match="internal invariant"):  # a traceback, exit code 1
+        main(["scenarios"])
+
+
+def test_config_errors_are_bad_input(monkeypatch, capsys):
+    def bad(args):
+        raise ConfigError("x.y=3: allowed range [0, 1]")
+
+    monkeypatch.setattr(cli, "build_parser", _parser_with(bad))
+    assert main(["scenarios"]) == 2
+    assert capsys.readouterr().err == "diablo-drake scenarios: error: x.y=3: allowed range " \
+                                      "[0, 1]\n"
+
+
+def test_a_bug_exits_1_with_its_traceback(tmp_path):
+    script = ("import sys; from diablo_drake import cli\n"
+              "def bug(args): raise ValueError('deep inside')\n"
+              "p = cli.build_parser(); p._subparsers._group_actions[0].choices['scenarios']"
+              ".set_defaults(func=bug)\n"
+              "cli.build_parser = lambda: p\n"
+              "sys.exit(cli.main(['scenarios']))\n")
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                         timeout=60)
+    assert out.returncode == 1 and "Traceback" in out.stderr and "deep inside" in out.stderr
+
+
+def _parser_with(func):
+    parser = cli.build_parser()
+    parser._subparsers._group_actions[0].choices["scenarios"].set_defaults(func=func)
+    return lambda: parser
+
+
+# --------------------------------------------------------------------------------------------
+# Files that do not decode; slow loads
+# --------------------------------------------------------------------------------------------
+def test_a_non_utf8_file_is_named(tmp_path, capsys):
+    path = _file(tmp_path, b"name: caf\xe9\n", "latin1.yaml")
+    with pytest.raises(ConfigError, match=r"latin1.yaml: not UTF-8 text \(byte 0xe9"):
+        load_config(path)
+    assert main(["analyze", "--params", str(path)]) == 2
+    assert "latin1.yaml: not UTF-8" in capsys.readouterr().err
+    with pytest.raises(ConfigError, match="latin1.yaml: not UTF-8"):
+        load_params(path)
+
+
+def test_20000_breakpoints_load_in_a_few_seconds(tmp_path):
+    lines = ["duration_s: 30.0", "commands:"]
+    lines += [f"  - {{t: {k * 0.001:.3f}, speed_mps: {0.5 if k % 2 else 0.0}}}"
+              for k in range(20000)]
+    path = _file(tmp_path, "\n".join(lines) + "\n")
+    start = time.perf_counter()
+    config = load_config(path)
+    elapsed = time.perf_counter() - start
+    assert len(config.commands) == 20000 and config.commands[3].speed_mps == 0.5
+    assert elapsed < 5.0, elapsed  # 8 s before (dumped and parsed again by Drake's loader)

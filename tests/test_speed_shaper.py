@@ -1,0 +1,50 @@
+"""The speed command limited to what the balance can follow (issue 13, close calls)."""
+
+import numpy as np
+import pytest
+
+import diablo_drake as dd
+
+
+def _stop(v0, shaped):
+    commands = [dict(t=0.0, speed_mps=0.0, yaw_rate_radps=0.0, leg_length_m=0.20,
+                     pitch_rad=0.0, roll_rad=0.0, split_rad=0.0), dict(t=0.5, speed_mps=0.0),
+                dict(t=3.0, speed_mps=v0), dict(t=5.0, speed_mps=v0),
+                dict(t=5.001, speed_mps=0.0)]  # stop at once
+    cfg = dd.load_config("balance", {
+        "commands": commands, "duration_s": 8.0, "initial": {"pendulum_rad": -0.08},
+        "controllers": {"speed_shaping": {"enabled": shaped}}}, warn=False)
+    r = dd.DiabloSimulation(cfg).run()
+    late = r.times > 5.0
+    rods = np.concatenate([r.truth["pendulum_left"][late], r.truth["pendulum_right"][late]])
+    x = r.truth["x"]
+    return float(np.abs(rods).max()), float(x[late].max() - x[-1]), r
+
+
+def test_limits_come_from_the_design():
+    from diablo_drake.control.balance import BalanceSchedule
+    from diablo_drake.control.speed_shaper import SpeedShaper, SpeedShaping
+    from diablo_drake.params import DiabloParams
+
+    schedule = BalanceSchedule.from_params(DiabloParams())
+    shaper = SpeedShaper(SpeedShaping(), schedule, 0.001)
+    a_max, j_max = shaper.limits(0.20)
+    lean = schedule.accel_feedforward(0.20)[0]
+    trim = schedule.trim(0.20, 0.0)[0]
+    # the lean at full deceleration plus the trim is the budget; the lean's rate the limit
+    assert abs(trim) + lean * a_max == pytest.approx(SpeedShaping().lean_budget_rad)
+    assert lean * j_max == pytest.approx(SpeedShaping().lean_rate_radps)
+
+
+def test_a_commanded_stop_from_2_mps_stays_under_half_a_radian():
+    peak, overshoot, result = _stop(2.0, shaped=True)
+    assert not result.fell and not result.metrics["safe_mode_entered"]
+    assert peak < 0.5  # the paper's pendulum bound (measured 0.43)
+    assert overshoot < 0.1
+
+
+@pytest.mark.slow
+def test_without_the_shaper_the_same_stop_from_1_5_mps_is_a_close_call():
+    peak, overshoot, _ = _stop(1.5, shaped=False)
+    assert peak > 0.6  # the issue's reproducer: -0.70 rad, 88 % of the 0.8 rad trip
+    assert overshoot > 0.3
