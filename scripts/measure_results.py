@@ -1,7 +1,10 @@
 """Re-measure two figures of docs/results.md that no subcommand prints:
 
 * ``recovery``: when the robot balances again after standing up (the mode log);
-* ``obstacle-jump``: which jump-request times cross the 8 cm step (seed 0).
+* ``obstacle-jump``: which jump-request times cross the 8 cm step (seed 0);
+* close calls: a commanded stop at once (from 1.5 m/s without the speed shaper, from 1.5 and
+  2 m/s with it: the rods' peak lean and the overshoot), and a 120 N sideways push (the
+  hip and knee torques against the 17 N m stall).
 
 Run: ``.venv/bin/python scripts/measure_results.py`` (about a minute on 2 cores).
 """
@@ -38,9 +41,36 @@ def crosses(jump_t: float) -> bool:
     return not dd.DiabloSimulation(config).run().fell
 
 
+def stop(v0: float, shaped: bool) -> tuple[float, float]:
+    """(the rods' peak |lean| after the stop, the overshoot m) of a stop at once from v0."""
+    commands = [START, dict(t=0.5, speed_mps=0.0), dict(t=3.0, speed_mps=v0),
+                dict(t=5.0, speed_mps=v0), dict(t=5.001, speed_mps=0.0)]
+    config = dd.load_config("balance", {
+        "commands": commands, "duration_s": 8.0, "initial": {"pendulum_rad": -0.08},
+        "controllers": {"speed_shaping": {"enabled": shaped}}}, warn=False)
+    r = dd.DiabloSimulation(config).run()
+    late = r.times > 5.0
+    rods = np.concatenate([r.truth["pendulum_left"][late], r.truth["pendulum_right"][late]])
+    x = r.truth["x"]
+    return float(np.abs(rods).max()), float(x[late].max() - x[-1])
+
+
+def side_push(force_n: float = 120.0) -> float:
+    """The largest |hip or knee torque| (N m) under a 0.1 s sideways push on the head."""
+    config = dd.load_config("balance", {
+        "duration_s": 3.0, "pushes": [{"t": 1.0, "duration_s": 0.1,
+                                       "force_n": [0.0, force_n, 0.0]}]}, warn=False)
+    return dd.DiabloSimulation(config).run().metrics["max_abs_joint_torque_nm"]
+
+
 if __name__ == "__main__":
     warnings.simplefilter("ignore")
     print(f"recovery: balancing again at {recovery_time()} s")
     for jump_t in (1.00, 1.02, 1.04, 1.05, 1.06, 1.07, 1.08):
         print(f"obstacle-jump, jump asked at {jump_t:.2f} s: "
               f"{'crosses' if crosses(jump_t) else 'falls'}")
+    for v0, shaped in ((1.5, False), (1.5, True), (2.0, True)):
+        peak, overshoot = stop(v0, shaped)
+        print(f"stop at once from {v0} m/s, speed shaper {'on' if shaped else 'off'}: rods "
+              f"peak {peak:.3f} rad (trip 0.8), overshoot {overshoot:.2f} m")
+    print(f"120 N sideways push: largest hip/knee torque {side_push():.2f} N m (stall 17)")

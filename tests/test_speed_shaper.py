@@ -28,11 +28,14 @@ def test_limits_come_from_the_design():
 
     schedule = BalanceSchedule.from_params(DiabloParams())
     shaper = SpeedShaper(SpeedShaping(), schedule, 0.001)
-    a_max, j_max = shaper.limits(0.20)
+    a_min, a_max, j_max = shaper.limits(0.20)
     lean = schedule.accel_feedforward(0.20)[0]
     trim = schedule.trim(0.20, 0.0)[0]
-    # the lean at full deceleration plus the trim is the budget; the lean's rate the limit
-    assert abs(trim) + lean * a_max == pytest.approx(SpeedShaping().lean_budget_rad)
+    budget = SpeedShaping().lean_budget_rad
+    # the trim plus the lean at full braking / full acceleration is the budget either way
+    assert trim + lean * a_min == pytest.approx(-budget)
+    assert trim + lean * a_max == pytest.approx(budget)
+    assert a_min > -a_max  # the trim leans back: braking is the tight side
     assert lean * j_max == pytest.approx(SpeedShaping().lean_rate_radps)
 
 

@@ -10,10 +10,11 @@ acceleration forward (``speed_accel``) as the YAML profiles do. Commands already
 both limits (the built-in scenarios' ramps) pass with the same speed and acceleration up to
 the limiter's second-order lag.
 
-Second-order limiter: ``a_des = clamp(k_v (v_cmd - v), +-a_max)``,
-``jerk = clamp(k_a (a_des - a), +-j_max)``; ``k_v`` and ``k_a`` [est] make it critically
-damped (double pole at 10 rad/s), fast against the balance's slow modes (0.5..4 rad/s) so a
-gentle ramp is followed closely.
+The limiter: the commanded acceleration (``speed_accel``) plus a pull on the speed error
+``e`` (``w e`` near zero, at most ``sqrt(2 j_max |e|)``: from there the jerk limit still
+stops the correction without overshoot), clamped to ``a_max``, reached at most at ``j_max``.
+A command within the limits is followed as it is; a step becomes the fastest profile the
+limits allow.
 """
 
 from __future__ import annotations
@@ -33,13 +34,16 @@ class SpeedShaping:
     """The speed command's limits, from the balance design's lean per acceleration."""
 
     enabled: bool = True
-    # 70 % of the paper's 0.5 rad pendulum bound [est], trim included: the rest is the
-    # transient's room.
-    lean_budget_rad: float = 0.35
-    # How fast the lean may change [est]: about the pendulum loop's bandwidth (the design's
-    # slow sagittal modes sit at 2..4 rad/s) times a tenth of a radian.
-    lean_rate_radps: float = 1.0
-    bandwidth_radps: float = 10.0  # the limiter's own double pole
+    # 60 % of the paper's 0.5 rad pendulum bound [est], trim included: the rest is the
+    # transient's room (a stop at once from 2 m/s then peaks at 0.40 rad,
+    # scripts/measure_results.py).
+    lean_budget_rad: float = 0.3
+    # How fast the lean may change [est]: 2 rad/s, about the pendulum loop's bandwidth (the
+    # design's slow sagittal modes sit at 2..4 rad/s) times a radian. 1 rad/s held a stop
+    # from 2 m/s at 0.44 rad but lagged the scenarios' own speed ramps enough to move the
+    # operator-timed obstacle jump's window (1.00..1.05 s -> 1.00..1.02 s).
+    lean_rate_radps: float = 2.0
+    bandwidth_radps: float = 20.0  # the pull on a small speed error [est]: fast
 
 
 class SpeedShaper(LeafSystem):
@@ -68,13 +72,18 @@ class SpeedShaper(LeafSystem):
 
         self.state_groups = {self._state: StateGroup("speed", ("speed", "accel"))}
 
-    def limits(self, leg_length_m: float) -> tuple[float, float]:
-        """(max |acceleration| m/s^2, max |jerk| m/s^3) at this leg length."""
+    def limits(self, leg_length_m: float) -> tuple[float, float, float]:
+        """(least and largest acceleration m/s^2, largest |jerk| m/s^3) at this leg length:
+        the rods' lean ``trim + k a`` within +-``lean_budget_rad`` (the trim leans back, so
+        braking, which leans further back, is the tighter side), its rate within
+        ``lean_rate_radps``."""
         cfg = self.config
-        lean_per_accel = abs(float(self.schedule.accel_feedforward(leg_length_m)[0]))
-        trim = abs(float(self.schedule.trim(leg_length_m, 0.0)[0]))
-        a_max = max(cfg.lean_budget_rad - trim, 0.05) / lean_per_accel
-        return a_max, cfg.lean_rate_radps / lean_per_accel
+        k = abs(float(self.schedule.accel_feedforward(leg_length_m)[0]))
+        trim = float(self.schedule.trim(leg_length_m, 0.0)[0])
+        budget = cfg.lean_budget_rad
+        a_min = min(-0.05, (-budget - trim) / k)
+        a_max = max(0.05, (budget - trim) / k)
+        return a_min, a_max, cfg.lean_rate_radps / k
 
     def _initialize(self, context, discrete_state):
         from pydrake.systems.framework import EventStatus
@@ -86,11 +95,15 @@ class SpeedShaper(LeafSystem):
     def _update(self, context, discrete_state):
         c = self._in.Eval(context)
         v, a = context.get_discrete_state(self._state).CopyToVector()
-        w = self.config.bandwidth_radps
-        a_max, j_max = self.limits(float(c[_LEG]))
-        # critically damped: v'' = w^2 (v_cmd - v) - 2 w v' = 2w (w/2 (v_cmd - v) - a)
-        a_des = min(a_max, max(-a_max, 0.5 * w * (c[_SPEED] - v)))
-        jerk = min(j_max, max(-j_max, 2.0 * w * (a_des - a)))
+        a_min, a_max, j_max = self.limits(float(c[_LEG]))
+        # The command's own acceleration, plus a pull on the speed error: linear (gain w)
+        # near zero, and for large errors the acceleration from which the jerk limit can
+        # still bring it to zero without overshoot (sqrt(2 j |e|): a time-optimal approach).
+        e = c[_SPEED] - v
+        pull = np.sign(e) * min(self.config.bandwidth_radps * abs(e),
+                                np.sqrt(2.0 * j_max * abs(e)))
+        a_des = min(a_max, max(a_min, c[_ACCEL] + pull))
+        jerk = min(j_max, max(-j_max, (a_des - a) / self.dt_s))
         a_new = a + self.dt_s * jerk
         discrete_state.set_value(self._state, [v + self.dt_s * a_new, a_new])
 
