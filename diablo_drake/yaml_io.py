@@ -143,3 +143,37 @@ def load_typed_yaml(schema, path: str | Path, defaults):
     except (RuntimeError, SystemExit, ValueError, TypeError, AssertionError,
             yaml.YAMLError) as err:
         raise ConfigError(clip(f"{path}: {err}")) from None
+
+
+def check_writable_dir(flag: str, path) -> None:
+    """``path`` is (or can be made) a folder we can write in; else one line naming it. Done
+    before the work, so that a bad output path costs nothing."""
+    import tempfile
+
+    folder = Path(path)
+    if folder.exists() and not folder.is_dir():
+        raise ConfigError(f"{flag}={path}: exists and is not a folder")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=folder):
+            pass
+    except OSError as err:
+        raise ConfigError(f"{flag}={path}: cannot write there ({err.strerror or err})") from None
+
+
+def check_writable_file(flag: str, path) -> None:
+    """``path`` names a file we can create: not a folder, its folder there and writable."""
+    import tempfile
+
+    file = Path(path)
+    if file.is_dir():
+        raise ConfigError(f"{flag}={path}: is a folder; give a file name")
+    parent = file.resolve().parent
+    if not parent.is_dir():
+        raise ConfigError(f"{flag}={path}: the directory {parent} does not exist")
+    try:
+        with tempfile.NamedTemporaryFile(dir=parent):
+            pass
+    except OSError as err:
+        raise ConfigError(f"{flag}={path}: cannot write in {parent} "
+                          f"({err.strerror or err})") from None

@@ -249,3 +249,24 @@ def test_20000_breakpoints_load_in_a_few_seconds(tmp_path):
     elapsed = time.perf_counter() - start
     assert len(config.commands) == 20000 and config.commands[3].speed_mps == 0.5
     assert elapsed < 5.0, elapsed  # 8 s before (dumped and parsed again by Drake's loader)
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["reproduce", "--out", "/proc/diablo_no_such/x", "--quiet"], "--out=/proc/diablo_no_such/x"),
+    (["montecarlo", "balance", "--n", "2", "--out", "{tmp}", "--quiet"], "is a folder"),
+])
+def test_campaign_outputs_are_checked_before_the_runs(tmp_path, argv, needle):
+    """The issue's reproducers: reproduce --out /proc/x ran all 15 scenarios before failing,
+    montecarlo --out FOLDER ran its campaign before a confusing rename error."""
+    import subprocess
+    import sys
+    import time
+
+    argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
+    t0 = time.perf_counter()
+    done = subprocess.run([sys.executable, "-m", "diablo_drake", *argv], capture_output=True,
+                          text=True, timeout=120)
+    assert done.returncode == 2
+    lines = [line for line in done.stderr.splitlines() if "WARNING:drake" not in line]
+    assert len(lines) == 1 and needle in lines[0], done.stderr
+    assert time.perf_counter() - t0 < 15  # no simulation ran

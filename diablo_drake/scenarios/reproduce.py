@@ -456,6 +456,9 @@ def cli_reproduce(args) -> int:
         from diablo_drake.yaml_io import ConfigError
 
         raise ConfigError(f"--workers={args.workers}: allowed range [1, 64]")
+    from diablo_drake.yaml_io import check_writable_dir
+
+    check_writable_dir("--out", args.out)  # before the runs, not after them
     from diablo_drake.interrupts import Interrupted
     from diablo_drake.progress import progress_for
 
