@@ -43,16 +43,9 @@ def crosses(jump_t: float) -> bool:
 
 def stop(v0: float, shaped: bool) -> tuple[float, float]:
     """(the rods' peak |lean| after the stop, the overshoot m) of a stop at once from v0."""
-    commands = [START, dict(t=0.5, speed_mps=0.0), dict(t=3.0, speed_mps=v0),
-                dict(t=5.0, speed_mps=v0), dict(t=5.001, speed_mps=0.0)]
-    config = dd.load_config("balance", {
-        "commands": commands, "duration_s": 8.0, "initial": {"pendulum_rad": -0.08},
-        "controllers": {"speed_shaping": {"enabled": shaped}}}, warn=False)
-    r = dd.DiabloSimulation(config).run()
-    late = r.times > 5.0
-    rods = np.concatenate([r.truth["pendulum_left"][late], r.truth["pendulum_right"][late]])
-    x = r.truth["x"]
-    return float(np.abs(rods).max()), float(x[late].max() - x[-1])
+    from diablo_drake.control.speed_shaper import stop_margins, stop_scenario
+
+    return stop_margins(dd.DiabloSimulation(stop_scenario(v0, shaped)).run())
 
 
 def side_push(force_n: float = 120.0) -> float:

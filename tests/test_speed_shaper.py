@@ -1,24 +1,15 @@
 """The speed command limited to what the balance can follow (issue 13, close calls)."""
 
-import numpy as np
 import pytest
 
 import diablo_drake as dd
 
 
 def _stop(v0, shaped):
-    commands = [dict(t=0.0, speed_mps=0.0, yaw_rate_radps=0.0, leg_length_m=0.20,
-                     pitch_rad=0.0, roll_rad=0.0, split_rad=0.0), dict(t=0.5, speed_mps=0.0),
-                dict(t=3.0, speed_mps=v0), dict(t=5.0, speed_mps=v0),
-                dict(t=5.001, speed_mps=0.0)]  # stop at once
-    cfg = dd.load_config("balance", {
-        "commands": commands, "duration_s": 8.0, "initial": {"pendulum_rad": -0.08},
-        "controllers": {"speed_shaping": {"enabled": shaped}}}, warn=False)
-    r = dd.DiabloSimulation(cfg).run()
-    late = r.times > 5.0
-    rods = np.concatenate([r.truth["pendulum_left"][late], r.truth["pendulum_right"][late]])
-    x = r.truth["x"]
-    return float(np.abs(rods).max()), float(x[late].max() - x[-1]), r
+    from diablo_drake.control.speed_shaper import stop_margins, stop_scenario
+
+    result = dd.DiabloSimulation(stop_scenario(v0, shaped)).run()
+    return (*stop_margins(result), result)
 
 
 def test_limits_come_from_the_design():
