@@ -182,6 +182,9 @@ class SplitGains:
 
     kp: float | None = None  # N m/rad
     kd: float | None = None  # N m s/rad
+    # The split's gravity fed forward with its command (the design's static balance,
+    # -16.2 N m/rad at 0.20 m, scheduled with the leg length when kp/kd are the design's).
+    gravity_feedforward: bool = True
 
 
 @dc.dataclass

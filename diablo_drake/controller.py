@@ -127,11 +127,12 @@ def _yaw_law(config: DiabloConfig):
 
 def _split_law(config: DiabloConfig):
     s = config.controllers.split
-    if s.kp is not None:
-        return SplitLaw(kp=float(s.kp), kd=float(s.kd), dt_s=config.dt_s)
     nominal = _nominal_antisymmetric(NOMINAL_LEG_LENGTH_M, config.dt_s)
-    return SplitLaw(kp=nominal.split_kp, kd=nominal.split_kd, schedule=_schedule(config),
-                    dt_s=config.dt_s)
+    kg = nominal.split_kg if s.gravity_feedforward else 0.0
+    if s.kp is not None:
+        return SplitLaw(kp=float(s.kp), kd=float(s.kd), kg=kg, dt_s=config.dt_s)
+    return SplitLaw(kp=nominal.split_kp, kd=nominal.split_kd, kg=kg,
+                    schedule=_schedule(config), dt_s=config.dt_s)
 
 
 def default_controllers() -> dict[str, ControllerSpec]:

@@ -219,8 +219,13 @@ def test_roll_yaw_split_laws():
     assert yaw_d == pytest.approx(0.04 + 0.0003)
     expected = K[0] * (yaw_d - 0.05) + K[1] * (0.1 - 0.2) + K[2] * 0.2 + K[3] * (0.0 - 1.0)
     assert dtau == pytest.approx(expected)
-    (ds,), _ = SplitLaw(kp=21.0, kd=2.0).step(e, _command(split=0.1, split_rate=0.5), [])
+    (ds,), _ = SplitLaw(kp=21.0, kd=2.0, kg=0.0).step(e, _command(split=0.1, split_rate=0.5),
+                                                     [])
     assert ds == pytest.approx(21 * (0.1 - 0.2) + 2 * (0.5 - 1.0))
+    # with the gravity feed-forward: kg times the commanded split on top
+    (ds,), _ = SplitLaw(kp=21.0, kd=2.0, kg=-16.0).step(
+        e, _command(split=0.1, split_rate=0.5), [])
+    assert ds == pytest.approx(21 * (0.1 - 0.2) + 2 * (0.5 - 1.0) - 16.0 * 0.1)
     for system in (RollController(RollLaw()), YawController(law),
                    SplitAngleController(SplitLaw())):
         _check_autodiff(system, [e, _command()])

@@ -106,6 +106,9 @@ def antisymmetric_model(leg_length_m: float = 0.2) -> AntisymmetricModel:
 class AntisymmetricDesign:
     split_kp: float  # N m/rad of split angle
     split_kd: float  # N m s/rad
+    # The rod-torque difference that holds a split against gravity, per rad of split
+    # (the static balance K a = B Delta with the yaw held): fed forward with the command.
+    split_kg: float
     yaw_gain: tuple  # 1x4 on [psi - psi_d, s - s_d, psi' - psi'_d, s' - s'_d]
     model: AntisymmetricModel
     Ad: np.ndarray  # closed split loop, yaw input, discrete
@@ -135,7 +138,11 @@ def design_antisymmetric(leg_length_m: float = 0.2, dt: float = 0.001, *,
     k = K_lqr.flatten()
     # u = -K x in a; in the split angle s = 2a the a-gains halve.
     yaw_gain = (float(k[0]), float(k[1] / 2), float(k[2]), float(k[3] / 2))
-    return AntisymmetricDesign(float(split_kp), float(split_kd), yaw_gain, model, Ad, Bd)
+    # Static: K11 a = B10 dtau + B11 Delta with the yaw held (B00 dtau + B01 Delta = 0).
+    b_static = B[1, 1] - B[1, 0] * B[0, 1] / B[0, 0]
+    split_kg = K[1, 1] / (2.0 * b_static)  # per rad of s = 2a
+    return AntisymmetricDesign(float(split_kp), float(split_kd), float(split_kg), yaw_gain,
+                               model, Ad, Bd)
 
 
 @dc.dataclass(frozen=True)
@@ -155,6 +162,7 @@ class AntisymmetricSchedule:
     split_kp: tuple
     split_kd: tuple
     yaw_gain: tuple  # one 4-tuple per leg length
+    split_kg: tuple = ()  # the split's gravity feed-forward per leg length (N m/rad)
 
     @staticmethod
     @functools.cache
@@ -164,13 +172,18 @@ class AntisymmetricSchedule:
         designs = [design_antisymmetric(float(L), dt) for L in grid]
         return AntisymmetricSchedule(
             tuple(float(L) for L in grid), tuple(d.split_kp for d in designs),
-            tuple(d.split_kd for d in designs), tuple(d.yaw_gain for d in designs))
+            tuple(d.split_kd for d in designs), tuple(d.yaw_gain for d in designs),
+            tuple(d.split_kg for d in designs))
 
     def split_gains(self, leg_length_m: float) -> tuple[float, float]:
         """(kp, kd) of the split PD; the leg length is clamped to the grid."""
         L = float(leg_length_m)
         return (_interp(L, self.leg_lengths_m, self.split_kp),
                 _interp(L, self.leg_lengths_m, self.split_kd))
+
+    def split_gravity(self, leg_length_m: float) -> float:
+        """The split's gravity feed-forward (N m per rad of commanded split)."""
+        return _interp(float(leg_length_m), self.leg_lengths_m, self.split_kg)
 
     def yaw_gains(self, leg_length_m: float) -> tuple[float, float, float, float]:
         L = float(leg_length_m)

@@ -1,9 +1,13 @@
 """Split-angle controller (paper Sec. V-B): PD on theta_r - theta_l, opposite on the hips.
 
-    Delta = kp (split_d - split) + kd (split'_d - split'),
+    Delta = kp (split_d - split) + kd (split'_d - split') + kg split_d,
     rod torque: right += Delta / 2, left -= Delta / 2
 
-(the mixer turns rod torques into hip and knee torques with the leg Jacobian).
+(the mixer turns rod torques into hip and knee torques with the leg Jacobian). ``kg split_d``
+feeds the split's gravity forward: the antisymmetric mode is a gravity-unstable pendulum,
+and without it the PD's static gain is 1.43 at 0.20 m (a 0.5 rad split command settled
+near 0.7 rad, and the wheels ended up holding it). ``kg`` is the static balance of the
+antisymmetric model, -16.2 N m/rad at 0.20 m (``design_antisymmetric``'s ``split_kg``).
 """
 
 from __future__ import annotations
@@ -32,7 +36,9 @@ class SplitLaw:
 
     kp: float = 53.8
     kd: float = 2.1
-    schedule: AntisymmetricSchedule | None = None  # if set: kp, kd at the measured leg length
+    kg: float = -16.19  # N m per rad of commanded split; 0: no feed-forward
+    # if set: kp, kd (and kg, unless kg is 0) at the measured leg length
+    schedule: AntisymmetricSchedule | None = None
     dt_s: float = 0.001
     output_name: str = "rod_torque_delta"
     output_size: int = 1
@@ -42,10 +48,17 @@ class SplitLaw:
     coordinates: ClassVar[dict] = {"delta": Coordinate("split torque", -1)}
 
     def step(self, estimate, command, memory):
-        kp, kd = (self.kp, self.kd) if self.schedule is None else \
-            self.schedule.split_gains(measured_leg_length(estimate))
-        delta = (kp * (command[_C_SPLIT] - estimate[_SPLIT])
+        if self.schedule is None:
+            kp, kd, kg = self.kp, self.kd, self.kg
+        else:
+            leg = measured_leg_length(estimate)
+            kp, kd = self.schedule.split_gains(leg)
+            kg = self.schedule.split_gravity(leg) if self.kg else 0.0
+        split_d = command[_C_SPLIT]
+        delta = (kp * (split_d - estimate[_SPLIT])
                  + kd * (command[_C_SPLIT_RATE] - estimate[_SPLIT_RATE]))
+        if kg:
+            delta = delta + kg * split_d
         return [delta], memory
 
 

@@ -122,14 +122,14 @@ CLAIMS: tuple[Claim, ...] = (
           "max |speed - command| during the wave (4.5 s on)", "m/s", 0.0,
           SPEED_TOLERANCE_MPS, lambda c, m: _speed_error(c, 4.5, math.inf), "ours",
           "At 2 m/s the wheels turn at 93 % of the motors' no-load speed (2.15 m/s) and the "
-          "envelope leaves 1.2 N m per wheel for driving. The split costs more than that: "
-          "swinging it at 1 Hz moves each wheel +-0.31 m/s about the robot's speed (one would "
-          "need 2.3 m/s), and holding it at all leans each leg, an inverted pendulum under "
-          "half the robot, +-0.22 rad off its balance, which takes about "
-          "11 kg * 9.81 m/s^2 * 0.2 m * sin(0.22) = 4.7 N m of opposite wheel torque. Slower "
-          "waves fall at the same split, about 0.44 rad (0.5, 0.35 and 0.25 Hz, measured with "
-          "`simulate` on a copy of the YAML with a longer duration). At 1 m/s "
-          "(`spacewalk-1ms`) the same wave tracks."),
+          "envelope leaves 1.2 N m per wheel for driving. Swinging the split at 1 Hz moves "
+          "each wheel +-0.31 m/s about the robot's speed: one would need 2.31 m/s, past the "
+          "no-load speed, and the robot falls. Holding a split needs no wheel torque: the "
+          "hips hold it against gravity, about +-4 N m each at 0.5 rad (the split's gravity "
+          "feed-forward, -16.2 N m/rad at 0.20 m; without it the split PD's static gain is "
+          "1.43 and the wheels ended up holding the excess). A 0.5 Hz wave completes at 2 m/s "
+          "(max split 0.503 rad: `simulate spacewalk --set split_wave.frequency_hz=0.5`); "
+          "the paper gives no frequency. At 1 m/s (`spacewalk-1ms`) the 1 Hz wave tracks."),
     Claim("spacewalk_1ms_split", "Fig. 10 (at 1 m/s)", "spacewalk-1ms",
           "split angle reaches 0.5 rad (at half the paper's speed)",
           "max |split| during the wave (3.5 s on)", "rad", 0.475, math.inf,
