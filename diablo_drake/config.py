@@ -789,8 +789,8 @@ def command_profile(config: DiabloConfig) -> CommandProfile:
 # --------------------------------------------------------------------------------------------
 # The schema, for people
 # --------------------------------------------------------------------------------------------
-def schema_rows(cls=DiabloConfig, prefix: str = "") -> list[tuple[str, str, str, str]]:
-    """(dotted field, type, default, comment-free description) of every YAML field."""
+def schema_rows(cls=DiabloConfig, prefix: str = "") -> list[tuple[str, str, str]]:
+    """(dotted field, type, default) of every YAML field (a section: default "")."""
     rows = []
     hints = typing.get_type_hints(cls)
     default = cls()
@@ -804,15 +804,14 @@ def schema_rows(cls=DiabloConfig, prefix: str = "") -> list[tuple[str, str, str,
                                                                   types.UnionType) else t
         name = f"{prefix}{f.name}"
         if dc.is_dataclass(target) and typing.get_origin(t) is not list:
-            rows.append((name, target.__name__ + (" or null" if target is not t else ""),
-                         "", ""))
+            rows.append((name, target.__name__ + (" or null" if target is not t else ""), ""))
             rows += schema_rows(target, name + ".")
         elif typing.get_origin(t) is list and dc.is_dataclass(typing.get_args(t)[0]):
             item = typing.get_args(t)[0]
-            rows.append((name, f"list of {item.__name__}", "[]", ""))
+            rows.append((name, f"list of {item.__name__}", "[]"))
             rows += schema_rows(item, name + "[].")
         else:
-            rows.append((name, _type_name(t), repr(value), ""))
+            rows.append((name, _type_name(t), repr(value)))
     return rows
 
 
@@ -870,7 +869,7 @@ ALLOWED = {
 def schema_markdown() -> str:
     """The complete schema as a Markdown table (the README's "Scenario files")."""
     lines = ["| field | type | default | unit | allowed |", "|---|---|---|---|---|"]
-    for name, type_name, default, _ in schema_rows():
+    for name, type_name, default in schema_rows():
         leaf = name.rsplit(".", 1)[-1]
         unit = next((u for suffix, u in _UNITS if leaf.endswith(suffix)), "")
         allowed = ALLOWED.get(name, "finite" if type_name.startswith("float") else "")

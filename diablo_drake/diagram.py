@@ -203,10 +203,3 @@ def command_vector(**fields) -> np.ndarray:
     out[COMMAND["mode_request"]] = -1.0 if mode is None else float(MODE[mode])
     out[COMMAND["mode"]] = -1.0
     return out
-
-
-def ideal_static_imu(plant, plant_context, handles) -> np.ndarray:
-    """What a resting IMU reads in this pose: no rotation, the reaction to gravity."""
-    X_WI = handles.imu.CalcPoseInWorld(plant_context)
-    g_W = plant.gravity_field().gravity_vector()
-    return np.concatenate([np.zeros(3), -X_WI.rotation().inverse().multiply(g_W)])

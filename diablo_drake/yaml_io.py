@@ -161,19 +161,33 @@ def check_writable_dir(flag: str, path) -> None:
         raise ConfigError(f"{flag}={path}: cannot write there ({err.strerror or err})") from None
 
 
-def check_writable_file(flag: str, path) -> None:
-    """``path`` names a file we can create: not a folder, its folder there and writable."""
-    import tempfile
-
-    file = Path(path)
-    if file.is_dir():
-        raise ConfigError(f"{flag}={path}: is a folder; give a file name")
-    parent = file.resolve().parent
+def check_output_file(flag: str, path: str | None, inputs=()) -> None:
+    """An output path that can be written, checked before the work (ConfigError): its folder
+    exists, it is not a folder, not one of ``inputs`` (the scenario, --params) and a file can
+    be created there (``/proc/x`` cannot). Nothing is left behind."""
+    if path is None:
+        return
+    target = Path(path)
+    parent = target.resolve().parent
     if not parent.is_dir():
         raise ConfigError(f"{flag}={path}: the directory {parent} does not exist")
+    if target.is_dir():
+        raise ConfigError(f"{flag}={path}: is a folder; give a file name")
+    for source in inputs:
+        try:
+            same = target.exists() and Path(source).exists() and target.samefile(source)
+        except OSError:
+            same = False
+        if same:
+            raise ConfigError(f"{flag}={path}: is the input {source}; it would be "
+                              "overwritten")
     try:
-        with tempfile.NamedTemporaryFile(dir=parent):
-            pass
+        if target.exists():
+            with open(target, "ab"):  # appends nothing, truncates nothing
+                pass
+        else:
+            with open(target, "xb"):
+                pass
+            target.unlink()
     except OSError as err:
-        raise ConfigError(f"{flag}={path}: cannot write in {parent} "
-                          f"({err.strerror or err})") from None
+        raise ConfigError(f"{flag}={path}: cannot be written ({err.strerror or err})") from None

@@ -2,6 +2,8 @@
 
 * ``recovery``: when the robot balances again after standing up (the mode log);
 * ``obstacle-jump``: which jump-request times cross the 8 cm step (seed 0);
+* ``balance`` over 60 s, seeds 0..2: the heading drift (rad/min) with the gyro's z bias
+  refined, and the split PD's static gain without its gravity feed-forward (the design);
 * close calls: a commanded stop at once (from 1.5 m/s without the speed shaper, from 1.5 and
   2 m/s with it: the rods' peak lean and the overshoot), and a 120 N sideways push (the
   hip and knee torques against the 17 N m stall).
@@ -67,3 +69,12 @@ if __name__ == "__main__":
         print(f"stop at once from {v0} m/s, speed shaper {'on' if shaped else 'off'}: rods "
               f"peak {peak:.3f} rad (trip 0.8), overshoot {overshoot:.2f} m")
     print(f"120 N sideways push: largest hip/knee torque {side_push():.2f} N m (stall 17)")
+    from diablo_drake.control.antisymmetric import design_antisymmetric
+
+    d = design_antisymmetric(0.20)
+    print(f"split PD at 0.20 m: static gain {d.split_kp / (d.split_kp + d.split_kg):.2f} "
+          f"without the feed-forward, kg {d.split_kg:.1f} N m/rad")
+    for seed in (0, 1, 2):
+        config = dd.load_config("balance", {"seed": seed, "duration_s": 60.0}, warn=False)
+        drift = dd.DiabloSimulation(config).run().metrics["heading_drift_radpm"]
+        print(f"balance 60 s, seed {seed}: heading drift {drift:+.4f} rad/min")

@@ -20,7 +20,7 @@ from diablo_drake.config import ALLOWED, ScenarioWarning, load_config, schema_ro
 from diablo_drake.simulation import DiabloSimulation
 from diablo_drake.yaml_io import ConfigError
 
-LEAVES = [(name, type_name, default) for name, type_name, default, _ in schema_rows()
+LEAVES = [(name, type_name, default) for name, type_name, default in schema_rows()
           if default and not type_name[0].isupper() and not type_name.startswith("list of C")
           and not type_name.startswith(("list of Push", "list of Fault"))]
 _RANGE = re.compile(r"^([\[(])(-?[\d.e+]+), (-?[\d.e+]+)([\])])")

@@ -500,9 +500,9 @@ def cli_montecarlo(args) -> int:
     out = Path(args.out)
     if not out.resolve().parent.is_dir():
         raise ConfigError(f"--out={out}: the directory {out.resolve().parent} does not exist")
-    from diablo_drake.yaml_io import check_writable_file
+    from diablo_drake.yaml_io import check_output_file
 
-    check_writable_file("--out", out)  # a folder or a read-only place: before the runs
+    check_output_file("--out", out)  # a folder or a read-only place: before the runs
     if out.suffix == ".parquet":
         try:
             import pyarrow  # noqa: F401

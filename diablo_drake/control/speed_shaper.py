@@ -20,6 +20,7 @@ limits allow.
 from __future__ import annotations
 
 import dataclasses as dc
+import math
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
@@ -63,6 +64,7 @@ class SpeedShaper(LeafSystem):
     def __init__(self, config: SpeedShaping, schedule, dt_s: float):
         super().__init__()
         self.config, self.schedule, self.dt_s = config, schedule, float(dt_s)
+        self._limits_at = (None, None)  # (leg length, its limits): the last one computed
         self._in = self.DeclareVectorInputPort("command", COMMAND.size)
         self._state = self.DeclareDiscreteState(BasicVector(np.zeros(2)))
         self.DeclarePeriodicDiscreteUpdateEvent(self.dt_s, 0.0, self._update)
@@ -77,13 +79,16 @@ class SpeedShaper(LeafSystem):
         the rods' lean ``trim + k a`` within +-``lean_budget_rad`` (the trim leans back, so
         braking, which leans further back, is the tighter side), its rate within
         ``lean_rate_radps``."""
+        if leg_length_m == self._limits_at[0]:  # the leg command rarely changes: no
+            return self._limits_at[1]           # polynomial fits in the 1 kHz tick
         cfg = self.config
         k = abs(float(self.schedule.accel_feedforward(leg_length_m)[0]))
         trim = float(self.schedule.trim(leg_length_m, 0.0)[0])
         budget = cfg.lean_budget_rad
         a_min = min(-0.05, (-budget - trim) / k)
         a_max = max(0.05, (budget - trim) / k)
-        return a_min, a_max, cfg.lean_rate_radps / k
+        self._limits_at = (leg_length_m, (a_min, a_max, cfg.lean_rate_radps / k))
+        return self._limits_at[1]
 
     def _initialize(self, context, discrete_state):
         from pydrake.systems.framework import EventStatus
@@ -100,8 +105,8 @@ class SpeedShaper(LeafSystem):
         # near zero, and for large errors the acceleration from which the jerk limit can
         # still bring it to zero without overshoot (sqrt(2 j |e|): a time-optimal approach).
         e = c[_SPEED] - v
-        pull = np.sign(e) * min(self.config.bandwidth_radps * abs(e),
-                                np.sqrt(2.0 * j_max * abs(e)))
+        pull = math.copysign(min(self.config.bandwidth_radps * abs(e),
+                                 math.sqrt(2.0 * j_max * abs(e))), e)
         a_des = min(a_max, max(a_min, c[_ACCEL] + pull))
         jerk = min(j_max, max(-j_max, (a_des - a) / self.dt_s))
         a_new = a + self.dt_s * jerk

@@ -30,7 +30,7 @@ from diablo_drake.scenarios.config import (
     to_diagram_config,
 )
 from diablo_drake.simulation import DiabloSimulation, Log, SimulationResult, _one_line  # noqa: F401
-from diablo_drake.yaml_io import ConfigError
+from diablo_drake.yaml_io import ConfigError, check_output_file
 
 
 def run_scenario(scenario: Scenario, *, duration: float | None = None,
@@ -113,45 +113,14 @@ def _finite(value):
     return value
 
 
-def _check_output(flag: str, path: str | None, inputs=()) -> None:
-    """An output path that can be written, checked before the work (ConfigError): its folder
-    exists, it is not a folder, not one of ``inputs`` (the scenario, --params) and a file can
-    be created there (``/proc/x`` cannot). Nothing is left behind."""
-    if path is None:
-        return
-    target = Path(path)
-    parent = target.resolve().parent
-    if not parent.is_dir():
-        raise ConfigError(f"{flag}={path}: the directory {parent} does not exist")
-    if target.is_dir():
-        raise ConfigError(f"{flag}={path}: is a folder; give a file name")
-    for source in inputs:
-        try:
-            same = target.exists() and Path(source).exists() and target.samefile(source)
-        except OSError:
-            same = False
-        if same:
-            raise ConfigError(f"{flag}={path}: is the input {source}; it would be "
-                              "overwritten")
-    try:
-        if target.exists():
-            with open(target, "ab"):  # appends nothing, truncates nothing
-                pass
-        else:
-            with open(target, "xb"):
-                pass
-            target.unlink()
-    except OSError as err:
-        raise ConfigError(f"{flag}={path}: cannot be written ({err.strerror or err})") from None
-
-
 def check_outputs(outputs: dict, inputs=()) -> None:
-    """:func:`_check_output` of each ``{flag: path}``, and no two the same file."""
+    """:func:`~diablo_drake.yaml_io.check_output_file` of each ``{flag: path}``, and no two
+    the same file."""
     seen = {}
     for flag, path in outputs.items():
         if path is None:
             continue
-        _check_output(flag, path, inputs)
+        check_output_file(flag, path, inputs)
         key = Path(path).resolve()
         if key in seen:
             raise ConfigError(f"{flag}={path}: also given to {seen[key]}; each output needs "
