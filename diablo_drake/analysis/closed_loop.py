@@ -67,15 +67,6 @@ NEUTRAL_TOL = 1e-6
 # --------------------------------------------------------------------------------------------
 # Operating point
 # --------------------------------------------------------------------------------------------
-def standing_commands(leg_length_m: float):
-    """Constant commands (zero speed and yaw rate, this leg length): a fixed point exists."""
-    from diablo_drake.control.commands import COMMAND_FIELDS, CommandProfile
-
-    values = {f: (0.0,) for f in COMMAND_FIELDS}
-    values["leg_length_m"] = (float(leg_length_m),)
-    return CommandProfile(times=(0.0,), values=values)
-
-
 @dc.dataclass
 class OperatingPoint:
     built: object  # the linearisation build
