@@ -33,6 +33,7 @@ from diablo_drake.control.speed_shaper import SpeedShaping
 from diablo_drake.control.supervisor import SupervisorConfig
 from diablo_drake.estimation.complementary import EstimatorConfig
 from diablo_drake.hardware.faults import Fault
+from diablo_drake.hardware.motor import ENVELOPES
 from diablo_drake.hardware.sensors import SensorNoise
 from diablo_drake.model.robot import TERRAIN_FRICTION, TerrainConfig
 from diablo_drake.params import BalanceDesign, DiabloParams, Geometry, Motor
@@ -685,9 +686,23 @@ def validate(config: DiabloConfig) -> list[str]:
         _check(src, "robot.wheel_friction", r.wheel_friction, 0.0, hi, lo_open=True,
                hi_open=True)
     _check_vector(src, "robot.motor_torque_scale", r.motor_torque_scale, 6, 0.0, 2.0)
+    m = r.motor
     for name in ("stall_torque_nm", "rated_torque_nm", "no_load_speed_rpm",
-                 "rated_speed_rpm"):
-        _check(src, f"robot.motor.{name}", getattr(r.motor, name), 0.0, 1e4, lo_open=True)
+                 "rated_speed_rpm", "stall_current_a", "rated_current_a", "current_limit_a",
+                 "rated_voltage_v"):
+        _check(src, f"robot.motor.{name}", getattr(m, name), 0.0, 1e4, lo_open=True)
+    # The curve needs the rated point under the stall torque and before the no-load speed.
+    _check(src, "robot.motor.rated_torque_nm", m.rated_torque_nm, 0.0, m.stall_torque_nm,
+           lo_open=True)
+    _check(src, "robot.motor.rated_speed_rpm", m.rated_speed_rpm, 0.0, m.no_load_speed_rpm,
+           lo_open=True, hi_open=True)
+    _check(src, "robot.motor.max_efficiency", m.max_efficiency, 0.0, 1.0, lo_open=True)
+    # A sagging battery down to a quarter of the rating, a fresh one to 1.25 x.
+    _check(src, "robot.motor.bus_voltage_v", m.bus_voltage_v, 0.25 * m.rated_voltage_v,
+           1.25 * m.rated_voltage_v)
+    if m.envelope not in ENVELOPES:
+        raise ConfigError(f"{src}: robot.motor.envelope={_short(m.envelope)}: allowed "
+                          f"{list(ENVELOPES)}")
     e = config.estimator
     _check(src, "estimator.attitude_time_constant_s", e.attitude_time_constant_s, 0.0, 1e12,
            lo_open=True)
@@ -826,7 +841,8 @@ def _type_name(t) -> str:
 
 _UNITS = (("_mps2", "m/s^2"), ("_radps", "rad/s"), ("_mps", "m/s"), ("_rad", "rad"),
           ("_deg", "deg"), ("_nms", "N m s/rad"), ("_nm", "N m"), ("_kg", "kg"), ("_hz", "Hz"),
-          ("_rpm", "rpm"), ("_s", "s"), ("_m", "m"), ("_n", "N"), ("_v", "V"))
+          ("_rpm", "rpm"), ("_s", "s"), ("_m", "m"), ("_n", "N"), ("_v", "V"),
+          ("_a", "A"))
 
 #: The allowed values of each field, as validate() checks them (dotted path -> text).
 ALLOWED = {
@@ -854,6 +870,11 @@ ALLOWED = {
     "robot.head_mass_scale": "[0.1, 3]", "robot.head_com_offset_m": "3 numbers in [-0.1, 0.1]",
     "robot.wheel_friction": "(0, 1.6) or null (the model's 0.8)",
     "robot.motor_torque_scale": "6 numbers in [0, 2], ACTUATORS order",
+    "robot.motor.rated_torque_nm": "(0, stall_torque_nm]",
+    "robot.motor.rated_speed_rpm": "(0, no_load_speed_rpm)",
+    "robot.motor.max_efficiency": "(0, 1]",
+    "robot.motor.bus_voltage_v": "[0.25, 1.25] x rated_voltage_v",
+    "robot.motor.envelope": "table2 (Table II's rated point on the curve), linear",
     "controllers.balance.dt_s": "(0, 0.01]", "controllers.balance.Q_diag": "8 numbers >= 0",
     "controllers.balance.R_diag": "2 numbers > 0",
     "controllers.balance.schedule_fit_degree": "[1, 10]",

@@ -73,19 +73,36 @@ class Geometry:
 
 @dc.dataclass
 class Motor:
-    """M1502D direct-drive motor [T2]. All six joints use it."""
+    """M1502D direct-drive motor [T2]. All six joints use it, without a gearbox.
+
+    The torque-speed envelope (``hardware.motor.TorqueEnvelope``) is built from these
+    figures; how each maps to the curve is written there. ``bus_voltage_v`` is the supply
+    the robot runs on (24 V nominal; a sagging battery is lower): the no-load speed scales
+    with it. ``envelope``: ``table2`` (the paper's rated point on the curve, default) or
+    ``linear`` (the straight line from stall to no-load, the earlier model, kept to compare).
+    """
 
     stall_torque_nm: float = 17.0  # [T2]
     rated_torque_nm: float = 9.6  # [T2]
-    no_load_speed_rpm: float = 220.0  # [T2]
+    no_load_speed_rpm: float = 220.0  # [T2], at the rated voltage
     rated_speed_rpm: float = 115.0  # [T2]
     encoder_counts_per_rev: int = 16384  # [T2]
     mass_kg: float = 2.6  # [T2]
     rated_voltage_v: float = 24.0  # [T2]
+    stall_current_a: float = 15.5  # [T2], bus
+    rated_current_a: float = 12.0  # [T2], bus, continuous
+    # The driver's current limit: the stall current, the highest the table gives (it states
+    # no separate peak). Lower it to model a current-limited driver.
+    current_limit_a: float = 15.5
+    max_efficiency: float = 0.76  # [T2], "at least"
+    bus_voltage_v: float = 24.0  # the supply [est: the rated voltage; battery sag is lower]
+    envelope: str = "table2"
 
     @property
     def no_load_speed_radps(self) -> float:
-        return self.no_load_speed_rpm * 2 * math.pi / 60
+        """The no-load speed at ``bus_voltage_v`` (rad/s): back-EMF proportional to speed."""
+        return (self.no_load_speed_rpm * 2 * math.pi / 60
+                * self.bus_voltage_v / self.rated_voltage_v)
 
 
 @dc.dataclass

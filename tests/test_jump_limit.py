@@ -128,7 +128,9 @@ def test_deepest_crouch_is_best(nominal):
 
 
 def test_stronger_motor_jumps_higher(nominal):
-    for params in (_motor(stall_torque_nm=20.0), _motor(no_load_speed_rpm=260.0)):
+    # a higher current ceiling, and a fresher battery (the whole line moves to higher
+    # speeds; a higher no-load speed with the same rated point would tilt it instead)
+    for params in (_motor(stall_torque_nm=20.0), _motor(bus_voltage_v=28.0)):
         strong = jl.jump_limit(params)
         assert strong.locked.clearance_locked_m > nominal.locked.clearance_locked_m
         assert strong.retracted.clearance_retracted_m > nominal.retracted.clearance_retracted_m

@@ -10,7 +10,7 @@ from diablo_drake import cli
 from diablo_drake.analysis import roa
 from diablo_drake.control import design
 from diablo_drake.control.balance import BalanceLimits
-from diablo_drake.hardware.motor import available_torque
+from diablo_drake.hardware.motor import TorqueEnvelope, available_torque
 from diablo_drake.model import planar
 from diablo_drake.params import DiabloParams
 
@@ -61,8 +61,10 @@ def test_unsaturated_set_never_saturates(model):
         z = math.sqrt(rho) * L @ (d / np.linalg.norm(d))
         u = m.u_trim - m.K @ z
         w = lim.speed_rows @ z
-        use = np.abs(u) + lim.torque_nm * np.abs(w) / lim.no_load_radps
-        worst = max(worst, use.max() / lim.torque_nm)
+        # Table II's envelope: the ceiling, and the line through the rated point
+        ceiling = np.abs(u) / lim.torque_nm
+        line = (np.abs(u) + lim.slope * np.abs(w)) / (lim.slope * lim.no_load_radps)
+        worst = max(worst, np.maximum(ceiling, line).max())
     assert worst <= 1.0 + 1e-9
     assert worst > 0.9  # and the bound is not loose (random points come close to it)
 
@@ -93,7 +95,7 @@ def simulate_2d(result, z0, duration_s=3.0, substeps=2):
     """The exact 2D model from z0 under the deployed loop: 1 ms ZOH, the two-tick pipeline,
     the controller's torque clamp and integral clamps, the motors' speed envelope (RK4)."""
     p, eq, K, dt = result.parameters, result.trim, result.K, result.dt_s
-    motor, lim = DiabloParams().motor, BalanceLimits()
+    envelope, lim = TorqueEnvelope.from_motor(DiabloParams().motor), BalanceLimits()
     x = np.concatenate([eq.q, np.zeros(3)]) + z0[:6]
     ints = z0[6:8].copy()
     held_est = x.copy()
@@ -101,8 +103,8 @@ def simulate_2d(result, z0, duration_s=3.0, substeps=2):
     for _ in range(int(duration_s / dt)):
         # the plant runs on the torque computed from the previous tick's estimate
         speeds = [x[3] - x[4], x[5] / p.R - x[4]]
-        u = np.array([2 * available_torque(held_u[i] / 2, speeds[i], motor.stall_torque_nm,
-                                           motor.no_load_speed_radps) for i in range(2)])
+        u = np.array([2 * available_torque(held_u[i] / 2, speeds[i], envelope)
+                      for i in range(2)])
         est = held_est
         z = np.concatenate([est - np.concatenate([eq.q, np.zeros(3)]), ints])
         command = np.clip(eq.u - K @ z, -lim.max_torque_nm, lim.max_torque_nm)

@@ -14,9 +14,10 @@ from diablo_drake.control.roll import RollController, RollLaw
 from diablo_drake.control.split import SplitAngleController, SplitLaw
 from diablo_drake.control.yaw import YawController, YawLaw
 from diablo_drake.estimation.complementary import StateEstimator
-from diablo_drake.hardware.motor import MotorModel
+from diablo_drake.hardware.motor import MotorModel, TorqueEnvelope
 from diablo_drake.hardware.sensors import ImuSensor, JointEncoders, SensorNoise
 from diablo_drake.model import kinematics, planar
+from diablo_drake.params import Motor
 from diablo_drake.signals import ACTUATORS, COMMAND, ESTIMATE, IMU, JOINTS
 
 
@@ -70,15 +71,39 @@ def _estimate(**fields):
 
 
 def test_motor_envelope():
+    """Table II's curve, by hand in rpm: 17 N m up to where the line through the rated point
+    (9.6 N m at 115 rpm) and no-load (220 rpm) reaches it; on the line 9.6 (220 - n) / 105."""
     motor = MotorModel()
     w0 = 220 * 2 * math.pi / 60
-    command = np.array([20.0, 10.0, -15.0, 5.0, -20.0, 3.0])
+    command = np.array([20.0, 12.0, -15.0, 5.0, -20.0, 3.0])
     rates = np.array([0.0, 0.5 * w0, 0.5 * w0, w0 * 1.1, -0.25 * w0, -w0])
     tau, _ = _output(motor, [command, rates])
-    # stall; driving at half speed: 8.5; braking: full; beyond no-load: 0; driving at a
-    # quarter speed backwards: -12.75; braking at no-load speed: 3 (within stall)
-    np.testing.assert_allclose(tau, [17.0, 8.5, -15.0, 0.0, -12.75, 3.0])
+    # stall; driving at 110 rpm; braking: up to the ceiling; beyond no-load: 0; driving at
+    # 55 rpm backwards; braking at no-load speed: 3 (within the ceiling)
+    np.testing.assert_allclose(
+        tau, [17.0, 9.6 * 110 / 105, -15.0, 0.0, -9.6 * 165 / 105, 3.0], rtol=1e-12)
     _check_autodiff(motor, [command, rates])
+
+
+def test_motor_envelope_rated_point_corner_and_voltage():
+    rpm = 2 * math.pi / 60
+    table = TorqueEnvelope.from_motor(Motor())
+    assert table.driving_limit(115 * rpm) == pytest.approx(9.6, rel=1e-12)
+    # the corner: 9.6 (220 - n) / 105 = 17 at n = 220 - 17 * 105 / 9.6 = 34.06 rpm
+    assert table.corner_speed_radps / rpm == pytest.approx(220 - 17 * 105 / 9.6, rel=1e-12)
+    assert table.driving_limit(20 * rpm) == 17.0
+    # the earlier straight line from stall to no-load: 8.1 N m at the rated speed
+    linear = TorqueEnvelope.from_motor(Motor(envelope="linear"))
+    assert linear.driving_limit(115 * rpm) == pytest.approx(17 * 105 / 220, rel=1e-12)
+    # half the bus voltage: half the no-load speed, the same gradient
+    half = TorqueEnvelope.from_motor(Motor(bus_voltage_v=12.0))
+    assert half.no_load_radps == pytest.approx(110 * rpm, rel=1e-12)
+    assert half.driving_limit(55 * rpm) == pytest.approx(9.6 * 55 / 105, rel=1e-12)
+    # a current limit of 3 A: a ceiling of 3 x 17 / 15.5 N m, and the shaft power 0.76 x
+    # 24 V x 3 A = 54.7 W caps it at 18 rad/s (the ceiling 3.29 and the line 4.40 are higher)
+    low = TorqueEnvelope.from_motor(Motor(current_limit_a=3.0))
+    assert low.driving_limit(0.0) == pytest.approx(3 * 17 / 15.5, rel=1e-12)
+    assert low.driving_limit(18.0) == pytest.approx(0.76 * 24 * 3 / 18.0, rel=1e-12)
 
 
 def test_encoders_quantise_and_select():

@@ -10,7 +10,8 @@ length L = 2 l cos(sigma / 2), l the parallelogram's link length, sigma the knee
 Thrust, from rest in the crouch L_c to the takeoff length L_t, per leg
 ``F = tau / r(L)`` with the lever ``r(L) = |dL/dsigma| = l |sin(sigma / 2)|``; the knee turns at
 ``omega = Ldot / r(L)`` and gives at most the envelope's driving torque
-``tau(omega) = tau_stall (1 - omega / omega_0)`` (``hardware.motor.available_torque``)::
+``tau(omega)``, Table II's curve (``hardware.motor.TorqueEnvelope``: stall torque up to the
+corner speed, then the line through the rated point to no-load)::
 
     m_s Lddot = 2 tau(omega) / r(L) - m_s g
 
@@ -42,7 +43,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import minimize_scalar
 
-from diablo_drake.hardware.motor import available_torque
+from diablo_drake.hardware.motor import TorqueEnvelope
 from diablo_drake.params import DiabloParams
 
 N_LEGS = 2  # both knees push together
@@ -113,9 +114,9 @@ def parallelogram_lever(link_length_m: float) -> Callable[[float], float]:
     return lambda L: link_length_m * math.sqrt(max(0.0, 1.0 - (L / two_l) ** 2))
 
 
-def envelope_torque(stall_nm: float, no_load_radps: float) -> Callable[[float], float]:
+def envelope_torque(envelope: TorqueEnvelope) -> Callable[[float], float]:
     """The most a knee can drive at speed omega: the motor model's own envelope."""
-    return lambda omega: float(available_torque(stall_nm, omega, stall_nm, no_load_radps))
+    return envelope.driving_limit
 
 
 @dc.dataclass
@@ -141,7 +142,9 @@ def integrate_thrust(m_sprung: float, crouch_leg_m: float, end_leg_m: float, *,
 
     def rhs(_t, y):
         L, v, _ = y
-        r = lever(L)
+        # The solver's trial points may step past the straight leg (r = 0), beyond the
+        # takeoff event that ends the thrust first; keep them finite.
+        r = max(lever(L), 1e-9)
         omega = v / r
         tau = torque(omega)
         return [v, n_legs * tau / (m_sprung * r) - gravity, n_legs * tau * omega]
@@ -367,7 +370,7 @@ def jump_limit(params: DiabloParams | None = None, *, crouch_leg_m: float | None
     lever = parallelogram_lever(geo.thigh_length_m)
     no_load = motor.no_load_speed_radps
     torques = {
-        "envelope": envelope_torque(motor.stall_torque_nm, no_load),
+        "envelope": envelope_torque(TorqueEnvelope.from_motor(motor)),
         "stall": lambda _omega: motor.stall_torque_nm,
     }
     mu = m_s * masses.unsprung_kg / m

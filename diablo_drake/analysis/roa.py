@@ -43,6 +43,7 @@ import numpy as np
 import scipy.linalg
 
 from diablo_drake.control import design
+from diablo_drake.hardware.motor import TorqueEnvelope
 from diablo_drake.model import planar
 from diablo_drake.params import DiabloParams
 from diablo_drake.scenarios.config import TILT_LIMIT_RAD
@@ -132,8 +133,12 @@ def _polynomial_model(result: design.BalanceDesignResult) -> PolynomialModel:
 # --------------------------------------------------------------------------------------------
 @dc.dataclass(frozen=True)
 class Limits:
-    torque_nm: float  # lumped: two motors at stall
+    """The lumped envelope (two motors) as half spaces: ``|u| <= torque_nm`` (the ceiling)
+    and ``|u| + slope |w| <= slope no_load_radps`` (the line), ``w`` the joints' speed."""
+
+    torque_nm: float  # lumped: two motors' ceiling
     no_load_radps: float
+    slope: float  # lumped: N m per rad/s of the line
     speed_rows: np.ndarray  # (2, 8): joint speed of each input's motors, from z
     clamp_rows: np.ndarray  # (k, 8) rows r with |r' z| <= clamp_values in the controller
     clamp_values: np.ndarray
@@ -149,8 +154,9 @@ def limits(params: DiabloParams, p: planar.PlanarParameters) -> Limits:
     clamps = np.zeros((3, 8))
     clamps[0, 6], clamps[1, 7], clamps[2, 2] = 1.0, 1.0, 1.0
     values = np.array([lim.max_integral_pitch, lim.max_integral_x, lim.max_position_error_m])
-    return Limits(2.0 * params.motor.stall_torque_nm, params.motor.no_load_speed_radps, rows,
-                  clamps, values)
+    envelope = TorqueEnvelope.from_motor(params.motor)
+    return Limits(2.0 * envelope.ceiling_nm, envelope.no_load_radps,
+                  2.0 * envelope.slope_nm_per_radps, rows, clamps, values)
 
 
 def ellipsoid_extent(S_inv: np.ndarray, rho: float, row: np.ndarray) -> float:
@@ -162,21 +168,28 @@ def deviation_torque(model: PolynomialModel, lim: Limits, rho: float) -> np.ndar
     """The deviation torque c_i the envelope leaves everywhere in the set (<= 0: none)."""
     S_inv = np.linalg.inv(model.S)
     speeds = np.array([ellipsoid_extent(S_inv, rho, r) for r in lim.speed_rows])
-    available = lim.torque_nm * np.maximum(0.0, 1.0 - speeds / lim.no_load_radps)
+    available = np.minimum(lim.torque_nm,
+                           lim.slope * np.maximum(0.0, lim.no_load_radps - speeds))
     return available - np.abs(model.u_trim)
 
 
 def unsaturated_rho(model: PolynomialModel, lim: Limits) -> float:
-    """Largest rho whose set never saturates: |u_trim - k'z| + T |w'z| / w0 <= T (4 half
-    spaces per input, the envelope's driving side taken for both signs)."""
+    """Largest rho whose set never saturates: |u_trim - k'z| <= T (the ceiling) and
+    |u_trim - k'z| + s |w'z| <= s w0 (the line; 4 half spaces per input, the envelope's
+    driving side taken for both signs)."""
     S_inv = np.linalg.inv(model.S)
     best = math.inf
+
+    def half_space(a, b):
+        nonlocal best
+        best = min(best, b * b / float(a @ S_inv @ a))
+
     for i in range(2):
         for s1 in (1.0, -1.0):
+            half_space(-s1 * model.K[i], lim.torque_nm - s1 * model.u_trim[i])
             for s2 in (1.0, -1.0):
-                a = -s1 * model.K[i] + s2 * lim.torque_nm / lim.no_load_radps * lim.speed_rows[i]
-                b = lim.torque_nm - s1 * model.u_trim[i]
-                best = min(best, b * b / float(a @ S_inv @ a))
+                half_space(-s1 * model.K[i] + s2 * lim.slope * lim.speed_rows[i],
+                           lim.slope * lim.no_load_radps - s1 * model.u_trim[i])
     return min(best, clamp_rho(model, lim))
 
 

@@ -136,7 +136,10 @@ def design_balance(
     p = planar.lumped_parameters(leg_length_m)
     A, B, eq = balance_state_space(p, pitch_rad)
     Ad, Bd = discretize_zoh(A, B, dt)
-    rank = controllability_rank(Ad, Bd)
+    # The delta form ((Ad - I) / dt, Bd / dt) has the same controllable space as (Ad, Bd)
+    # (powers of Ad - I are polynomials in Ad) and stays well scaled as dt -> 0, where the
+    # plain pair's Krylov columns become nearly parallel and the rank test fails numerically.
+    rank = controllability_rank((Ad - np.eye(len(Ad))) / dt, Bd / dt)
     if rank < 8:
         raise DesignError(f"the pair (Ad, Bd) is not controllable (rank {rank} of 8)")
     try:
@@ -189,3 +192,46 @@ def gain_schedule(params: DiabloParams | None = None, *, degree: int | None = No
     scale = np.abs(gains).max()
     schedule.max_fit_error = max(np.abs(schedule.gain(L) - K).max() for L, K in check) / scale
     return schedule
+
+
+# --------------------------------------------------------------------------------------------
+# Planned lean: the design model's flat output (issue 14.4)
+# --------------------------------------------------------------------------------------------
+@dc.dataclass(frozen=True)
+class LeanPlanMap:
+    """The design model's states and torques along a planned motion, from one flat output.
+
+    With the head held at its pitch (gamma'' = 0), ``a q'' + b dq = c du`` is three equations
+    in the rod's lean theta, the wheel's x and the two torques. The torques drop out of
+    ``n' (a q'' + b dq) = 0`` with ``n' c = 0``: ``alpha theta'' + beta x'' + kappa theta = 0``,
+    the rod's own (unstable) dynamics under the wheel's motion. Its flat output is
+    ``y = x + (alpha / beta) theta`` (a point near the robot's centre of mass): any smooth
+    y(t) fixes the rest,
+
+        theta = lean_per_accel y''                 (deviation from the trim)
+        x     = y + wheel_per_accel y''            (the wheel first moves back, and ends ahead)
+        u     = torque_per_accel y'' + torque_per_snap y''''
+
+    so a reference built from y and its derivatives is one the model can follow exactly
+    (the LQR then sees no error from the reference itself). Under a constant acceleration
+    this is the steady lean of ``balance.acceleration_feedforward``.
+    """
+
+    lean_per_accel: float  # rad per m/s^2
+    wheel_per_accel: float  # m per m/s^2 (x - y)
+    torque_per_accel: np.ndarray  # [tau_H, tau_w] per m/s^2
+    torque_per_snap: np.ndarray  # [tau_H, tau_w] per m/s^4
+
+
+def lean_plan_map(p: planar.PlanarParameters, pitch_rad: float = 0.0) -> LeanPlanMap:
+    """:class:`LeanPlanMap` of the linearised design model at ``p`` and head pitch."""
+    a, b, c, _ = planar.linearize_second_order(p, pitch_rad)
+    n = scipy.linalg.null_space(c.T)[:, 0]  # n' c = 0: the torque-free combination
+    alpha, beta, kappa = n @ a[:, 1], n @ a[:, 2], n @ b[:, 1]
+    if abs(kappa) < 1e-12 or abs(beta) < 1e-12:
+        raise DesignError("the design model has no lean that accelerates it")
+    k_theta, k_x = -beta / kappa, alpha / kappa
+    # c u = (a_theta k_theta + a_x k_x) y'''' + (a_x + b_theta k_theta) y''
+    per_accel = np.linalg.lstsq(c, a[:, 2] + b[:, 1] * k_theta, rcond=None)[0]
+    per_snap = np.linalg.lstsq(c, a[:, 1] * k_theta + a[:, 2] * k_x, rcond=None)[0]
+    return LeanPlanMap(float(k_theta), float(k_x), per_accel, per_snap)

@@ -1,6 +1,32 @@
-"""The M1502D direct-drive motor's torque envelope (paper Table II)."""
+"""The M1502D direct-drive motor's torque envelope (paper Table II).
+
+How Table II's figures make the curve (``TorqueEnvelope.from_motor``), for a joint turning
+at ``w`` and a torque of the same sign (driving):
+
+* **The line** through the rated point (9.6 N m at 115 rpm) and the no-load speed (220 rpm at
+  24 V): a DC motor's torque falls linearly with speed at a fixed voltage, with the gradient
+  ``k = 9.6 / (220 - 115) rpm = 0.873 N m per rad/s`` (the windings' ``Kt Ke / R``; it does
+  not depend on the supply). The straight line from stall to no-load, the earlier model
+  (``envelope: linear``), gives only 8.1 N m at 115 rpm, under the table's rated point.
+* **The ceiling**: the driver's current limit times the torque constant, ``Kt = 17 N m /
+  15.5 A = 1.10 N m/A`` (the stall torque at the stall current): 17 N m at the table's
+  15.5 A. The line reaches it at the corner speed, 34 rpm (3.57 rad/s); below it the
+  current limit holds the torque at 17 N m.
+* **The bus voltage**: the no-load speed scales with it (the back-EMF is proportional to
+  speed), so the line moves left as a battery sags: at 20 V, 183 rpm (1.80 m/s of wheel).
+* **The supply's power**: the shaft power is at most ``efficiency x V x I_limit`` (0.76 x
+  24 V x 15.5 A = 283 W). The line's most, ``k w0^2 / 4`` = 116 W at 110 rpm, is far below,
+  so this cap binds only with a low current limit.
+* The rated bus current (12 A) is a continuous, thermal rating: the rated point is the
+  torque the motor holds indefinitely (``continuous_torque_nm``). The envelope is the peak.
+
+Braking (torque against the speed), the driver can push up to the ceiling at any speed.
+"""
 
 from __future__ import annotations
+
+import dataclasses as dc
+import math
 
 import numpy as np
 from pydrake.systems.framework import LeafSystem_
@@ -10,17 +36,61 @@ from diablo_drake.params import Motor
 from diablo_drake.signals import ACTUATORS
 from diablo_drake.systems import SCALARS, as_array, clamp, value_of
 
+ENVELOPES = ("table2", "linear")
 
-def available_torque(torque, speed, stall_torque: float, no_load_speed: float):
-    """Clamp ``torque`` to the envelope at joint ``speed`` (rad/s).
 
-    Driving (torque and speed of one sign): the 24 V supply leaves a torque that falls
-    linearly from stall at rest to zero at the no-load speed. Braking (opposite signs): the
-    driver can push up to the stall current, so up to stall torque.
-    """
+@dc.dataclass(frozen=True)
+class TorqueEnvelope:
+    """The driving torque limit ``min(ceiling, slope (no_load - |w|), power / |w|)`` (>= 0),
+    and the ceiling when braking. Units: N m, rad/s, W."""
+
+    ceiling_nm: float
+    slope_nm_per_radps: float
+    no_load_radps: float
+    power_w: float
+    continuous_torque_nm: float
+
+    @classmethod
+    def from_motor(cls, motor: Motor) -> TorqueEnvelope:
+        rpm = 2.0 * math.pi / 60.0
+        if motor.envelope == "table2":
+            slope = motor.rated_torque_nm / (
+                (motor.no_load_speed_rpm - motor.rated_speed_rpm) * rpm)
+        elif motor.envelope == "linear":
+            slope = motor.stall_torque_nm / (motor.no_load_speed_rpm * rpm)
+        else:
+            raise ValueError(f"motor.envelope={motor.envelope!r}: allowed {ENVELOPES}")
+        torque_constant = motor.stall_torque_nm / motor.stall_current_a
+        return cls(ceiling_nm=torque_constant * motor.current_limit_a,
+                   slope_nm_per_radps=slope, no_load_radps=motor.no_load_speed_radps,
+                   power_w=motor.max_efficiency * motor.bus_voltage_v * motor.current_limit_a,
+                   continuous_torque_nm=motor.rated_torque_nm)
+
+    @property
+    def corner_speed_radps(self) -> float:
+        """Where the line meets the ceiling (0 if the line starts under it)."""
+        return max(0.0, self.no_load_radps - self.ceiling_nm / self.slope_nm_per_radps)
+
+    def driving_limit(self, speed: float) -> float:
+        """The most torque the motor drives with at ``speed`` (rad/s, either sign)."""
+        w = abs(speed)
+        limit = min(self.ceiling_nm, self.slope_nm_per_radps * (self.no_load_radps - w))
+        if w * limit > self.power_w:
+            limit = self.power_w / w
+        return max(0.0, limit)
+
+    def scaled(self, scale: float) -> TorqueEnvelope:
+        """A derated motor (``robot.motor_torque_scale``): every torque times ``scale``."""
+        return dc.replace(self, ceiling_nm=self.ceiling_nm * scale,
+                          slope_nm_per_radps=self.slope_nm_per_radps * scale,
+                          power_w=self.power_w * scale)
+
+
+def available_torque(torque, speed, envelope: TorqueEnvelope):
+    """Clamp ``torque`` to the envelope at joint ``speed`` (rad/s): the driving limit when
+    torque and speed have one sign, the ceiling when braking."""
     driving = value_of(torque) * value_of(speed) > 0.0
-    limit = stall_torque * max(0.0, 1.0 - abs(value_of(speed)) / no_load_speed) if driving \
-        else stall_torque
+    limit = envelope.driving_limit(value_of(speed)) if driving else envelope.ceiling_nm
     return clamp(torque, -limit, limit)
 
 
@@ -46,7 +116,8 @@ def MotorModel_(T):
             LeafSystem_[T].__init__(self, converter)
             self.motor = motor or Motor()
             self.torque_scale = np.ones(6) if torque_scale is None else np.asarray(torque_scale)
-            self._scale = np.asarray(self.torque_scale, dtype=float).tolist()
+            nominal = TorqueEnvelope.from_motor(self.motor)
+            self._envelopes = [nominal.scaled(float(s)) for s in self.torque_scale]
             self.command_port = self.DeclareVectorInputPort("torque_command", ACTUATORS.size)
             self.rates_port = self.DeclareVectorInputPort("joint_rates", ACTUATORS.size)
             self.DeclareVectorOutputPort("torque", ACTUATORS.size, self._calc)
@@ -58,10 +129,9 @@ def MotorModel_(T):
             # Lists of Python floats (or AutoDiffXd): cheaper scalar work than numpy scalars.
             command = self.command_port.Eval(context).tolist()
             rates = self.rates_port.Eval(context).tolist()
-            stall, no_load = self.motor.stall_torque_nm, self.motor.no_load_speed_radps
             output.SetFromVector(as_array([
-                available_torque(tau, w, stall * s, no_load)
-                for tau, w, s in zip(command, rates, self._scale, strict=True)
+                available_torque(tau, w, envelope)
+                for tau, w, envelope in zip(command, rates, self._envelopes, strict=True)
             ]))
 
     return Impl
