@@ -27,6 +27,7 @@ import warnings
 from importlib import resources
 from pathlib import Path
 
+from diablo_drake.control.balance import LeanPlanning
 from diablo_drake.control.commands import COMMAND_FIELDS, CommandProfile
 from diablo_drake.control.modes import ModeConfig
 from diablo_drake.control.speed_shaper import SpeedShaping
@@ -43,7 +44,9 @@ from diablo_drake.yaml_io import short as _short
 MAX_DURATION_S = 3600.0  # s: also the latest command breakpoint
 MIN_BREAKPOINT_SPAN_S = 0.001  # s between command breakpoints: the controller period
 TILT_LIMIT_RAD = 1.2  # the "fell" bound on |pitch| and |pendulum| (metrics.FALL_ANGLE_RAD)
-MAX_PAYLOAD_KG = 30.0
+# The paper carries 80 kg crawling (head on its rollers, Sec. III-A): the bound leaves room
+# above that claim to probe it (standing, the knees hold far less: analysis/envelope_bounds).
+MAX_PAYLOAD_KG = 100.0
 MAX_SENSOR_DELAY_S = 0.1  # 100 ms: far beyond what balance survives, still a short buffer
 NOMINAL_LEG_LENGTH_M = 0.20  # the fixed gains (yaw, split, height's mass) are designed here
 
@@ -175,6 +178,11 @@ class YawGains:
     gain: list[float] | None = None
     gain_scale: float = 1.0
     max_angle_error_rad: float = 0.3
+    # Under a split, let the head yaw by psi_c = (L / w) cos(theta) sin(split / 2), which
+    # keeps both wheels' ground speeds equal (control/yaw.py derives it), instead of holding
+    # the heading: a law of the yaw controller for any split command (the wave, breakpoints,
+    # teleop), so here and not in split_wave. Off: the heading held, as before.
+    head_counter_yaw: bool = False
 
 
 @dc.dataclass
@@ -199,6 +207,9 @@ class ControllersConfig:
     split: SplitGains = dc.field(default_factory=SplitGains)
     # The speed command's acceleration and jerk limits (control/speed_shaper.py).
     speed_shaping: SpeedShaping = dc.field(default_factory=SpeedShaping)
+    # The planned lean (control/balance.py PlannedBalanceLaw): the speed command as the
+    # design model's flat output, a reference the LQR can follow; off by default.
+    lean_planning: LeanPlanning = dc.field(default_factory=LeanPlanning)
 
 
 @dc.dataclass
@@ -711,6 +722,11 @@ def validate(config: DiabloConfig) -> list[str]:
     _check(src, "estimator.accel_trust_band", e.accel_trust_band, 0.0, 10.0)
     _check(src, "estimator.tyre_deflection_m", e.tyre_deflection_m, 0.0, 0.05)
     _check(src, "estimator.gyro_bias_time_constant_s", e.gyro_bias_time_constant_s, 0.0, 1e6)
+    lp = config.controllers.lean_planning
+    _check(src, "controllers.lean_planning.bandwidth_radps", lp.bandwidth_radps, 0.0, 500.0,
+           lo_open=True)
+    _check(src, "controllers.lean_planning.wheel_torque_reserve_nm",
+           lp.wheel_torque_reserve_nm, 0.0, 17.0)
     sh = config.controllers.speed_shaping
     _check(src, "controllers.speed_shaping.lean_budget_rad", sh.lean_budget_rad, 0.0, 1.2,
            lo_open=True)
@@ -861,7 +877,7 @@ ALLOWED = {
     "terrain.angle_deg": "(0, 60]", "terrain.height_m": "(0, 0.3]",
     "terrain.side": "left, right", "terrain.start_x_m": "[-100, 100]",
     "terrain.length_m": "(0, 100]; null: 1.5 (slope plateau), 0.5 (step)",
-    "payload_kg": "[0, 30]", "pushes[].t": ">= 0", "pushes[].duration_s": "(0, 3600]",
+    "payload_kg": "[0, 100]", "pushes[].t": ">= 0", "pushes[].duration_s": "(0, 3600]",
     "pushes[].force_n": "3 numbers in [-1e4, 1e4], world x y z, on the head",
     "sensors.delay_s": "[0, 0.1]", "sensors.imu_bias": "6 numbers in [-10, 10] or null",
     "faults[].kind": "imu_dropout, imu_stuck, imu_nan, encoder_stuck, motor_weak",
@@ -882,6 +898,8 @@ ALLOWED = {
     "controllers.yaw.gain": "4 numbers or null (the designed schedule)",
     "controllers.yaw.gain_scale": "[0, 100]",
     "controllers.split.kp": ">= 0 or null (the designed schedule); set kd with it",
+    "controllers.lean_planning.bandwidth_radps": "(0, 500]",
+    "controllers.lean_planning.wheel_torque_reserve_nm": "[0, 17] (per wheel)",
     "modes.initial_mode": "balance, crawl, stand_up, sit_down, jump, recovery, safe",
     "modes": "null: no mode manager (balance only)", "supervisor": "null: no supervisor",
 }

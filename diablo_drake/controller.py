@@ -32,7 +32,12 @@ from pydrake.systems.primitives import ConstantVectorSource, PassThrough
 
 from diablo_drake.config import NOMINAL_LEG_LENGTH_M, DiabloConfig
 from diablo_drake.control.antisymmetric import AntisymmetricSchedule, design_antisymmetric
-from diablo_drake.control.balance import BalanceController, BalanceLaw, BalanceSchedule
+from diablo_drake.control.balance import (
+    BalanceController,
+    BalanceLaw,
+    BalanceSchedule,
+    PlannedBalanceLaw,
+)
 from diablo_drake.control.height import HeightController, HeightLaw
 from diablo_drake.control.mixer import Mixer
 from diablo_drake.control.modes import MODE_STATE, CommandShaper, ModeManager, ModeTorque
@@ -91,7 +96,12 @@ LawController = LawController_[None]
 
 
 def _balance_law(config: DiabloConfig):
-    return BalanceLaw(BalanceSchedule.from_params(config.params))
+    schedule = BalanceSchedule.from_params(config.params)
+    planning = config.controllers.lean_planning
+    if planning.enabled:  # the planned lean (issue 14.4): the same LQR, a planned reference
+        return PlannedBalanceLaw.for_motor(schedule, planning, config.robot.motor,
+                                           _lumped().R)
+    return BalanceLaw(schedule)
 
 
 def _height_law(config: DiabloConfig):
@@ -122,7 +132,9 @@ def _yaw_law(config: DiabloConfig):
         gain, schedule = nominal.yaw_gain, _schedule(config)
     return YawLaw(gain=gain, schedule=schedule, dt_s=config.dt_s,
                   max_angle_error_rad=float(y.max_angle_error_rad),
-                  gain_scale=float(y.gain_scale))
+                  gain_scale=float(y.gain_scale),
+                  head_counter_yaw=bool(y.head_counter_yaw),
+                  half_track_m=Geometry().half_track_m)
 
 
 def _split_law(config: DiabloConfig):

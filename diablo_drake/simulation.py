@@ -63,6 +63,8 @@ class SimulationResult:
         if "mode" in self.logs:  # control/modes.py MODES code, and the jump's phase
             cols["mode"] = self.logs["mode"].data[0]
             cols["mode_phase"] = self.logs["mode"].data[1]
+            from diablo_drake.control.modes import MODE_STATE  # 1 while the step reflex hops
+            cols["step_reflex"] = self.logs["mode"].data[MODE_STATE["reflex"]]
         return cols
 
     def to_dataframe(self):

@@ -176,5 +176,5 @@ def test_an_invalid_tree_is_one_line_exit_2(tree):
 
 def test_the_generators_cover_the_schema():
     assert len(LEAVES) > 80
-    assert _range("initial.leg_length_m") is None or _range("payload_kg") == (0.0, 30.0)
+    assert _range("initial.leg_length_m") is None or _range("payload_kg") == (0.0, 100.0)
     assert math.isclose(_range("split_wave.frequency_hz")[1], 50.0)

@@ -174,6 +174,16 @@ def test_readme_schema_is_current():
     assert schema_markdown() in text, "README schema: paste diablo_drake.config.schema_markdown()"
 
 
+def test_readme_reproduction_table_is_the_committed_report():
+    import json
+
+    from diablo_drake.scenarios.reproduce import summary_table
+
+    report = json.loads((ROOT / "docs" / "reproduction" / "report.json").read_text())
+    assert summary_table(report) in (ROOT / "README.md").read_text(), \
+        "README reproduction table: run scripts/update_readme_schema.py"
+
+
 def test_a_software_error_is_not_a_fall(monkeypatch, capsys):
     """A KeyError planted in a control law: simulate exits 1 with the traceback, and --json
     says "error" with fell null (the first wave reported it as a fall, exit 0)."""

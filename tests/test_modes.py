@@ -145,6 +145,10 @@ def test_shaper_is_the_identity_in_balance_and_ramps_elsewhere():
     assert ramp is None
     state[MODE_STATE["mode"]] = MODE["crawl"]
     out, _ = shaped_command(c, state, config)
+    # crawl: the balance stack held, the wheels' law drives at the commanded speed
+    assert out[COMMAND["hold"]] == 1.0 and out[COMMAND["speed"]] == 1.3
+    state[MODE_STATE["mode"]] = MODE["recovery"]
+    out, _ = shaped_command(c, state, config)
     assert out[COMMAND["hold"]] == 1.0 and out[COMMAND["speed"]] == 0.0
     state[MODE_STATE["mode"]], state[MODE_STATE["phase_start_leg_m"]] = MODE["stand_up"], 0.04
     shaper = CommandShaper(config)

@@ -20,8 +20,15 @@ the ground's push, ``N = F + m_u (f_z - L'' cos(theta))``: ``f_z`` the IMU's ver
 specific force (g at rest, 0 in free fall) and ``L''`` the leg's acceleration from the
 encoders. Standing, each wheel carries F (its share of the body) plus its own weight; in
 the air N falls to zero whatever the legs do. Off the ground when both legs together
-carry less than ``airborne_fraction`` of the robot's weight for ``airborne_s``; back on
-it when they carry more than ``touchdown_fraction`` for ``touchdown_s``.
+carry less than ``airborne_fraction`` of the robot's weight for ``airborne_s`` *and* the
+accelerometer agrees (free fall, or more than ``lifted_fraction`` of g: held up by a hand):
+a wheel hitting a step's edge unloads the legs for ~10 ms as well, while the edge brakes
+the body at 0.4-0.5 g. Back on the ground when they carry more than
+``touchdown_fraction`` for ``touchdown_s``. A flight that balance did not start (rolled
+off a step's far side, lifted) keeps the legs out and the wheels at their ground speed.
+
+**The step reflex** (:mod:`diablo_drake.control.step_reflex`): in balance, wheels stopped
+by an edge they cannot climb start the jump with the reflex's short crouch.
 """
 
 # No `from __future__ import annotations`: Drake's YAML loader reads this module's
@@ -35,7 +42,8 @@ from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from diablo_drake.control.antisymmetric import measured_leg_length
-from diablo_drake.params import Geometry, Motor
+from diablo_drake.control.step_reflex import StepReflexConfig, edge_detected, speed_loss
+from diablo_drake.params import GRAVITY, Geometry, Motor
 from diablo_drake.signals import ACTUATORS, COMMAND, ESTIMATE, IMU, JOINTS, SIDES, Layout
 from diablo_drake.systems import SCALARS, StateGroup, as_array, clamp, smoothstep, value_of
 
@@ -59,6 +67,7 @@ MODE_STATE = Layout(
     "mode", "phase", "mode_start_s", "phase_start_s", "phase_start_leg_m", "airborne",
     "air_ticks", "ground_ticks", "force_left", "force_right", "leg_rate_left",
     "leg_rate_right", "last_request", "hip_hold_left", "hip_hold_right", "flown",
+    "specific_force", "flight_speed", "unplanned", "edge_ticks", "on_speed_s", "reflex",
 )
 # Per side, looked up once (the manager runs at 1 kHz): the estimate's knee, the motors'
 # hip and knee (the leg force), and the contact estimate's indices in the estimate and the
@@ -119,6 +128,14 @@ class ModeConfig:
     airborne_s: float = 0.010
     touchdown_s: float = 0.005
     force_filter_s: float = 0.01  # low-pass on the ground-force estimate (encoder noise)
+    # ... and unloaded legs mean airborne only if the body does not feel the legs' push
+    # either: the accelerometer (|specific force|, same low-pass) reads free fall, below
+    # freefall_fraction of g (thrown, jumped, dropped), or at least lifted_fraction of g
+    # with the legs unloaded (held up by a hand: 250 N on the head reads 1.18 g). Rolling
+    # into a 4 cm step at 0.8 m/s unloads the legs to 16 % of the weight for ~10 ms while
+    # the edge brakes the body at 0.4-0.5 g: that is neither, and it is not a flight.
+    freefall_fraction: float = 0.25
+    lifted_fraction: float = 0.8
     # Joint-space PD for the crawl, the flight and recovery [est]: stiff enough to hold the
     # folded legs against their weight (about 1 N m), soft enough not to kick.
     joint_kp: float = 30.0
@@ -129,6 +146,9 @@ class ModeConfig:
     # (recovery_s) and stand up; on its side or nose it stays safe.
     recovery_s: float = 1.5
     recovery_max_tilt_rad: float = 0.35
+    # The step reflex (control/step_reflex.py): a hop when the wheels hit an edge they
+    # cannot climb.
+    step_reflex: StepReflexConfig = dc.field(default_factory=StepReflexConfig)
 
 
 def leg_forces(estimate, torque, link_length: float) -> list:
@@ -181,6 +201,7 @@ def ModeManager_(T):
             initial = np.zeros(MODE_STATE.size)
             initial[MODE_STATE["mode"]] = MODE[self.config.initial_mode]
             initial[MODE_STATE["last_request"]] = -1.0
+            initial[MODE_STATE["specific_force"]] = GRAVITY  # at rest
             initial[MODE_STATE["force_left"]] = initial[MODE_STATE["force_right"]] = \
                 0.5 * weight_n
             self.state = self.DeclareDiscreteState(initial)
@@ -229,6 +250,12 @@ def ModeManager_(T):
                 ground.append(s[m_force] + a * (raw - s[m_force]))
                 s[m_force] = ground[-1]
             load = value_of(ground[0] + ground[1]) / self.weight_n
+            f = math.sqrt(sum(value_of(imu[IMU[k]]) ** 2
+                              for k in ("accel_x", "accel_y", "accel_z")))
+            s[M["specific_force"]] = value_of(s[M["specific_force"]]) \
+                + a * (f - value_of(s[M["specific_force"]]))
+            f_g = value_of(s[M["specific_force"]]) / GRAVITY
+            unsupported = f_g < cfg.freefall_fraction or f_g >= cfg.lifted_fraction
             airborne = value_of(s[M["airborne"]]) > 0.5
             if int(value_of(s[M["mode"]])) not in (MODE["balance"], MODE["jump"]):
                 # seated or fallen: the rollers or the head carry the weight, not the legs
@@ -240,11 +267,23 @@ def ModeManager_(T):
                     s[M["airborne"]], s[M["ground_ticks"]] = 0.0, 0.0
             else:
                 s[M["air_ticks"]] = s[M["air_ticks"]] + 1 \
-                    if load < cfg.airborne_fraction else 0
+                    if load < cfg.airborne_fraction and unsupported else 0
                 if value_of(s[M["air_ticks"]]) * dt >= cfg.airborne_s:
                     s[M["airborne"]], s[M["air_ticks"]] = 1.0, 0.0
             self._transition(t, s, estimate, command, status)
             return [v if not isinstance(v, float) else T(v) for v in s]
+
+        def _edge(self, t, s, estimate, command):
+            """The step reflex's decision, confirmed over ``step_reflex.confirm_s``."""
+            cfg, M = self.config.step_reflex, MODE_STATE
+            v_cmd = command[COMMAND["speed"]]
+            loss = speed_loss(cfg, v_cmd, estimate[ESTIMATE["speed"]])
+            if loss < 0.5 * cfg.speed_loss_fraction:
+                s[M["on_speed_s"]] = t
+            hit = edge_detected(cfg, loss, v_cmd, estimate[ESTIMATE["pitch_rate"]],
+                                t - value_of(s[M["on_speed_s"]]))
+            s[M["edge_ticks"]] = value_of(s[M["edge_ticks"]]) + 1.0 if hit else 0.0
+            return value_of(s[M["edge_ticks"]]) * self.config.dt_s >= cfg.confirm_s - 1e-9
 
         def _enter(self, t, s, mode, phase, estimate):
             M = MODE_STATE
@@ -254,6 +293,11 @@ def ModeManager_(T):
             s[M["mode"]], s[M["phase"]] = float(mode), float(phase)
             s[M["phase_start_s"]], s[M["phase_start_leg_m"]] = t, L
             s[M["flown"]] = 0.0  # set once the contact estimate sees this phase airborne
+            s[M["unplanned"]] = 0.0  # a flight the jump did not start (set by the caller)
+            if mode != MODE["jump"]:
+                s[M["reflex"]] = 0.0  # the reflex's hop is over
+            # the wheels keep the ground speed they leave it with (land rolling, not braked)
+            s[M["flight_speed"]] = value_of(estimate[ESTIMATE["speed"]])
             for side in SIDES:  # the hips hold the rods where they are (flight)
                 s[M[f"hip_hold_{side}"]] = value_of(estimate[ESTIMATE[f"pendulum_{side}"]]) \
                     - value_of(estimate[ESTIMATE["pitch"]])
@@ -300,11 +344,18 @@ def ModeManager_(T):
                 self._enter(t, s, MODE["crawl"], 0, estimate)
             elif mode == MODE["recovery"] and in_phase >= cfg.recovery_s:
                 self._enter(t, s, MODE["stand_up"], 0, estimate)
+            elif mode == MODE["balance"] and self._edge(t, s, estimate, command):
+                # the step reflex: a hop, with its own (almost empty) crouch
+                self._enter(t, s, MODE["jump"], PHASE["crouch"], estimate)
+                s[M["reflex"]] = 1.0
             elif mode == MODE["balance"] and airborne:
-                # lifted (or thrown): stop the wheels, hold the legs, land
+                # lifted, thrown, or rolled off a step: hold the legs out, land
                 self._enter(t, s, MODE["jump"], PHASE["flight"], estimate)
+                s[M["unplanned"]] = 1.0
             elif mode == MODE["jump"]:
-                if phase == PHASE["crouch"] and in_phase >= cfg.crouch_s:
+                crouch_s = cfg.step_reflex.crouch_s if value_of(s[M["reflex"]]) > 0.5 \
+                    else cfg.crouch_s
+                if phase == PHASE["crouch"] and in_phase >= crouch_s:
                     self._enter(t, s, MODE["jump"], PHASE["thrust"], estimate)
                 elif phase == PHASE["thrust"] and (airborne or leg >= cfg.takeoff_leg_m
                                                    or in_phase >= cfg.max_thrust_s):
@@ -339,14 +390,19 @@ def shaped_command(command, mode_state, config: ModeConfig):
         target, duration = config.crawl_leg_m, config.sit_down_s
     elif mode == MODE["jump"] and phase == PHASE["crouch"]:
         target, duration = config.crouch_leg_m, config.crouch_s
+        if value_of(mode_state[M["reflex"]]) > 0.5:
+            target, duration = config.step_reflex.crouch_leg_m, config.step_reflex.crouch_s
     elif mode == MODE["jump"] and phase == PHASE["landing"]:
         target, duration = value_of(command[COMMAND["leg_length"]]), config.landing_s
     # Only balance drives and turns as commanded, and the jump keeps the speed it had (a
     # running jump, over an obstacle): its crouch, thrust and landing are the balance stack's.
+    # Crawl rolls on its wheels and rollers at the commanded speed and yaw rate (the wheels'
+    # law in joint_space_torque reads this command; zeroed, a crawling robot never moved).
     moving_jump = mode == MODE["jump"] and phase != PHASE["flight"]
+    crawling = mode == MODE["crawl"]
     if mode != MODE["balance"]:
-        for name in ("yaw_rate", "split", "split_rate") + (
-                () if moving_jump else ("speed", "speed_accel")):
+        for name in ("split", "split_rate") + (() if crawling else ("yaw_rate",)) + (
+                () if moving_jump or crawling else ("speed", "speed_accel")):
             c[COMMAND[name]] = 0.0
     if target is not None:
         return c, (target, duration, L0, t_phase)
@@ -437,8 +493,12 @@ def joint_space_torque(mode_state, estimate, joints, command, config: ModeConfig
         knee = joints[JOINTS[f"{side}_knee_angle"]]
         if mode == MODE["jump"]:  # flight: rods held to the head as at takeoff, legs in
             in_flight = value_of(estimate_time) - value_of(mode_state[M["phase_start_s"]])
-            leg = config.flight_leg_m if in_flight < config.flight_retract_s \
-                else config.landing_leg_m
+            # a jump pulls the legs in for clearance; a flight it did not start (off a
+            # step's far side: pulled in, a 3 cm drop landed at 0.10 m and fell) holds
+            # them out at the landing length
+            retract = in_flight < config.flight_retract_s \
+                and value_of(mode_state[M["unplanned"]]) < 0.5
+            leg = config.flight_leg_m if retract else config.landing_leg_m
             knee_target = -2.0 * math.acos(min(1.0, leg / (2 * link_length)))
             rod = value_of(mode_state[M[f"hip_hold_{side}"]])
             hip_target = rod - 0.5 * knee_target
@@ -455,7 +515,14 @@ def joint_space_torque(mode_state, estimate, joints, command, config: ModeConfig
             out[f"{side}_wheel"] = config.wheel_speed_gain * (
                 v - wheel_radius * (estimate[ESTIMATE["pitch_rate"]] + rate
                                     + joints[JOINTS[f"{side}_hip_rate"]]))
-        else:  # in the air and in recovery the wheels stop
+        elif mode == MODE["jump"] and value_of(mode_state[M["unplanned"]]) > 0.5:
+            # rolled off a step, the wheels keep turning at the ground speed they left
+            # with: stopped in a short drop (off a 3 cm step at 0.8 m/s), they land braked
+            # and trip the robot; lifted from standing that speed is zero
+            spin = estimate[ESTIMATE["pitch_rate"]] + rate + joints[JOINTS[f"{side}_hip_rate"]]
+            out[f"{side}_wheel"] = -config.wheel_damping * (
+                spin - value_of(mode_state[M["flight_speed"]]) / wheel_radius)
+        else:  # in a jump's flight and in recovery the wheels stop
             out[f"{side}_wheel"] = -config.wheel_damping * rate
     return [clamp(out[n], -stall_torque, stall_torque) for n in ACTUATORS.names]
 

@@ -107,20 +107,27 @@ CLAIMS: tuple[Claim, ...] = (
           "roll variation within 0.1 rad, one wheel over a 30 deg slope",
           "max - min roll", "rad", 0.0, 0.1, lambda c, m: float(np.ptp(c["roll_rad"]))),
     Claim("spacewalk_split", "Fig. 10", "spacewalk", "split angle reaches 0.5 rad at 2 m/s",
-          "max |split| during the wave (4.5 s on)", "rad", 0.475, math.inf,
+          "max |split| during the 0.2 Hz wave (4.5 s on)", "rad", 0.475, math.inf,
           lambda c, m: _max_abs(c["split_rad"][_window(c, 4.5)]), "ours: 0.5 rad less 5 %"),
     Claim("spacewalk_speed", "Fig. 10", "spacewalk", "... while maintaining 2 m/s",
-          "max |speed - command| during the wave (4.5 s on)", "m/s", 0.0,
+          "max |speed - command| during the 0.2 Hz wave (4.5 s on)", "m/s", 0.0,
           SPEED_TOLERANCE_MPS, lambda c, m: _speed_error(c, 4.5, math.inf), "ours",
-          "At 2 m/s the wheels turn at 93 % of the motors' no-load speed (2.15 m/s) and the "
-          "envelope leaves 1.2 N m per wheel for driving. Swinging the split at 1 Hz moves "
-          "each wheel +-0.31 m/s about the robot's speed: one would need 2.31 m/s, past the "
-          "no-load speed, and the robot falls. Holding a split needs no wheel torque: the "
-          "hips hold it against gravity, about +-4 N m each at 0.5 rad (the split's gravity "
-          "feed-forward, -16.2 N m/rad at 0.20 m; without it the split PD's static gain is "
-          "1.43 and the wheels ended up holding the excess). A 0.5 Hz wave completes at 2 m/s "
-          "(max split 0.503 rad: `simulate spacewalk --set split_wave.frequency_hz=0.5`); "
-          "the paper gives no frequency. At 1 m/s (`spacewalk-1ms`) the 1 Hz wave tracks."),
+          "The paper gives no frequency; the row runs 0.2 Hz, the highest of the spacewalk "
+          "map (`scripts/spacewalk_map.py`, docs/reproduction/spacewalk_map.png: 0.2 .. 1 Hz x "
+          "1 .. 2 m/s) that completes at 2 m/s, two full periods, with the heading held. At "
+          "2 m/s the wheels turn at 93 % of the motors' no-load speed (2.15 m/s) and Table "
+          "II's envelope leaves 1.44 N m per wheel for driving. The split moves each wheel "
+          "+-L cos(theta) s'/2 about the robot, and its motor turns relative to the shin, "
+          "which turns with the rod (s'/2): at 0.2 Hz +-0.06 m/s, the motor at 97 % of "
+          "no-load (99 % measured); at 0.3 Hz 99 % (it falls at 12.2 s, in the second "
+          "period); at 0.5 Hz the wheel needs 2.16 m/s, 104 % at the motor (one period "
+          "completes, the second falls at 9.2 s); at 1 Hz 114 % (`spacewalk-1hz`). Holding "
+          "a split needs no wheel torque: the hips hold it against gravity (the split's "
+          "gravity feed-forward). The head counter-yaw (`controllers.yaw.head_counter_yaw`) "
+          "keeps the wheels' ground speeds equal in principle and never falls in the map, "
+          "but the split then stays at 0.40 rad: with the wheels split fore and aft the yaw "
+          "slides the tyres sideways and their friction resists it (control/yaw.py). At "
+          "1 m/s (`spacewalk-1ms`) the 1 Hz wave tracks."),
     Claim("spacewalk_1ms_split", "Fig. 10 (at 1 m/s)", "spacewalk-1ms",
           "split angle reaches 0.5 rad (at half the paper's speed)",
           "max |split| during the wave (3.5 s on)", "rad", 0.475, math.inf,
@@ -150,14 +157,11 @@ CLAIMS: tuple[Claim, ...] = (
     Claim("obstacle", "Sec. III-A", "obstacle", "easily traverses obstacles up to 8 cm",
           "distance past the step's far side at the end (no fall)", "m", 0.3, math.inf,
           _past_step("obstacle"), "ours",
-          "The wheel (R = 0.0935 m) meets an 8 cm edge at 82 deg from vertical. Rolling up it "
-          "quasi-statically needs each leg to push about 0.9 times its wheel load "
-          "horizontally into the edge, a lean of about 40 deg; the balance controller cannot "
-          "produce that, and momentum alone does not carry the robot up: approached at 1 m/s "
-          "it trips and falls forward, at 0.5 m/s it stops at the edge (`simulate obstacle` "
-          "with the speed edited). The real robot's claim likely uses its legs (a hop), "
-          "which is the jump controller's job: `obstacle-jump` crosses the same step with "
-          "a running jump."),
+          "The wheel (R = 0.0935 m) meets an 8 cm edge at 82 deg from vertical: rolling alone "
+          "it trips at 1 m/s (quasi-statically each leg would have to push about 0.9 times "
+          "its wheel load into the edge). The step reflex (control/step_reflex.py) feels the "
+          "wheels lose 70 % of their speed within 8 ms while the head pitches over them, and "
+          "hops at once (an almost empty crouch: a deep one lays the head on the step)."),
     Claim("obstacle_jump", "Sec. III-A (running jump)", "obstacle-jump",
           "traverses an 8 cm step, with a jump timed by the operator",
           "distance past the step's far side at the end (no fall)", "m", 0.3, math.inf,
@@ -227,17 +231,196 @@ def _rms_yaw(cols, t0, t1):
     return float(np.sqrt(np.mean(e**2)))
 
 
+def _hops(cols) -> float:
+    """1 if the step reflex fired during the run (``step_reflex`` column), else 0."""
+    return 1.0 if "step_reflex" in cols and np.any(cols["step_reflex"] > 0.5) else 0.0
+
+
+def _past_step_after_reflex(scenario: str, hopped: bool):
+    """Distance past the step's far side, or -infinity (fails the bound) unless the reflex
+    fired (``hopped``) or stayed quiet (not ``hopped``) as the claim says."""
+    past = _past_step(scenario)
+
+    def measure(cols, metrics):
+        return past(cols, metrics) if _hops(cols) == float(hopped) else -math.inf
+    return measure
+
+
 #: The step reflex and small steps (issue 14.3).
-STEP_CLAIMS: tuple[Claim, ...] = ()
+STEP_CLAIMS: tuple[Claim, ...] = (
+    Claim("obstacle_reflex", "Sec. III-A (step reflex)", "obstacle",
+          "traverses an 8 cm step, the hop fired by the reflex (no jump commanded)",
+          "distance past the step's far side at the end, reflex fired (no fall)", "m", 0.3,
+          math.inf, _past_step_after_reflex("obstacle", True), "ours"),
+    Claim("step_2cm", "beyond the paper", "step-2cm",
+          "rolls over a 2 cm sill at 0.8 m/s without a hop",
+          "distance past the step's far side at the end, reflex quiet (no fall)", "m", 0.3,
+          math.inf, _past_step_after_reflex("step-2cm", False), "ours"),
+    Claim("step_3cm", "beyond the paper", "step-3cm",
+          "rolls over a 3 cm step at 0.8 m/s without a hop",
+          "distance past the step's far side at the end, reflex quiet (no fall)", "m", 0.3,
+          math.inf, _past_step_after_reflex("step-3cm", False), "ours"),
+)
+
+#: "Rated time" at stall [ours: Table II gives none]: a joint may hold |torque| >= 99 % of the
+#: envelope's ceiling (17 N m) for at most 1 s at a stretch. Stall draws the stall current,
+#: 15.5 A against the rated (continuous) 12 A: (15.5 / 12)^2 = 1.67 times the rated copper
+#: heat. A 2.6 kg motor's thermal time constant is minutes, so 1 s of it adds well under 1 %
+#: of the rated temperature rise: a conservative peak time, which a reviewer can tighten.
+STALL_FRACTION = 0.99
+STALL_RATED_TIME_S = 1.0
+_TORQUE_COLUMNS = tuple(f"tau_{side}_{joint}" for joint in ("hip", "knee", "wheel")
+                        for side in ("left", "right"))
+
+
+@functools.cache
+def _envelope():
+    from diablo_drake.hardware.motor import TorqueEnvelope
+    from diablo_drake.params import Motor
+
+    return TorqueEnvelope.from_motor(Motor())
+
+
+def _stall_dwell_s(cols, m=None):
+    """The longest stretch (s) any joint spends at |torque| >= STALL_FRACTION x the ceiling
+    (each log row stands for its sample interval)."""
+    t = cols["t"]
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+    threshold = STALL_FRACTION * _envelope().ceiling_nm
+    longest = 0
+    for name in _TORQUE_COLUMNS:
+        run = 0
+        for at_stall in np.abs(cols[name]) >= threshold:
+            run = run + 1 if at_stall else 0
+            longest = max(longest, run)
+    return longest * dt
+
+
+def _max_rms_torque(cols, m=None):
+    """The largest RMS torque of the six joints over the run (N m): the current's heating
+    equivalent, held against the rated (continuous) torque."""
+    return max(float(np.sqrt(np.mean(np.asarray(cols[n]) ** 2))) for n in _TORQUE_COLUMNS)
+
+
+def _rolled_m(cols, m=None):
+    return float(cols["x_m"][-1] - cols["x_m"][0])
+
+
+@functools.cache
+def _continuous_torque_nm() -> float:
+    return _envelope().continuous_torque_nm
+
+
+_TILT = "LQR balance within about 30 deg of the equilibrium"
 
 #: Tilt recovery, crawling payload, standing payload and yaw-rate bounds (issue 14.4).
-ENVELOPE_CLAIMS: tuple[Claim, ...] = ()
+ENVELOPE_CLAIMS: tuple[Claim, ...] = (
+    Claim("tilt_30deg_forward", "Sec. VI", "tilt-30deg-forward", _TILT + " (0.52 rad forward)",
+          "rod deviation in the last second, balancing at the end", "rad", 0.0, 0.01,
+          _balanced_at_end, "ours"),
+    Claim("tilt_30deg_backward", "Sec. VI", "tilt-30deg-backward",
+          _TILT + " (0.52 rad backward)",
+          "rod deviation in the last second, balancing at the end", "rad", 0.0, 0.01,
+          _balanced_at_end, "ours"),
+    Claim("crawl_80kg_distance", "Sec. III-A", "crawl-80kg", "carries 80 kg crawling",
+          "distance rolled on wheels and rollers with 80 kg on the head", "m", 1.0, math.inf,
+          _rolled_m, "ours: 1 m"),
+    Claim("crawl_80kg_stall", "Sec. III-A", "crawl-80kg",
+          "... within the envelope, no joint at stall past its rated time",
+          "longest stretch of a joint at >= 99 % of the 17 N m ceiling", "s", 0.0,
+          STALL_RATED_TIME_S, _stall_dwell_s, "ours: 1 s (STALL_RATED_TIME_S)"),
+    Claim("crawl_80kg_rms", "Sec. III-A", "crawl-80kg",
+          "... and within the continuous (thermal) rating",
+          "largest RMS joint torque over the run", "N m", 0.0, _continuous_torque_nm,
+          _max_rms_torque, "ours: Table II rated torque 9.6 N m"),
+    Claim("payload_max90_balanced", "Sec. III-A", "payload-max90",
+          "stands with 90 % of the envelope's standing payload bound (envelope_bounds.py)",
+          "rod deviation in the last second, balancing at the end", "rad", 0.0, 0.01,
+          _balanced_at_end, "ours"),
+    Claim("payload_max90_stall", "Sec. III-A", "payload-max90",
+          "... no joint at stall past its rated time",
+          "longest stretch of a joint at >= 99 % of the 17 N m ceiling", "s", 0.0,
+          STALL_RATED_TIME_S, _stall_dwell_s, "ours: 1 s (STALL_RATED_TIME_S)"),
+    Claim("yaw_3radps", "Sec. V-B (no figure)", "yaw-3radps",
+          "yaw-rate tracking at 3 rad/s on the spot (envelope bound 8.9 rad/s)",
+          "RMS yaw-rate error, 3.0-6.0 s (1 s after the ramp)", "rad/s", 0.0, 0.15,
+          lambda c, m: _rms_yaw(c, 3.0, 6.0), "ours"),
+)
+
+def _ramp_end_s(scenario: str) -> float:
+    """When a ramp scenario's speed command reaches its top: its last breakpoint."""
+    from diablo_drake.scenarios.config import load_scenario
+
+    return float(load_scenario(scenario, warn=False).commands[-1].t)
+
+
+def _ramp_speed_error(scenario: str):
+    """max |speed - command| over the 2 s after the ramp's end (as straight-2ms's row)."""
+    def measure(cols, metrics):
+        t0 = _ramp_end_s(scenario)
+        return _speed_error(cols, t0, t0 + 2.0)
+    return measure
+
+
+def _ramp_rows(scenario: str, what: str, notes: dict | None = None) -> tuple[Claim, ...]:
+    """Fig. 7's three rows (speed tracked, pendulum, head pitch) on one ramp scenario."""
+    notes = notes or {}
+    key = scenario.replace("-", "_").replace(".", "_")
+    return (
+        Claim(f"{key}_speed", "Fig. 7 (ramp)", scenario, f"{what}: reaches and tracks 2 m/s",
+              "max |speed - command| over the 2 s after the ramp's end", "m/s", 0.0,
+              SPEED_TOLERANCE_MPS, _ramp_speed_error(scenario), "ours", notes.get("speed", "")),
+        Claim(f"{key}_pendulum", "Fig. 7C (ramp)", scenario,
+              f"{what}: pendulum angle within 0.5 rad", "max |pendulum angle|, both legs",
+              "rad", 0.0, 0.5, lambda c, m: _max_abs(_pendulum_extremes(c)), "paper",
+              notes.get("pendulum", "")),
+        Claim(f"{key}_pitch", "Fig. 7B (ramp)", scenario,
+              f"{what}: head pitch within 0.02 rad", "max |head pitch|", "rad", 0.0, 0.02,
+              lambda c, m: _max_abs(c["pitch_rad"]), "paper", notes.get("pitch", "")),
+    )
+
 
 #: Acceleration: the shortest ramp and the planned-lean ramp (issue 14.4).
-RAMP_CLAIMS: tuple[Claim, ...] = ()
+RAMP_CLAIMS: tuple[Claim, ...] = (
+    _ramp_rows("ramp-shortest", "0 -> 2 m/s in 2.5 s, the shortest ramp the default "
+               "controller holds", {"speed": (
+                   "Shorter ramps end with the wheels at their no-load speed. The default "
+                   "reference leans the rod by 0.179 rad per m/s^2 but not the wheels' lead "
+                   "that brings it back: the robot runs ahead of the command and overshoots "
+                   "(2.09 m/s at 2.5 s, 2.16 at 2.25 s, where the wheel joints pass no-load, "
+                   "2.15 m/s), the Table II line leaves 0.873 x (23.04 - 2.0 / 0.0935) = "
+                   "1.44 N m per wheel at 2 m/s and none at 2.15; 2.2 s and shorter fall "
+                   "forward, the wheels saturated for 0.5 to 1.2 s before the fall.")})
+    + _ramp_rows("ramp-1.5s-planned", "0 -> 2 m/s in 1.5 s with the planned lean")
+)
 
-#: The spacewalk's frequency x speed map (issue 14.2).
-SPACEWALK_CLAIMS: tuple[Claim, ...] = ()
+_SPACEWALK_1HZ_NOTE = (
+    "What 1 Hz costs at 2 m/s, with the heading held: s' = 2 pi x 1 Hz x 0.5 rad = 3.14 rad/s, "
+    "so each rod turns at +-1.57 rad/s and moves its wheel +-L cos(theta) s'/2 = +-0.20 x "
+    "0.997 x 1.57 = +-0.31 m/s about the robot: one wheel needs 2.31 m/s, 107 % of the "
+    "motors' 2.15 m/s no-load speed, and its motor, turning relative to the shin that turns "
+    "with the rod, 2.31 / 0.0935 + 1.57 = 26.3 rad/s, 114 % of the no-load 23.0 rad/s. A "
+    "wheel motor reaches its no-load speed at 5.0 s, half a second into the wave, the split "
+    "stops at 0.37 rad and the robot falls at 5.7 s (docs/reproduction/spacewalk_map.png). "
+    "With the head counter-yawing (`controllers.yaw.head_counter_yaw: true`) the wheels "
+    "would need only the shin's turn, 2.00 / 0.0935 + 1.57 = 23.0 rad/s, 99.7 % of no-load: "
+    "the robot does not fall, but the split reaches 0.41 rad (short of 0.475): the yaw "
+    "slides the split tyres sideways (control/yaw.py).")
+
+#: The spacewalk's frequency x speed map (issue 14.2): the 1 Hz wave at 2 m/s, expected to
+#: fall (the paper's 2 m/s at our sweep's top frequency; ``spacewalk`` runs 0.2 Hz).
+SPACEWALK_CLAIMS: tuple[Claim, ...] = (
+    Claim("spacewalk_1hz_split", "Fig. 10 (at 1 Hz)", "spacewalk-1hz",
+          "split angle reaches 0.5 rad at 2 m/s, the wave at 1 Hz",
+          "max |split| during the 1 Hz wave (4.5 s on)", "rad", 0.475, math.inf,
+          lambda c, m: _max_abs(c["split_rad"][_window(c, 4.5)]), "ours: 0.5 rad less 5 %",
+          _SPACEWALK_1HZ_NOTE),
+    Claim("spacewalk_1hz_speed", "Fig. 10 (at 1 Hz)", "spacewalk-1hz",
+          "... while maintaining 2 m/s",
+          "max |speed - command| during the 1 Hz wave (4.5 s on)", "m/s", 0.0,
+          SPEED_TOLERANCE_MPS, lambda c, m: _speed_error(c, 4.5, math.inf), "ours",
+          _SPACEWALK_1HZ_NOTE),
+)
 
 ALL_CLAIMS = (CLAIMS + SPACEWALK_CLAIMS + RAMP_CLAIMS + ENVELOPE_CLAIMS + STEP_CLAIMS
               + BEYOND_CLAIMS)

@@ -138,6 +138,16 @@ def _fmt(x):
     return "-" if x is None or not math.isfinite(x) else f"{x:.3f}"
 
 
+#: Pictures beyond one per scenario (file in the report's folder, caption). The step reflex's
+#: is drawn by :func:`reproduce` from the ``obstacle`` run; the spacewalk map, 30 runs, by
+#: ``scripts/spacewalk_map.py`` (linked when present).
+EXTRA_FIGURES = (
+    ("obstacle_reflex.png", "The step reflex on the 8 cm step (`obstacle`): the robot's "
+                            "height and its wheels' speed at the edge, and when it fired"),
+    ("spacewalk_map.png", "The spacewalk's frequency x speed map (`scripts/spacewalk_map.py`)"),
+)
+
+
 def write_report(rows: list[dict], runs: dict[str, ScenarioRun], out: Path) -> None:
     out.mkdir(parents=True, exist_ok=True)
     scenarios = {name: {k: v for k, v in run.metrics.items()
@@ -178,10 +188,27 @@ def write_report(rows: list[dict], runs: dict[str, ScenarioRun], out: Path) -> N
         lines += ["", "## What fails and why", ""]
         lines += [f"* **{key}**: {note}" for key, note in notes]
     lines += ["", "## Figures", ""]
+    for png, caption in EXTRA_FIGURES:
+        if (out / png).exists():
+            lines += [f"![{caption}]({png})", "", f"*{caption}*", ""]
     for name in runs:
         lines.append(f"![{name}]({name}.png)")
         lines.append("")
     (out / "report.md").write_text("\n".join(lines))
+
+
+def summary_table(report: dict) -> str:
+    """The README's reproduction table: one line per row of a ``report.json``."""
+    lines = [f"**{report['summary']['passed']} of {report['summary']['rows']} rows pass.**", "",
+             "| row | figure | scenario | measured | bound | result |", "|---|---|---|---|---|---|"]
+    for r in report["rows"]:
+        lo, hi = r["bound"]
+        lo, hi = (-math.inf if lo is None else lo), (math.inf if hi is None else hi)
+        bound = f"[{_fmt(lo)}, {_fmt(hi)}]" if math.isfinite(hi) else f">= {_fmt(lo)}"
+        result = "pass" if r["pass"] else ("FAIL (fell)" if r["fell"] else "FAIL")
+        lines.append(f"| `{r['key']}` | {r['figure']} | `{r['scenario']}` | "
+                     f"{r['measured']:.3f} {r['unit']} | {bound} | {result} |")
+    return "\n".join(lines)
 
 
 def plot_run(run: ScenarioRun, path: Path) -> None:
@@ -230,9 +257,14 @@ def reproduce(out: str | Path, workers: int = 2, progress=None) -> list[dict]:
         progress.update(status="writing the report and the figures", force=True)
     rows = [evaluate(claim, runs[claim.scenario]) for claim in ALL_CLAIMS]
     ordered = {name: runs[name] for name in paper_scenarios()}
-    write_report(rows, ordered, out)
+    out.mkdir(parents=True, exist_ok=True)
     for name, run in ordered.items():
         plot_run(run, out / f"{name}.png")
+    if "obstacle" in ordered:
+        from diablo_drake.scenarios.step_figure import plot_step_reflex
+
+        plot_step_reflex(ordered["obstacle"].columns, out / "obstacle_reflex.png")
+    write_report(rows, ordered, out)  # after the pictures: it links those present
     return rows
 
 
