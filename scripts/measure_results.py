@@ -61,7 +61,7 @@ def side_push(force_n: float = 120.0) -> float:
 if __name__ == "__main__":
     warnings.simplefilter("ignore")
     print(f"recovery: balancing again at {recovery_time()} s")
-    for jump_t in (1.00, 1.02, 1.04, 1.05, 1.06, 1.07, 1.08):
+    for jump_t in (1.02, 1.03, 1.04, 1.05, 1.06, 1.07, 1.08, 1.09, 1.10):
         print(f"obstacle-jump, jump asked at {jump_t:.2f} s: "
               f"{'crosses' if crosses(jump_t) else 'falls'}")
     for v0, shaped in ((1.5, False), (1.5, True), (2.0, True)):

@@ -19,11 +19,10 @@ COMMITTED = ROOT / "docs" / "reproduction"
 #: Claims the diagram does not meet, with what we measured and why (see the closing note
 #: and docs/reproduction/report.md). strict: a fix that makes one pass must update this.
 KNOWN_FAILURES = {
-    "spacewalk_split": "falls at 2 m/s: the split sinusoid moves one wheel past the motors' "
-                       "2.15 m/s no-load speed; the envelope leaves no torque to balance",
-    "spacewalk_speed": "same run as spacewalk_split (fell)",
-    "obstacle": "the wheel meets an 8 cm edge 82 deg from vertical (R = 9.35 cm): at 1 m/s "
-                "the robot trips and falls; at 0.5 m/s it stops at the edge",
+    "spacewalk_1hz_split": "falls at 2 m/s: a 1 Hz split wave moves one wheel to 2.31 m/s, "
+                           "past the motors' 2.15 m/s no-load speed (114 % at the motor, which "
+                           "turns relative to the shin); the envelope leaves no torque",
+    "spacewalk_1hz_speed": "same run as spacewalk_1hz_split (fell)",
 }
 
 pytestmark = pytest.mark.slow  # ~1.5 min: fifteen scenarios, two processes

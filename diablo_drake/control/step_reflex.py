@@ -1,16 +1,24 @@
 """The step reflex: an edge the wheels cannot climb, told from proprioception, and a hop.
 
 Rolling into a step of height h, a wheel of radius R meets the edge at ``acos(1 - h/R)``
-from vertical and keeps roughly ``1 - h/R`` of its speed through the impact (measured on
-the 3D robot at 0.8 and 1.0 m/s, 8 ms after contact: 2 cm loses 24 %, 3 cm 33 %, 8 cm 71-73
-% of the commanded speed). At the same time the body, still moving, pitches nose-down over
-the stopped wheels. So the reflex fires when, while driving, the wheels' measured speed
-falls short of the command by more than ``speed_loss_fraction`` and the head pitches
-forward faster than ``min_pitch_rate_radps``, both for ``confirm_s``. It reads only the
-estimator's wheel speed and pitch rate and the shaped command (no map, no contact truth).
-And the loss must come at once, as an impact's does (within ``onset_s`` of the wheels
-being on speed): climbing a 2 cm sill at 0.5 m/s slows the wheels past the fraction too,
-but over 120 ms.
+from vertical and, pivoting about it, keeps the velocity component across the edge's
+normal: its spin (the wheels' odometry) keeps ``1 - h/R`` of the speed, its centre's
+horizontal speed ``(1 - h/R)^2``. Measured on the 3D robot (reflex off, 1 ms log, 8 ms
+after the impact, odometry over the speed before it) at 0.8 and 1.0 m/s: 2 cm keeps 0.78
+/ 0.83 (model 0.79), 3 cm 0.70 / 0.73 (0.68), 4 cm 0.62 / 0.63 (0.57), 6 cm 0.42 / 0.43
+(0.36), 8 cm 0.30 / 0.30 (0.14): the model within 0.04 to 3 cm, 0.05 above it at 4 cm;
+higher, the wheels, still driven, spin against the edge and keep more. Against the
+command (what the reflex reads, the robot cruising 7 % slow) 2 cm loses 27 / 23 %, 3 cm
+35 / 33 %, 4 cm 43 / 42 %, 6 cm 61 / 60 %, 8 cm 73 / 74 %. At 0.5 m/s the loss is slower
+and does not tell edges apart (15 ms after the impact the odometry keeps 0.62 of the
+speed at 3 cm, 0.55 .. 0.53 at 4 .. 8 cm). At the same time the body, still moving,
+pitches nose-down over the stopped wheels. So the reflex fires when, while driving, the
+wheels' measured speed falls short of the command by more than ``speed_loss_fraction``
+and the head pitches forward faster than ``min_pitch_rate_radps``, both for
+``confirm_s``. It reads only the estimator's wheel speed and pitch rate and the shaped
+command (no map, no contact truth). And the loss must come at once, as an impact's does
+(within ``onset_s`` of the wheels being on speed): climbing a 2 cm sill at 0.5 m/s slows
+the wheels past the fraction too, but over 120 ms.
 
 The response is the jump of :mod:`diablo_drake.control.modes` with an almost empty crouch:
 the trip leans the legs into the edge within 0.15 s, and a crouch (0.5 s, to 0.07 m) then
@@ -31,12 +39,26 @@ class StepReflexConfig:
     """When the step reflex hops; each number says where it comes from."""
 
     enabled: bool = True
-    # Only this fast: the hop rides on the body's momentum, which leans the legs into the
-    # edge; slower, a wheel climbing a 3 cm step slows past the fraction within the onset
-    # (measured at 0.5 m/s), and an 8 cm edge stops the robot without a fall (CLAIMS note).
+    # Only this fast, commanded; measured, not derived (8 cm edge, 1 ms log, seed 0). With
+    # the reflex off the edge stops the wheels and the robot stands at it balancing at 0.5
+    # and 0.6 m/s; from 0.65 m/s (0.65, 0.7, 0.75, 0.8, 1.0) it trips over them and falls.
+    # The hop crosses from 0.75 m/s (0.75, 0.8, 0.9, 1.0); fired at 0.6, 0.65 or 0.7 it
+    # falls too. So below the floor there is no fall to prevent at 8 cm, and a lower floor
+    # only adds falls: at 0.5 (floor lowered to 0.5) a 3 cm step, which the wheels climb,
+    # loses 44 % of the command within 15 ms, past the fraction, the reflex hops and the
+    # robot falls; 8 cm at 0.6 hops and falls instead of stopping. Left open: 0.65-0.7 m/s
+    # at 8 cm, and 6 cm from 0.6 m/s (it stops at 0.5, trips at 0.6-0.7, its hop crosses at
+    # 0.8 and 1.0), fall either way. A model gives the trip speed only roughly: the wheels
+    # slip on the edge (their odometry runs on while the axles stand), so the torque that
+    # can catch the body's pitch is friction's, mu W R = 0.8 x 225 N x 0.0935 m = 17 N m,
+    # which absorbs 4.3 J before the lean it can no longer hold (0.52 rad); that is the
+    # pitch energy of a body stopped at 0.64 m/s (1/2 I w^2, w = v / z, z = 0.20 m, I = 0.84
+    # kg m^2 about the axles) or at 0.79 m/s (w from the angular momentum, M v z / I).
     min_speed_mps: float = 0.65
-    # 4 cm (h/R = 0.43) is the smallest step the wheels did not climb at 0.8 m/s (it tripped
-    # the robot); 3 cm loses 33 % of the speed and is climbed, 8 cm loses 71-73 %.
+    # An edge of h/R = 0.42 by the impact model (3.9 cm): 3 cm loses 33-35 % of the
+    # command at 0.8-1.0 m/s and is climbed; 4 cm loses 42-43 %, at the fraction: the
+    # wheels climb it (reflex off), with the reflex on it hops at 0.8 m/s and rolls at 1.0,
+    # crossing both ways; 6 cm loses 60-61 % and trips the robot unless it hops, 8 cm 73-74 %.
     speed_loss_fraction: float = 0.42
     # The head pitching over the stopped wheels: 0.2-0.3 rad/s 8 ms after an 8 cm impact at
     # 0.8-1.0 m/s; standing and cruising the gyro reads within +-0.05.

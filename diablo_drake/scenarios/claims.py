@@ -171,11 +171,15 @@ CLAIMS: tuple[Claim, ...] = (
 
 @functools.cache
 def jump_target_m() -> float:
-    """70 % of the envelope's best wheel clearance at the apex, legs pulled in during the
-    flight (:func:`diablo_drake.analysis.jump_limit.jump_limit`, docs/jump.md)."""
+    """70 % of the envelope's highest wheel clearance over the flight, legs pulled in
+    (:func:`diablo_drake.analysis.jump_limit.jump_limit`, docs/jump.md): the row measures
+    the highest clearance of the run, so the bound is the flight's, not the apex's (which
+    is lower: 0.143 against 0.167 m)."""
     from diablo_drake.analysis.jump_limit import jump_limit
 
-    return 0.7 * jump_limit().retracted.clearance_retracted_m
+    limit = jump_limit()
+    return 0.7 * max(limit.locked.clearance_flight_max_m,
+                     limit.retracted.clearance_flight_max_m)
 
 
 def _final_mode(cols, name):
@@ -212,7 +216,7 @@ BEYOND_CLAIMS: tuple[Claim, ...] = (
           "lowest point of the head box and hips over the ground", "m", 0.0, math.inf,
           lambda c, m: m["min_body_clearance_m"], "ours"),
     Claim("jump_clearance", BEYOND, "jump",
-          "jumps: >= 70 % of the envelope's best wheel clearance (docs/jump.md)",
+          "jumps: >= 70 % of the envelope's highest wheel clearance in flight (docs/jump.md)",
           "highest wheel clearance over the ground", "m", jump_target_m, math.inf,
           lambda c, m: m["max_wheel_clearance_m"], "ours: 0.7 x jump-limit"),
     Claim("jump_landing", BEYOND, "jump", "... and lands balanced",
