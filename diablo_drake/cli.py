@@ -292,6 +292,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help="one leg length in m (default: three, 0.10, 0.20 and 0.26 m, a few "
                           "minutes each)")
     roa.add_argument("--json", action="store_true", help="print one JSON object")
+    roa.add_argument("--workers", type=int, default=None, metavar="N",
+                     help="processes for the certificate and the simulated ranges (default 2; "
+                          "1: one after the other)")
     _quiet_flag(roa)
     roa.set_defaults(func=_cmd_roa)
 

@@ -156,3 +156,28 @@ def test_certified_boundary_converges_in_the_exact_2d_loop(certificate):
 def test_certified_tilts_are_recovered_by_the_3d_diagram(certificate):
     lo, hi = certificate.pendulum_range_rad
     assert roa.survives(LEG, lo) and roa.survives(LEG, hi)
+
+
+def test_fast_run_stops_at_the_fall_with_the_full_runs_outcome():
+    """survives' fast path (one reused diagram, stopped when the fall metric's tests flag)
+    gives the original path's outcome: a fall beyond the supervisor's trip, a recovery."""
+    key = (LEG, True, False)  # the reused diagram: leg length, supervisor, noise
+    assert roa.survives(LEG, 0.9) is roa.survives(LEG, 0.9, fast=False) is False
+    sim, _ = roa._SIMULATIONS[key]
+    assert sim.context.get_time() < 1.0  # the fall ended its run early ...
+    assert roa.survives(LEG, -0.6) is roa.survives(LEG, -0.6, fast=False) is True
+    assert roa._SIMULATIONS[key][0] is sim  # (the same diagram, reset)
+    assert sim.context.get_time() == pytest.approx(roa.SIM_DURATION_S)  # ... a hold's did not
+
+
+@pytest.mark.slow
+def test_fast_sos_program_decides_as_the_original(model):
+    """The reduced, split program (sos_feasible's default) certifies where the original
+    single program does, and refuses where it refuses."""
+    m, lim = model
+    lo, hi = roa.unsaturated_rho(m, lim), roa.unsaturated_sos_rho(m)
+    for rho in (lo, hi):
+        ok, H = roa.sos_feasible(m, lim, rho)
+        assert ok == roa.sos_feasible(m, lim, rho, fast=False)[0]
+        assert (H is not None) == ok
+    assert roa.sos_feasible(m, lim, lo)[0] and not roa.sos_feasible(m, lim, hi)[0]

@@ -29,6 +29,15 @@ The certified pendulum range is the set's extent along theta with the other stat
 initial angle (and optionally the head pitched), noise off so the boundary is the
 controller's and not a noise draw's; fell / did not fall from the scenario's ``fell`` metric;
 bisection on the angle, forward (positive: hips ahead) and backward.
+
+**Speed** (issue 15; ``fast=False`` everywhere keeps the original path, timed against the
+fast one by ``benchmarks/roa_speed.py``). The same bisection points are visited and the same
+figures come out; what is cheaper: each SOS step is two smaller programs in a reduced basis
+(:func:`sos_feasible`), the floor's program is skipped when a step above it is certified
+(:func:`certify`), a 3D run reuses its diagram and stops when the robot has fallen
+(:func:`survives`), the upright run is shared by both directions, and the certificate and
+the three simulated ranges run side by side in a pool of :data:`ROA_WORKERS` processes
+(:func:`roa_report`).
 """
 
 from __future__ import annotations
@@ -217,41 +226,75 @@ def _symbolic(function):
     return wrapped
 
 
-def _vertex_inputs(model: PolynomialModel, H):
-    """Deviation torques (in z-linear form, as rows) of the four sector vertices."""
-    out = []
-    for mix in ((0, 0), (0, 1), (1, 0), (1, 1)):  # 0: the LQR's -K z, 1: the auxiliary H z
-        out.append([H[i] if m else -model.K[i] for i, m in enumerate(mix)])
-    return out
+#: The sector vertices: 0 takes the LQR's -K z for that input, 1 the auxiliary H z.
+VERTICES = ((0, 0), (0, 1), (1, 0), (1, 1))
 
 
 @_symbolic
-def sos_feasible(model: PolynomialModel, lim: Limits, rho: float, solver=None):
-    """Is {V <= rho} certified (with saturation)? Returns (ok, H or None)."""
-    from pydrake.solvers import ClarabelSolver, MathematicalProgram
-    from pydrake.symbolic import Polynomial, Variables
+def sos_feasible(model: PolynomialModel, lim: Limits, rho: float, solver=None, *,
+                 fast: bool = True):
+    """Is {V <= rho} certified (with saturation)? Returns (ok, H or None).
 
+    ``fast`` (the default) solves the same certificate as two smaller programs in a reduced
+    basis; ``fast=False`` is the original single program (kept for the benchmark):
+
+    * the basis: at y = 0 the certificate ``-V' - lambda (rho - V) - eps |y|^2`` equals
+      ``-lambda(0) rho``, so SOS forces lambda(0) = 0; then lambda is a quadratic form
+      (an 8x8 Gram over y instead of 9x9 over [1, y]) and the main polynomial has no constant
+      or linear term (a 44x44 Gram over the monomials of degree 1 and 2, not 45x45). Exact:
+      the two programs have the same feasible (lambda, H);
+    * the split: the all-LQR vertex (0, 0) has no H in it, so the program is the product of
+      {vertex (0, 0)} and {the other three vertices, the polytope LMIs}: feasible iff both
+      are. The H block is solved first (it is the one that fails when rho is too large); the
+      LQR block only when it holds.
+    """
     c = deviation_torque(model, lim, rho)
     if np.any(c <= 0.0) or rho > clamp_rho(model, lim):
         return False, None
+    if not fast:
+        return _sos_program(model, c, rho, VERTICES, solver, reduced=False)
+    ok, H = _sos_program(model, c, rho, VERTICES[1:], solver, reduced=True)
+    if not ok:
+        return False, None
+    ok, _ = _sos_program(model, c, rho, VERTICES[:1], solver, reduced=True)
+    return (True, H) if ok else (False, None)
+
+
+def _sos_program(model: PolynomialModel, c: np.ndarray, rho: float, vertices, solver,
+                 reduced: bool):
+    """One SDP: the S-procedure certificate of ``vertices`` (and, if any uses H, the
+    ellipsoid inside the polytope of H). Returns (ok, H or None)."""
+    from pydrake.solvers import ClarabelSolver, MathematicalProgram
+    from pydrake.symbolic import Monomial, MonomialBasis, Polynomial, Variables
+
     D = np.diag(STATE_SCALE)
     Sy = D @ model.S @ D
     prog = MathematicalProgram()
     y = model.y
     prog.AddIndeterminates(y)
-    H = prog.NewContinuousVariables(2, 8, "H")
+    uses_H = any(any(mix) for mix in vertices)
+    H = prog.NewContinuousVariables(2, 8, "H") if uses_H else -model.K
     V = Polynomial(_dot(y, Sy @ y))
     grad = [V.Differentiate(yi) for yi in y]
     margin = Polynomial(EPSILON * sum(yi * yi for yi in y))
-    for rows in _vertex_inputs(model, H):
+    if reduced:
+        linear = np.array([Monomial(yi) for yi in y])
+        main_basis = np.array([m for m in MonomialBasis(Variables(y), 2)
+                               if m.total_degree() > 0])
+    for mix in vertices:
+        rows = [H[i] if m else -model.K[i] for i, m in enumerate(mix)]
         du = [Polynomial(_dot(np.asarray(r) * STATE_SCALE, y), Variables(y)) for r in rows]
         field = [model.drift[k] + model.input_columns[0][k] * du[0]
                  + model.input_columns[1][k] * du[1] for k in range(8)]
         Vdot = sum((g * f for g, f in zip(grad, field, strict=True)), Polynomial(0.0))
-        lam, _ = prog.NewSosPolynomial(Variables(y), 2)
-        prog.AddSosConstraint(-Vdot - lam * (Polynomial(rho) - V) - margin)
-    for i in range(2):  # {V <= rho} inside |h_i' z| <= c_i:  c_i^2 - rho h' S^-1 h >= 0
-        hy = H[i] * STATE_SCALE
+        if reduced:
+            lam, _ = prog.NewSosPolynomial(linear)
+            prog.AddSosConstraint(-Vdot - lam * (Polynomial(rho) - V) - margin, main_basis)
+        else:
+            lam, _ = prog.NewSosPolynomial(Variables(y), 2)
+            prog.AddSosConstraint(-Vdot - lam * (Polynomial(rho) - V) - margin)
+    for i in range(2 if uses_H else 0):  # {V <= rho} inside |h_i' z| <= c_i
+        hy = H[i] * STATE_SCALE  # c_i^2 - rho h' S^-1 h >= 0, as an LMI
         block = np.empty((9, 9), dtype=object)
         block[0, 0] = c[i] ** 2 + 0.0 * hy[0]
         block[0, 1:] = block[1:, 0] = hy
@@ -260,7 +303,7 @@ def sos_feasible(model: PolynomialModel, lim: Limits, rho: float, solver=None):
     result = (solver or ClarabelSolver()).Solve(prog)
     if not result.is_success():
         return False, None
-    return True, result.GetSolution(H)
+    return True, (result.GetSolution(H) if uses_H else None)
 
 
 @_symbolic
@@ -304,6 +347,7 @@ class Certificate:
     H: np.ndarray | None
     solver: str
     solve_time_s: float
+    phases_s: dict = dc.field(default_factory=dict)  # wall time per step (model, ceiling, ...)
 
     @property
     def pendulum_range_rad(self) -> list[float]:
@@ -326,12 +370,20 @@ def certify_work(steps: int = RHO_BISECTION_STEPS) -> float:
 
 
 def certify(leg_length_m: float, params: DiabloParams | None = None,
-            steps: int = RHO_BISECTION_STEPS, progress=None) -> Certificate:
+            steps: int = RHO_BISECTION_STEPS, progress=None, fast: bool = True) -> Certificate:
     """The certified set at one leg length: log-bisection of rho between the set that
     never saturates (certified by :func:`sos_feasible` with H = -K) and the unsaturated
     SOS bound (no saturated set can exceed it: the all-LQR vertex is one of the four).
     ``progress`` (a :class:`diablo_drake.progress.Progress`, None: silent) advances per SOS
-    program."""
+    program.
+
+    ``fast`` (the default): :func:`sos_feasible`'s reduced, split programs, and the floor's
+    own program only when no bisection step is certified. Certification is monotone in rho
+    (a certificate at rho, with the same lambda and H, is one at any rho' < rho: the
+    S-procedure polynomial gains the SOS term lambda (rho - rho') and every c_i grows as the
+    set shrinks), so a certified step above the floor certifies the floor too, and the
+    bisection visits the same points and returns the same rho. ``fast=False``: the original
+    path (floor first, the single program)."""
     from pydrake.solvers import ClarabelSolver
 
     from diablo_drake.progress import silent_if_none
@@ -341,50 +393,76 @@ def certify(leg_length_m: float, params: DiabloParams | None = None,
     where = f"leg {leg_length_m:.3f} m, SOS"
     params = params or DiabloParams()
     t0 = time.perf_counter()
+    phases: dict[str, float] = {}
     result = design.design_balance(leg_length_m, params)
     model = polynomial_model(result)
     lim = limits(params, result.parameters)
     solver = ClarabelSolver()
+    phases["model_s"] = time.perf_counter() - t0
 
     solved = [0]
 
-    def feasible(rho):
-        ok, H = sos_feasible(model, lim, rho, solver)
+    def feasible(rho, name):
+        t1 = time.perf_counter()
+        ok, H = sos_feasible(model, lim, rho, solver, fast=fast)
+        phases[name] = time.perf_counter() - t1
         solved[0] += 1
         p.advance(status=f"{where} rho {rho:.3e}: {'certified' if ok else 'not certified'}",
                   work=SOS_COST_RUNS)
         return ok, H
 
-    lo = unsaturated_rho(model, lim)
-    hi = min(unsaturated_sos_rho(model, solver), clamp_rho(model, lim))
-    p.advance(status=f"{where} ceiling rho {hi:.3e}")
-    ok, H = feasible(lo)
-    if not ok:  # the floor must hold: shrink until it does (polynomial field too weak)
-        for _ in range(steps):
-            lo *= 0.5
-            ok, H = feasible(lo)
-            if ok:
-                break
-        else:
-            lo, H = 0.0, None
-    rho = lo
-    if lo > 0.0 and hi > lo:
+    def floor(lo):
+        """The floor's check (and its halvings if it fails): (lo, H)."""
+        ok, H = feasible(lo, "floor_s")
+        if not ok:  # the floor must hold: shrink until it does (polynomial field too weak)
+            for k in range(steps):
+                lo *= 0.5
+                ok, H = feasible(lo, f"floor_halved_{k + 1}_s")
+                if ok:
+                    break
+            else:
+                lo, H = 0.0, None
+        return lo, H
+
+    def bisect(lo, hi, H):
         a, b = math.log(lo), math.log(hi)
-        for _ in range(steps):
+        for k in range(steps):
             mid = 0.5 * (a + b)
-            ok, H_mid = feasible(math.exp(mid))
+            ok, H_mid = feasible(math.exp(mid), f"bisection_{k + 1}_s")
             if ok:
                 a, H = mid, H_mid
             else:
                 b = mid
-        rho = math.exp(a)
-    if solved[0] < 1 + steps:  # no bisection: the steps announced are done
-        skipped = 1 + steps - solved[0]
-        p.advance(skipped, status=f"{where}: no bisection", work=skipped * SOS_COST_RUNS)
+        return math.exp(a), H, a > math.log(lo)
+
+    lo = unsaturated_rho(model, lim)
+    t1 = time.perf_counter()
+    hi = min(unsaturated_sos_rho(model, solver), clamp_rho(model, lim))
+    phases["ceiling_s"] = time.perf_counter() - t1
+    p.advance(status=f"{where} ceiling rho {hi:.3e}")
+    H = None
+    if not fast:
+        lo, H = floor(lo)
+        rho = lo
+        if lo > 0.0 and hi > lo:
+            rho, H, _ = bisect(lo, hi, H)
+    else:
+        rho, raised = lo, False
+        if lo > 0.0 and hi > lo:
+            rho, H, raised = bisect(lo, hi, None)
+        if not raised:  # no step above the floor certified: the floor's own program decides
+            lo, H = floor(lo)
+            rho = lo
+            if lo > 0.0 and hi > lo and lo < unsaturated_rho(model, lim):
+                rho, H, _ = bisect(lo, hi, H)  # the original path from the halved floor
+    if solved[0] < 1 + steps:  # programs announced but not needed (no bisection, or the
+        skipped = 1 + steps - solved[0]  # floor implied by a certified step): done
+        p.advance(skipped, status=f"{where}: {skipped} program(s) not needed",
+                  work=skipped * SOS_COST_RUNS)
     S = model.S
     return Certificate(leg_length_m, rho, unsaturated_rho(model, lim), hi, S,
                        float(result.trim.q[1]), math.sqrt(rho / S[1, 1]), H,
-                       solver.solver_id().name(), time.perf_counter() - t0)
+                       solver.solver_id().name(), time.perf_counter() - t0, phases)
 
 
 # --------------------------------------------------------------------------------------------
@@ -392,12 +470,18 @@ def certify(leg_length_m: float, params: DiabloParams | None = None,
 # --------------------------------------------------------------------------------------------
 def survives(leg_length_m: float, pendulum_rad: float, pitch_rad: float = 0.0,
              duration_s: float = SIM_DURATION_S, noise: bool = False,
-             supervisor: bool = True) -> bool:
+             supervisor: bool = True, fast: bool = True) -> bool:
     """One 3D run from rest at this tilt: did the robot not fall? ``supervisor=False``
     leaves the safety supervisor out (its 0.8 rad tilt trip), to see the controller's own
-    limit."""
+    limit.
+
+    ``fast`` (the default) reuses one diagram per (leg length, supervisor, noise) in this
+    process (:meth:`DiabloSimulation.reset` to the new pose: the same trajectory, bit for
+    bit, as a fresh build) and stops the run as soon as the fall metric's own tests flag
+    the robot (:func:`_run_until_fallen`): fallen is final, so the outcome is the full
+    run's. ``fast=False`` is the original path (a fresh diagram per run, always the whole
+    ``duration_s``)."""
     from diablo_drake.config import load_config
-    from diablo_drake.scenarios.run import run_scenario
 
     config = load_config({
         "name": "roa", "duration_s": float(duration_s),
@@ -405,7 +489,56 @@ def survives(leg_length_m: float, pendulum_rad: float, pitch_rad: float = 0.0,
                     "leg_length_m": float(leg_length_m)},
         "sensors": {"noise": bool(noise)},
         **({} if supervisor else {"supervisor": None})}, warn=False)
-    return not run_scenario(config).metrics["fell"]
+    if not fast:
+        from diablo_drake.scenarios.run import run_scenario
+
+        return not run_scenario(config).metrics["fell"]
+    return not _run_until_fallen(config, (float(leg_length_m), bool(supervisor), bool(noise)))
+
+
+#: Diagrams kept for reuse by :func:`survives` (per process), keyed by what changes the
+#: build: leg length, supervisor, noise.
+_SIMULATIONS: dict = {}
+SIM_CHECK_S = 0.05  # the early-stop check runs after every this much simulated time
+
+
+def _run_until_fallen(config, key) -> bool:
+    """Run ``config`` (did it fall?), stopping at the first check where the plant's true
+    state fails one of the fall metric's tests (:func:`metrics.fall_check`: a clearance
+    below ``CONTACT_CLEARANCE_M``, |pitch| or a rod's |angle| beyond ``FALL_ANGLE_RAD``).
+    A run that ends without that is judged by the metric itself, as before."""
+    from diablo_drake.scenarios import metrics as mx
+    from diablo_drake.scenarios.config import to_diagram_config
+    from diablo_drake.simulation import DiabloSimulation
+
+    end = float(config.duration_s)
+    config = to_diagram_config(config, end)
+    entry = _SIMULATIONS.get(key)
+    if entry is None:
+        sim = DiabloSimulation(config)
+        truth = mx.TruthEvaluator(sim.plant, sim.built.scene_graph, sim.built.robot,
+                                  config.terrain)
+        entry = _SIMULATIONS[key] = (sim, truth)
+    sim, truth = entry
+    sim.reset(initial=dc.asdict(config.initial))
+    ctx, plant = sim.context, sim.plant
+    plant_context = plant.GetMyContextFromRoot(ctx)
+    t0 = time.perf_counter()
+    try:
+        while ctx.get_time() < end - 1e-9:
+            step = math.floor(ctx.get_time() / SIM_CHECK_S + 1e-6) + 1  # on the check grid
+            sim.simulator.AdvanceTo(min(end, step * SIM_CHECK_S))
+            now = truth.evaluate(plant.GetPositionsAndVelocities(plant_context)[:, None])
+            if (now["clearance"][0] < mx.CONTACT_CLEARANCE_M
+                    or abs(now["pitch"][0]) > mx.FALL_ANGLE_RAD
+                    or max(abs(now["pendulum_left"][0]), abs(now["pendulum_right"][0]))
+                    > mx.FALL_ANGLE_RAD):
+                return True  # fallen: no later sample can undo a flagged one
+    except (Exception, SystemExit) as err:  # as DiabloSimulation.run
+        if not sim._on_the_ground():
+            raise
+        sim.failure = (float(ctx.get_time()), str(err).splitlines()[0] if str(err) else "")
+    return bool(sim.result(end, time.perf_counter() - t0).metrics["fell"])
 
 
 def bisect_tilt(holds, direction: float, tol: float = SIM_TOLERANCE_RAD,
@@ -437,19 +570,26 @@ def bisection_runs(tol: float = SIM_TOLERANCE_RAD, limit: float = SIM_MAX_RAD) -
 
 def simulated_range(leg_length_m: float, pitch_rad: float = 0.0,
                     tol: float = SIM_TOLERANCE_RAD, supervisor: bool = True,
-                    progress=None) -> list[float]:
+                    progress=None, fast: bool = True) -> list[float]:
     """[lo, hi] initial pendulum angles (rad) that the 3D diagram recovers from.
-    ``progress`` (a :class:`diablo_drake.progress.Progress`, None: silent) advances per run."""
+    ``progress`` (a :class:`diablo_drake.progress.Progress`, None: silent) advances per run.
+    ``fast``: :func:`survives`' fast path, and the upright run (both bisections start with
+    it) done once."""
     from diablo_drake.progress import silent_if_none
 
     p = silent_if_none(progress)
     p.expect(2 * bisection_runs(tol))
     where = (f"leg {leg_length_m:.3f} m" + (f", pitch {pitch_rad:g} rad" if pitch_rad else "")
              + ("" if supervisor else ", no supervisor"))
+    done: dict[float, bool] = {}
 
     def holds(theta):
-        ok = survives(leg_length_m, theta, pitch_rad, supervisor=supervisor)
-        p.advance(status=f"{where}, tilt {theta:+.3f} rad: {'held' if ok else 'fell'}")
+        if fast and theta in done:
+            ok, how = done[theta], " (the same run as before)"
+        else:
+            ok = survives(leg_length_m, theta, pitch_rad, supervisor=supervisor, fast=fast)
+            done[theta], how = ok, ""
+        p.advance(status=f"{where}, tilt {theta:+.3f} rad: {'held' if ok else 'fell'}{how}")
         return ok
 
     return [bisect_tilt(holds, -1.0, tol, progress=p), bisect_tilt(holds, +1.0, tol, progress=p)]
@@ -476,22 +616,83 @@ def roa_work(simulate: bool = True) -> float:
     return certify_work() + (3 * 2 * bisection_runs() if simulate else 0)
 
 
+#: The three simulated ranges of one leg length: (pitch, supervisor) and their JSON keys.
+SIM_CASES = (("simulated_pendulum_rad", 0.0, True),
+             ("simulated_pendulum_with_pitch_rad", SIM_PITCH_RAD, True),
+             # the supervisor trips at 0.8 rad of tilt: without it, the controller's own limit
+             ("simulated_pendulum_no_supervisor_rad", 0.0, False))
+#: Processes of one :func:`roa_report` (1: all in this one, the original order).
+ROA_WORKERS = 2
+
+
+def _timed(function, *args, **kwargs):
+    """(function's result, its wall time, this process's CPU time): a pool task."""
+    t0, c0 = time.perf_counter(), time.process_time()
+    out = function(*args, **kwargs)
+    return out, time.perf_counter() - t0, time.process_time() - c0
+
+
 def roa_report(leg_length_m: float, params: DiabloParams | None = None,
-               simulate: bool = True, progress=None) -> dict:
+               simulate: bool = True, progress=None, fast: bool = True,
+               workers: int | None = None) -> dict:
     """``progress`` (a :class:`diablo_drake.progress.Progress`, None: silent) advances per
-    SOS program and per 3D run (:func:`roa_steps` of them)."""
+    SOS program and per 3D run (:func:`roa_steps` of them).
+
+    ``workers`` (default :data:`ROA_WORKERS`; 1: serial) processes run the certificate and
+    the three simulated ranges side by side, each range a task of its own; progress then
+    advances per finished task. ``fast=False``: the original path throughout (serial,
+    :func:`certify`'s and :func:`survives`' ``fast=False``), for the benchmark."""
     from diablo_drake.progress import silent_if_none
 
     p = silent_if_none(progress)
     p.expect(roa_steps(simulate), roa_work(simulate))
     params = params or DiabloParams()
-    cert = certify(leg_length_m, params, progress=p)
+    workers = (ROA_WORKERS if workers is None else int(workers)) if fast else 1
+    t0 = time.perf_counter()
+    phases: dict[str, dict] = {}
+    sims: dict[str, list] = {}
+    if workers <= 1 or not simulate:
+        cert, wall, cpu = _timed(certify, leg_length_m, params, progress=p, fast=fast)
+        phases["certify"] = {"wall_s": wall, "cpu_s": cpu}
+        t_sim = time.perf_counter()
+        for key, pitch, sup in (SIM_CASES if simulate else ()):
+            sims[key], wall, cpu = _timed(simulated_range, leg_length_m, pitch,
+                                          supervisor=sup, progress=p, fast=fast)
+            phases[key] = {"wall_s": wall, "cpu_s": cpu}
+        simulate_time = time.perf_counter() - t_sim
+    else:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")
+                                 ) as pool:
+            # the certificate first: it is the longest task, the ranges fill the other worker
+            tasks = {pool.submit(_timed, certify, leg_length_m, params, fast=True): "certify"}
+            for key, pitch, sup in SIM_CASES:
+                tasks[pool.submit(_timed, simulated_range, leg_length_m, pitch,
+                                  supervisor=sup, fast=True)] = key
+            t_sim = None
+            for future in as_completed(tasks):
+                key = tasks[future]
+                out, wall, cpu = future.result()
+                phases[key] = {"wall_s": wall, "cpu_s": cpu}
+                if key == "certify":
+                    cert = out
+                    p.advance(certify_solves(), status=f"leg {leg_length_m:.3f} m, SOS: "
+                              f"rho {cert.rho:.3e} certified", work=certify_work())
+                else:
+                    sims[key] = out
+                    p.advance(2 * bisection_runs(), status=f"leg {leg_length_m:.3f} m, "
+                              f"{key}: [{out[0]:+.3f}, {out[1]:+.3f}] rad",
+                              work=2 * bisection_runs())
+        simulate_time = sum(phases[k]["wall_s"] for k, _, _ in SIM_CASES)
     out = {
         "leg_length_m": leg_length_m,
         "method": "certified: SOS on the cubic Taylor model of the 2D closed loop, V = z'Sz "
                   "(continuous Lyapunov of the deployed LQR), generalised-sector saturation "
                   "with the motor envelope, S-procedure, rho bisected; simulated: 3D diagram "
-                  f"from rest, noise off, {SIM_DURATION_S} s runs, fell metric, bisection",
+                  f"from rest, noise off, {SIM_DURATION_S} s runs (stopped at a fall), fell "
+                  "metric, bisection",
         "certified_pendulum_rad": cert.pendulum_range_rad,
         "certified_half_width_rad": cert.pendulum_half_width_rad,
         "theta_trim_rad": cert.theta_trim_rad,
@@ -503,20 +704,21 @@ def roa_report(leg_length_m: float, params: DiabloParams | None = None,
         "S": cert.S.tolist(),
         "solver": cert.solver,
         "certify_time_s": cert.solve_time_s,
+        "certify_phases_s": cert.phases_s,
     }
     if simulate:
-        t0 = time.perf_counter()
-        out["simulated_pendulum_rad"] = simulated_range(leg_length_m, progress=p)
+        out["simulated_pendulum_rad"] = sims["simulated_pendulum_rad"]
         out["simulated_pitch_rad"] = SIM_PITCH_RAD
-        out["simulated_pendulum_with_pitch_rad"] = simulated_range(leg_length_m, SIM_PITCH_RAD,
-                                                                   progress=p)
-        # the supervisor trips at 0.8 rad of tilt: without it, the controller's own limit
-        out["simulated_pendulum_no_supervisor_rad"] = simulated_range(
-            leg_length_m, supervisor=False, progress=p)
+        out["simulated_pendulum_with_pitch_rad"] = sims["simulated_pendulum_with_pitch_rad"]
+        out["simulated_pendulum_no_supervisor_rad"] = sims[
+            "simulated_pendulum_no_supervisor_rad"]
         out["sim_tolerance_rad"] = SIM_TOLERANCE_RAD
         out["sim_duration_s"] = SIM_DURATION_S
         out["sim_noise"] = False
-        out["simulate_time_s"] = time.perf_counter() - t0
+        out["simulate_time_s"] = simulate_time  # summed over the three ranges
+    out["workers"] = workers
+    out["phases"] = phases  # per task: wall and CPU seconds (in its own process)
+    out["total_time_s"] = time.perf_counter() - t0
     return out
 
 
@@ -550,12 +752,17 @@ def cli_roa(args) -> int:
         legs = [float(args.leg_length)]
     else:
         legs = list(LEG_LENGTHS_M)
+    workers = getattr(args, "workers", None)
+    if workers is not None and not 1 <= workers <= 64:
+        from diablo_drake.yaml_io import ConfigError
+
+        raise ConfigError(f"--workers={workers}: allowed range [1, 64]")
     from diablo_drake.progress import progress_for
 
     # minutes per leg length: a line per SOS program and per 3D run, with the time left
     with progress_for("roa", unit="steps", quiet=getattr(args, "quiet", False)) as p:
         p.expect(len(legs) * roa_steps(), len(legs) * roa_work())
-        rows = [roa_report(L, params, progress=p) for L in legs]
+        rows = [roa_report(L, params, progress=p, workers=workers) for L in legs]
         p.finish()
     if args.json:
         if len(rows) == 1:
