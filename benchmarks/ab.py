@@ -2,13 +2,25 @@
 (the cores are shared, so a ratio of runs made minutes apart measures the load as much as
 the code).
 
-    git archive OLD | tar -x -C /tmp/before      # any two trees holding diablo_drake/
-    .venv/bin/python benchmarks/ab.py /tmp/before . [--repeat 3] [--duration 10]
+    git worktree add /tmp/old HEAD                # any two trees holding diablo_drake/
+    .venv/bin/python benchmarks/ab.py /tmp/old . [--repeat 3] [--duration 10] [--no-logs]
 
-Each repeat runs ``balance`` and ``straight-2ms`` (noise on) once per tree, alternating which
-goes first, in a fresh process with that tree first on the path; prints and writes (``--out``)
-the median wall times, the median of the per-repeat ratios before / after, and the per-tick
-sum of each tree's Python systems (``run.py``'s isolation measurement).
+Each repeat runs the plant alone and ``balance`` and ``straight-2ms`` (noise on) once per
+tree, alternating which goes first, each in a fresh process with that tree first on the
+path (pybind11's override cache is per Python type and per process). A closed-loop sample
+times ``Simulator.AdvanceTo`` only, in CPU seconds (``time.process_time``) and wall seconds.
+Prints and writes (``--out``) the medians, the median of the per-repeat ratios before /
+after (CPU), the closed loop / plant alone ratio of each tree (CPU, within a repeat), and the
+per-tick sum of each tree's Python systems (``run.py``'s isolation measurement).
+
+**Logs.** Every closed-loop sample hashes its logs (times and data of each 200 Hz logger);
+``balance`` and ``straight-2ms`` are compared sample for sample, and (unless ``--no-logs``)
+``jump`` and ``recovery`` are run once per tree over their own durations and compared too.
+A difference is reported as ``DIFFERENT`` with the largest absolute difference per log.
+
+``--env-after K=V`` sets an environment variable in the "after" tree's processes only, and
+``--setup-after CODE`` runs Python there first: an option switched on (a module flag such
+as ``diablo_drake.station.SAMPLED_OUTPUT_PORTS``), measured against the same tree without.
 """
 
 from __future__ import annotations
@@ -24,27 +36,79 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 
 _CHILD = """
-import json, sys
+import hashlib, json, os, sys, time
+import numpy as np
 sys.path.insert(0, {bench!r})
 import run
 run.quiet()
+exec(os.environ.get("AB_SETUP", ""))  # --setup-after: an option switched on in this process
 what, arg = sys.argv[1], sys.argv[2]
 if what == "closed_loop":
-    print(json.dumps(run.closed_loop_run(arg, {duration!r})))
+    from diablo_drake.scenarios.config import load_scenario
+    from diablo_drake.scenarios.run import to_diagram_config
+    from diablo_drake.simulation import DiabloSimulation
+    duration = {duration!r} if sys.argv[3] == "bench" else None
+    scenario = load_scenario(arg, warn=False)
+    end = scenario.duration_s if duration is None else duration
+    sim = DiabloSimulation(to_diagram_config(scenario, end))
+    start = sim.context.get_time()
+    c0, w0 = time.process_time(), time.perf_counter()
+    sim.simulator.AdvanceTo(start + end)
+    cpu, wall = time.process_time() - c0, time.perf_counter() - w0
+    result = sim.result(end, wall)
+    logs = {{}}
+    for name, log in sorted(result.logs.items()):
+        data = np.ascontiguousarray(log.data, dtype=float)
+        times = np.ascontiguousarray(log.times, dtype=float)
+        logs[name] = [hashlib.sha256(times.tobytes() + data.tobytes()).hexdigest(),
+                      list(data.shape)]
+    if sys.argv[4]:
+        np.savez(sys.argv[4], **{{n: l.data for n, l in result.logs.items()}})
+    print(json.dumps({{"wall_s": wall, "cpu_s": cpu, "fell": bool(result.metrics["fell"]),
+                      "logs": logs}}))
+elif what == "plant":
+    c0 = time.process_time()
+    wall = run.plant_only_wall(float(arg))
+    print(json.dumps({{"wall_s": wall, "cpu_s": time.process_time() - c0}}))
 else:
     print(json.dumps(run.bench_per_tick(3, int(arg))["python_systems_us_per_tick"]))
 """
 
 
-def _child(tree: Path, what: str, arg: str, duration: float):
-    env = dict(os.environ, PYTHONPATH=str(tree.resolve()))
+def _child(tree: Path, what: str, arg: str, duration: float, *extra, env_extra=None):
+    env = dict(os.environ, PYTHONPATH=str(tree.resolve()), **(env_extra or {}))
     # each tree's own harness (how a diagram is built and started changes with the API)
     own = tree.resolve() / "benchmarks"
     code = _CHILD.format(bench=str(own if (own / "run.py").is_file() else HERE),
                          duration=duration)
-    out = subprocess.run([sys.executable, "-c", code, what, arg], env=env, check=True,
-                         capture_output=True, text=True, cwd=tree).stdout
+    args = [sys.executable, "-c", code, what, arg, *extra]
+    if what == "closed_loop" and len(extra) < 2:
+        args += [""] * (2 - len(extra))
+    out = subprocess.run(args, env=env, check=True, capture_output=True, text=True,
+                         cwd=tree).stdout
     return json.loads(out.strip().splitlines()[-1])
+
+
+def _compare(name: str, a: dict, b: dict, tree_a: Path, tree_b: Path, env_b) -> str:
+    if a == b:
+        return f"{name}: logs bit-identical ({', '.join(sorted(a))})"
+    import tempfile
+
+    import numpy as np
+
+    with tempfile.TemporaryDirectory() as tmp:
+        pa, pb = Path(tmp, "a.npz"), Path(tmp, "b.npz")
+        _child(tree_a, "closed_loop", name, 0.0, "own", str(pa))
+        _child(tree_b, "closed_loop", name, 0.0, "own", str(pb), env_extra=env_b)
+        la, lb = np.load(pa), np.load(pb)
+        diffs = []
+        for key in sorted(set(la) | set(lb)):
+            if key not in la or key not in lb or la[key].shape != lb[key].shape:
+                diffs.append(f"{key} shape differs")
+                continue
+            d = float(np.nanmax(np.abs(la[key] - lb[key]))) if la[key].size else 0.0
+            diffs.append(f"{key} max |diff| {d:.3g}")
+    return f"{name}: logs DIFFERENT ({'; '.join(diffs)})"
 
 
 def main(argv=None) -> int:
@@ -53,36 +117,94 @@ def main(argv=None) -> int:
     parser.add_argument("after", type=Path)
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--duration", type=float, default=10.0)
+    parser.add_argument("--no-logs", action="store_true",
+                        help="skip the jump and recovery log comparison")
+    parser.add_argument("--no-per-tick", action="store_true",
+                        help="skip the isolated per-system measurement")
+    parser.add_argument("--env-after", action="append", default=[], metavar="K=V")
+    parser.add_argument("--setup-after", default="", metavar="CODE",
+                        help="Python run in each 'after' process first (e.g. "
+                             "'import diablo_drake.station as s; s.SAMPLED_OUTPUT_PORTS = False')")
     parser.add_argument("--out", type=Path, default=HERE / "ab.json")
     args = parser.parse_args(argv)
     trees = {"before": args.before, "after": args.after}
-    walls = {(t, s): [] for t in trees for s in ("balance", "straight-2ms")}
+    envs = {"before": {}, "after": dict(kv.split("=", 1) for kv in args.env_after)}
+    if args.setup_after:
+        envs["after"]["AB_SETUP"] = args.setup_after
+    scenarios = ("balance", "straight-2ms")
+    runs = {(t, s): [] for t in trees for s in ("plant", *scenarios)}
+    loads = [os.getloadavg()[0]]
     for k in range(args.repeat):
         order = ("before", "after") if k % 2 == 0 else ("after", "before")
-        for scenario in ("balance", "straight-2ms"):
+        for scenario in ("plant", *scenarios):
             for tree in order:
-                run = _child(trees[tree], "closed_loop", scenario, args.duration)
-                walls[(tree, scenario)].append(run["wall_s"])
-                print(f"repeat {k}: {tree:6s} {scenario:12s} {run['wall_s']:.2f} s"
-                      f"{' (fell)' if run['fell'] else ''}", file=sys.stderr, flush=True)
-    per_tick = {t: _child(trees[t], "per_tick", "1000", args.duration) for t in trees}
-    result = {"duration_s": args.duration, "repeat": args.repeat, "load": os.getloadavg(),
-              "trees": {t: str(p) for t, p in trees.items()}, "per_tick_python_us": per_tick,
-              "scenarios": {}}
-    for scenario in ("balance", "straight-2ms"):
-        before, after = walls[("before", scenario)], walls[("after", scenario)]
+                if scenario == "plant":
+                    run = _child(trees[tree], "plant", str(args.duration), args.duration,
+                                 env_extra=envs[tree])
+                else:
+                    run = _child(trees[tree], "closed_loop", scenario, args.duration,
+                                 "bench", env_extra=envs[tree])
+                runs[(tree, scenario)].append(run)
+                print(f"repeat {k}: {tree:6s} {scenario:12s} cpu {run['cpu_s']:.2f} s "
+                      f"wall {run['wall_s']:.2f} s{' (fell)' if run.get('fell') else ''}",
+                      file=sys.stderr, flush=True)
+        loads.append(os.getloadavg()[0])
+    per_tick = None
+    if not args.no_per_tick:
+        per_tick = {t: _child(trees[t], "per_tick", "1000", args.duration,
+                              env_extra=envs[t]) for t in trees}
+    result = {"duration_s": args.duration, "repeat": args.repeat, "load_1min": loads,
+              "trees": {t: str(p) for t, p in trees.items()}, "env_after": envs["after"],
+              "per_tick_python_us": per_tick, "scenarios": {}, "logs": []}
+    ticks = args.duration / 1e-3
+    plant = {t: [r["cpu_s"] for r in runs[(t, "plant")]] for t in trees}
+    result["plant"] = {t: {"cpu_us_per_tick": 1e6 * statistics.median(v) / ticks,
+                           "samples_cpu_s": v} for t, v in plant.items()}
+    for scenario in scenarios:
+        cpu = {t: [r["cpu_s"] for r in runs[(t, scenario)]] for t in trees}
+        wall = {t: [r["wall_s"] for r in runs[(t, scenario)]] for t in trees}
         result["scenarios"][scenario] = {
-            "before_wall_s": statistics.median(before), "after_wall_s": statistics.median(after),
-            "before_rtf": args.duration / statistics.median(before),
-            "after_rtf": args.duration / statistics.median(after),
-            "speedup": statistics.median(b / a for b, a in zip(before, after, strict=True)),
-            "samples": {"before": before, "after": after}}
+            **{f"{t}_cpu_us_per_tick": 1e6 * statistics.median(cpu[t]) / ticks for t in trees},
+            **{f"{t}_rtf_wall": args.duration / statistics.median(wall[t]) for t in trees},
+            **{f"{t}_over_plant": statistics.median(
+                p / c for p, c in zip(plant[t], cpu[t], strict=True)) for t in trees},
+            "speedup_cpu": statistics.median(
+                b / a for b, a in zip(cpu["before"], cpu["after"], strict=True)),
+            "speedup_wall": statistics.median(
+                b / a for b, a in zip(wall["before"], wall["after"], strict=True)),
+            "samples": {t: runs[(t, scenario)] for t in trees}}
+        logs_b = [r["logs"] for r in runs[("before", scenario)]]
+        logs_a = [r["logs"] for r in runs[("after", scenario)]]
+        same_run = all(x == logs_b[0] for x in logs_b + logs_a)
+        result["logs"].append(
+            f"{scenario}: logs bit-identical over {len(logs_b) + len(logs_a)} samples"
+            if same_run else _compare(scenario, logs_b[0], logs_a[0], trees["before"],
+                                      trees["after"], envs["after"]))
+    if not args.no_logs:
+        for scenario in ("jump", "recovery"):
+            a = _child(trees["before"], "closed_loop", scenario, args.duration, "own")
+            b = _child(trees["after"], "closed_loop", scenario, args.duration, "own",
+                       env_extra=envs["after"])
+            if a["logs"] == b["logs"]:
+                result["logs"].append(f"{scenario}: logs bit-identical")
+            else:
+                result["logs"].append(_compare(scenario, a["logs"], b["logs"],
+                                               trees["before"], trees["after"], envs["after"]))
+    result["load_1min"].append(os.getloadavg()[0])
     args.out.write_text(json.dumps(result, indent=2) + "\n")
+    for t in trees:
+        print(f"plant alone ({t}): {result['plant'][t]['cpu_us_per_tick']:.0f} CPU µs/tick")
     for scenario, r in result["scenarios"].items():
-        print(f"{scenario}: real-time factor {r['before_rtf']:.2f}x -> {r['after_rtf']:.2f}x, "
-              f"speed-up {r['speedup']:.2f} (median of per-repeat ratios)")
-    print(f"Python systems per tick (isolated): {per_tick['before']:.0f} -> "
-          f"{per_tick['after']:.0f} µs")
+        print(f"{scenario}: {r['before_cpu_us_per_tick']:.0f} -> "
+              f"{r['after_cpu_us_per_tick']:.0f} CPU µs/tick, speed-up {r['speedup_cpu']:.3f} "
+              f"CPU ({r['speedup_wall']:.3f} wall; median of per-repeat ratios); closed / "
+              f"plant {r['before_over_plant']:.3f} -> {r['after_over_plant']:.3f}")
+    for line in result["logs"]:
+        print(line)
+    if per_tick is not None:
+        print(f"Python systems per tick (isolated): {per_tick['before']:.0f} -> "
+              f"{per_tick['after']:.0f} µs")
+    print(f"load (1 min) during the run: {min(loads):.2f} .. {max(loads):.2f}")
     return 0
 
 

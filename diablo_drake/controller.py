@@ -49,7 +49,7 @@ from diablo_drake.control.yaw import YawController, YawLaw
 from diablo_drake.estimation.complementary import StateEstimator
 from diablo_drake.params import Geometry
 from diablo_drake.signals import ACTUATORS, COMMAND
-from diablo_drake.systems import held_controller_system
+from diablo_drake.systems import held_controller_system, skip_witness_lookup
 
 # Once per process (a third of a build's time once the balance schedule is cached).
 _nominal_antisymmetric = functools.lru_cache(maxsize=8)(design_antisymmetric)
@@ -90,6 +90,11 @@ class ControllerSpec:
     mixer_input: str | None
     system: Callable | None = None
 
+
+#: A measured option, off (docs/performance.md, issue 15): the mode manager's period (s;
+#: None: the controller's). Its contact estimate, filters and confirmation counts then run
+#: at that period, which changes the trajectories of every scenario.
+MODE_MANAGER_PERIOD_S: float | None = None
 
 LawController_ = held_controller_system("LawController")
 LawController = LawController_[None]
@@ -190,8 +195,9 @@ def build_controller(config: DiabloConfig, controllers: dict | None = None):
         systems["speed_shaper"] = speed_shaper
     if modes is not None:
         # A robot that starts seated on its rollers starts in crawl mode.
-        modes = dc.replace(modes, dt_s=dt, initial_mode="crawl" if config.initial.pose ==
-                           "crawl" else modes.initial_mode)
+        modes = dc.replace(modes, dt_s=MODE_MANAGER_PERIOD_S or dt,
+                           initial_mode="crawl" if config.initial.pose == "crawl"
+                           else modes.initial_mode)
         lumped = _lumped()
         manager = builder.AddNamedSystem("mode_manager", ModeManager(
             modes, geometry.thigh_length_m, 0.5 * lumped.m_wheel,
@@ -288,6 +294,7 @@ def build_controller(config: DiabloConfig, controllers: dict | None = None):
     builder.ExportOutput(shaped, "shaped_command")
     diagram = builder.Build()
     diagram.set_name("controller")
+    skip_witness_lookup(diagram)
     return diagram, systems
 
 

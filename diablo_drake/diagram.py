@@ -27,6 +27,7 @@ from diablo_drake.controller import build_controller
 from diablo_drake.model import robot
 from diablo_drake.signals import COMMAND
 from diablo_drake.station import build_station
+from diablo_drake.systems import skip_witness_lookup
 
 LOG_PERIOD_S = 0.005  # loggers sample at 200 Hz (the CSV contract asks for 10 ms or finer)
 
@@ -159,6 +160,8 @@ def build_diablo_diagram(config: DiabloConfig | str | None = None, *, meshcat=No
         builder.ExportOutput(port, name)
     builder.ExportOutput(station.GetOutputPort("query_object"), "query_object")
     builder.ExportOutput(station.GetOutputPort("contact_results"), "contact_results")
+    for system in builder.GetSystems():  # ours, and a caller's command source
+        skip_witness_lookup(system)
     diagram = None
     if own_builder:
         diagram = builder.Build()

@@ -41,6 +41,14 @@ from diablo_drake.hardware.noise import WhiteNoiseSource
 from diablo_drake.hardware.sensors import ImuSensor, JointEncoders, draw_imu_bias
 from diablo_drake.model import robot
 from diablo_drake.signals import SIDES
+from diablo_drake.systems import skip_witness_lookup
+
+#: A measured option, off (docs/performance.md, issue 15): ``False`` builds the simulation's
+#: plant with ``MultibodyPlantConfig(use_sampled_output_ports=False)``. The plant's outputs
+#: are then computed from the state on demand instead of sampled at its step: the
+#: accelerometer reads the accelerations of the step about to be taken, not of the step just
+#: taken, which changes the trajectories.
+SAMPLED_OUTPUT_PORTS = True
 
 # Noise streams: the same seed drives both sources, apart.
 _ENCODER_STREAM, _IMU_STREAM = 1, 2
@@ -172,8 +180,11 @@ def build_station(config: DiabloConfig) -> StationParts:
     lin = config.linearization
     builder = DiagramBuilder()
     r = config.robot
+    plant_config = robot.make_plant_config(linearization=lin, time_step=dt)
+    if not SAMPLED_OUTPUT_PORTS and not lin:
+        plant_config.use_sampled_output_ports = False
     _, plant, scene_graph, handles = robot.build_plant(
-        builder=builder, linearization=lin, time_step=dt, finalize=False,
+        builder=builder, config=plant_config, finalize=False,
         terrain=config.terrain, head_mass_scale=float(r.head_mass_scale),
         head_com_offset_m=tuple(float(v) for v in r.head_com_offset_m))
     plant.set_name("plant")
@@ -282,6 +293,7 @@ def build_station(config: DiabloConfig) -> StationParts:
     builder.ExportOutput(plant.get_body_poses_output_port(), "body_poses")
     diagram = builder.Build()
     diagram.set_name("station")
+    skip_witness_lookup(diagram)
     systems.update(plant=plant, scene_graph=scene_graph)
     return StationParts(diagram, plant, scene_graph, handles, systems, list(pos_idx),
                         list(vel_idx))

@@ -37,6 +37,37 @@ def smoothstep(u):
     return 3 * u**2 - 2 * u**3, 6 * u - 6 * u**2, 6 - 12 * u
 
 
+def skip_witness_lookup(system) -> None:
+    """Spare the Simulator's per-tick witness-function query its failed Python lookup.
+
+    After every unrestricted update (the plant's sampled step, the noise sources) the
+    Simulator asks every system for its witness functions. For a Python LeafSystem the
+    pybind11 trampoline then looks up ``DoGetWitnessFunctions`` on the object; LeafSystem has
+    no binding of that name, the lookup fails with an AttributeError, and pybind11 caches only
+    lookups that find a C++ function: the failure repeats, 2-4 µs per system per tick. Any
+    C++ function under that name tells pybind11 "not overridden" (cached per type), and
+    Drake's default (no witness functions) runs as before.
+
+    ``system``: a LeafSystem or a Diagram (every leaf inside, recursively). A class that
+    defines ``DoGetWitnessFunctions`` itself keeps it.
+    """
+    from pydrake.systems.framework import Diagram_, LeafSystem_, SystemBase
+
+    cpp_function = SystemBase.__dict__["get_name"]  # never called: only its C++-ness counts
+    stack = [system]
+    while stack:
+        s = stack.pop()
+        if isinstance(s, Diagram_[float] | Diagram_[AutoDiffXd]):
+            stack.extend(s.GetSystems())
+            continue
+        cls = type(s)
+        if not isinstance(s, LeafSystem_[float] | LeafSystem_[AutoDiffXd]) \
+                or cls.__module__.startswith("pydrake") \
+                or hasattr(cls, "DoGetWitnessFunctions"):
+            continue  # a C++ system (no trampoline), or done already / its own
+        cls.DoGetWitnessFunctions = cpp_function
+
+
 def as_array(values) -> np.ndarray:
     """An array of the values' own scalar type (object for AutoDiffXd)."""
     if isinstance(values, np.ndarray):  # a copy as it is: no round trip through a list

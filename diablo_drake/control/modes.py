@@ -77,6 +77,12 @@ _FORCE_SIDES = tuple((ESTIMATE[f"knee_{side}"], ACTUATORS[f"{side}_hip"],
 _CONTACT_SIDES = tuple((ESTIMATE[f"leg_rate_{side}"], ESTIMATE[f"pendulum_{side}"],
                         MODE_STATE[f"leg_rate_{side}"], MODE_STATE[f"force_{side}"])
                        for side in SIDES)
+# The manager's lookups by name: the layouts' own dicts (no call per lookup, 1 kHz).
+_M, _E, _I, _C = MODE_STATE.i, ESTIMATE.i, IMU.i, COMMAND.i
+# The shaper's and the mode torque's checks of most ticks (indices looked up once).
+_MODE, _BALANCE = MODE_STATE["mode"], float(MODE["balance"])
+_C_MODE, _C_HOLD = COMMAND["mode"], COMMAND["hold"]
+_PASS_MODES = frozenset(float(m) for m in (*STACK_MODES, MODE["safe"]))  # any phase
 
 
 @dc.dataclass
@@ -228,14 +234,15 @@ def ModeManager_(T):
         # The transitions are decisions on doubles (their derivatives are zero almost
         # everywhere); the force estimate and its filter carry the scalar type.
         def step(self, t, s, estimate, command, torque, status, imu):
-            cfg, M = self.config, MODE_STATE
-            s = np.array(s, dtype=object)
+            cfg, M = self.config, _M
+            # a list of Python floats (AutoDiffXd): cheaper entry reads than an array
+            s = s.tolist() if isinstance(s, np.ndarray) else list(s)
             dt = cfg.dt_s
             # ---- contact estimate
             forces = leg_forces(estimate, torque, self.link_length_m)
-            pitch = value_of(estimate[ESTIMATE["pitch"]])  # + tips the nose down, about +y
-            f_z = (-math.sin(pitch) * imu[IMU["accel_x"]]
-                   + math.cos(pitch) * imu[IMU["accel_z"]])
+            pitch = value_of(estimate[_E["pitch"]])  # + tips the nose down, about +y
+            f_z = (-math.sin(pitch) * imu[_I["accel_x"]]
+                   + math.cos(pitch) * imu[_I["accel_z"]])
             a = dt / (cfg.force_filter_s + dt)
             ground = []
             for force, (i_rate, i_rod, m_rate, m_force) in zip(
@@ -250,7 +257,7 @@ def ModeManager_(T):
                 ground.append(s[m_force] + a * (raw - s[m_force]))
                 s[m_force] = ground[-1]
             load = value_of(ground[0] + ground[1]) / self.weight_n
-            f = math.sqrt(sum(value_of(imu[IMU[k]]) ** 2
+            f = math.sqrt(sum(value_of(imu[_I[k]]) ** 2
                               for k in ("accel_x", "accel_y", "accel_z")))
             s[M["specific_force"]] = value_of(s[M["specific_force"]]) \
                 + a * (f - value_of(s[M["specific_force"]]))
@@ -275,18 +282,18 @@ def ModeManager_(T):
 
         def _edge(self, t, s, estimate, command):
             """The step reflex's decision, confirmed over ``step_reflex.confirm_s``."""
-            cfg, M = self.config.step_reflex, MODE_STATE
-            v_cmd = command[COMMAND["speed"]]
-            loss = speed_loss(cfg, v_cmd, estimate[ESTIMATE["speed"]])
+            cfg, M = self.config.step_reflex, _M
+            v_cmd = command[_C["speed"]]
+            loss = speed_loss(cfg, v_cmd, estimate[_E["speed"]])
             if loss < 0.5 * cfg.speed_loss_fraction:
                 s[M["on_speed_s"]] = t
-            hit = edge_detected(cfg, loss, v_cmd, estimate[ESTIMATE["pitch_rate"]],
+            hit = edge_detected(cfg, loss, v_cmd, estimate[_E["pitch_rate"]],
                                 t - value_of(s[M["on_speed_s"]]))
             s[M["edge_ticks"]] = value_of(s[M["edge_ticks"]]) + 1.0 if hit else 0.0
             return value_of(s[M["edge_ticks"]]) * self.config.dt_s >= cfg.confirm_s - 1e-9
 
         def _enter(self, t, s, mode, phase, estimate):
-            M = MODE_STATE
+            M = _M
             L = measured_leg_length(estimate)
             if mode != value_of(s[M["mode"]]):
                 s[M["mode_start_s"]] = t
@@ -297,20 +304,20 @@ def ModeManager_(T):
             if mode != MODE["jump"]:
                 s[M["reflex"]] = 0.0  # the reflex's hop is over
             # the wheels keep the ground speed they leave it with (land rolling, not braked)
-            s[M["flight_speed"]] = value_of(estimate[ESTIMATE["speed"]])
+            s[M["flight_speed"]] = value_of(estimate[_E["speed"]])
             for side in SIDES:  # the hips hold the rods where they are (flight)
-                s[M[f"hip_hold_{side}"]] = value_of(estimate[ESTIMATE[f"pendulum_{side}"]]) \
-                    - value_of(estimate[ESTIMATE["pitch"]])
+                s[M[f"hip_hold_{side}"]] = value_of(estimate[_E[f"pendulum_{side}"]]) \
+                    - value_of(estimate[_E["pitch"]])
 
         def _transition(self, t, s, estimate, command, status):
-            cfg, M = self.config, MODE_STATE
+            cfg, M = self.config, _M
             mode, phase = int(value_of(s[M["mode"]])), int(value_of(s[M["phase"]]))
             in_phase = t - value_of(s[M["phase_start_s"]])
             leg = measured_leg_length(estimate)
             airborne = value_of(s[M["airborne"]]) > 0.5
             if airborne:
                 s[M["flown"]] = 1.0
-            request = int(round(value_of(command[COMMAND["mode_request"]])))
+            request = int(round(value_of(command[_C["mode_request"]])))
             new_request = request != int(value_of(s[M["last_request"]]))
             s[M["last_request"]] = float(request)
             safe = value_of(status[0]) > 0.5
@@ -319,10 +326,10 @@ def ModeManager_(T):
                 self._enter(t, s, MODE["safe"], 0, estimate)
                 return
             if mode == MODE["safe"]:
-                level = (abs(value_of(estimate[ESTIMATE["pitch"]])) < cfg.recovery_max_tilt_rad
-                         and abs(value_of(estimate[ESTIMATE["roll"]]))
+                level = (abs(value_of(estimate[_E["pitch"]])) < cfg.recovery_max_tilt_rad
+                         and abs(value_of(estimate[_E["roll"]]))
                          < cfg.recovery_max_tilt_rad)
-                rates = max(abs(value_of(estimate[ESTIMATE[k]]))
+                rates = max(abs(value_of(estimate[_E[k]]))
                             for k in ("pitch_rate", "roll_rate", "speed"))
                 if level and rates < 0.05 and t - value_of(s[M["mode_start_s"]]) > 0.5:
                     self._enter(t, s, MODE["recovery"], 0, estimate)
@@ -451,8 +458,16 @@ def CommandShaper_(T):
             Impl._construct(self, other.config, converter=converter)
 
         def _calc(self, context, output):
-            c, ramp = shaped_command(self.command_port.Eval(context),
-                                     self.mode_port.Eval(context), self.config)
+            mode_state = self.mode_port.Eval(context)
+            if T is float and mode_state[_MODE] == _BALANCE:
+                # most ticks: the command as is, with mode (balance) and hold (0) written
+                # in; shaped_command's values, without its list and array round trip
+                output.SetFromVector(self.command_port.Eval(context))
+                output.SetAtIndex(_C_MODE, 0.0)
+                output.SetAtIndex(_C_HOLD, 0.0)
+                return
+            c, ramp = shaped_command(self.command_port.Eval(context), mode_state,
+                                     self.config)
             if ramp is not None:
                 c = _ramp(c, value_of(context.get_time()), ramp)
             output.SetFromVector(as_array(c))
@@ -569,7 +584,10 @@ def ModeTorque_(T):
 
         def _calc(self, context, output):
             mode_state = self.mode_port.Eval(context)
-            if passes_stack_torque(mode_state):  # most ticks: read no other input
+            if T is float and mode_state[_MODE] in _PASS_MODES:  # most ticks: no other input
+                output.SetFromVector(self.stack_port.Eval(context))
+                return
+            if passes_stack_torque(mode_state):  # read no other input
                 output.SetFromVector(self.stack_port.Eval(context))
                 return
             out = joint_space_torque(

@@ -49,17 +49,20 @@ REASONS = (
 )
 _CODE = {name: k for k, name in enumerate(REASONS)}
 
-# Status state: [safe, reason, entered at (s; -1: never), stale estimate ticks, stale IMU
-# ticks], then the previous estimate and IMU frame (for the staleness check).
-_SAFE, _REASON, _T_SAFE, _N_EST, _N_IMU = range(5)
-_HEAD = 5
+# Two state groups. Status: [safe, reason, entered at (s; -1: never)], the status output
+# itself (a state output port: no Python call to read it). Watchdog: [stale estimate ticks,
+# stale IMU ticks], then the previous estimate and IMU frame (for the staleness check).
+_SAFE, _REASON, _T_SAFE = range(3)
+_N_EST, _N_IMU = range(2)
+_HEAD = 2
 _EST = slice(_HEAD, _HEAD + ESTIMATE.size)
 _IMU = slice(_EST.stop, _EST.stop + IMU.size)
-_STATUS_SIZE = _IMU.stop
-STATUS_STATE_FIELDS = ("safe", "reason", "safe_since_s", "stale_estimate_ticks",
-                       "stale_imu_ticks", *(f"last_{n}" for n in ESTIMATE.names),
-                       *(f"last_{n}" for n in IMU.names))
+_WATCHDOG_SIZE = _IMU.stop
+WATCHDOG_STATE_FIELDS = ("stale_estimate_ticks", "stale_imu_ticks",
+                         *(f"last_{n}" for n in ESTIMATE.names),
+                         *(f"last_{n}" for n in IMU.names))
 STATUS = ("safe", "reason", "safe_since_s")  # the status output's entries
+STATUS_STATE_FIELDS = (*STATUS, *WATCHDOG_STATE_FIELDS)  # both groups, in that order
 
 # Indices looked up once (the checks run at 1 kHz).
 _E_PITCH, _E_ROLL = ESTIMATE["pitch"], ESTIMATE["roll"]
@@ -147,12 +150,6 @@ def _finite(values) -> bool:
         return all(math.isfinite(value_of(v)) for v in values)
 
 
-def _same(a, b) -> bool:
-    """np.array_equal of two float lists (a NaN never equals itself: no identity shortcut
-    as list == has)."""
-    return all(x == y for x, y in zip(a, b, strict=True))
-
-
 @TemplateSystem.define("SafetySupervisor_", T_list=SCALARS)
 def SafetySupervisor_(T):
     class Impl(LeafSystem_[T]):
@@ -188,18 +185,18 @@ def SafetySupervisor_(T):
             self.command_port = self.DeclareVectorInputPort("command", COMMAND.size)
             self.joints_port = self.DeclareVectorInputPort("joints", JOINTS.size)
             self.imu_port = self.DeclareVectorInputPort("imu", IMU.size)
-            initial = np.zeros(_STATUS_SIZE)
-            initial[_T_SAFE] = -1.0
-            self.status_state = self.DeclareDiscreteState(initial)
-            self.state_groups = {self.status_state: StateGroup("status", STATUS_STATE_FIELDS)}
+            self.status_state = self.DeclareDiscreteState(np.array([0.0, 0.0, -1.0]))
+            self.watchdog_state = self.DeclareDiscreteState(np.zeros(_WATCHDOG_SIZE))
+            self.state_groups = {self.status_state: StateGroup("status", STATUS),
+                                 self.watchdog_state: StateGroup("watchdog",
+                                                                 WATCHDOG_STATE_FIELDS)}
             self.DeclarePeriodicDiscreteUpdateEvent(self.config.dt_s, 0.0, self._update)
             status = {self.discrete_state_ticket(self.status_state)}
             self.DeclareVectorOutputPort(
                 "torque_command", ACTUATORS.size, self._calc_torque,
                 prerequisites_of_calc=status | {self.torque_port.ticket(),
                                                 self.joints_port.ticket()})
-            self.DeclareVectorOutputPort("status", len(STATUS), self._calc_status,
-                                         prerequisites_of_calc=status)
+            self.DeclareStateOutputPort("status", self.status_state)
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other.config, other.geometry, converter=converter)
@@ -225,48 +222,49 @@ def SafetySupervisor_(T):
                 return
             output.SetFromVector(as_array(self.safe_torque(self.joints_port.Eval(context))))
 
-        def _calc_status(self, context, output):
-            status = context.get_discrete_state(self.status_state).CopyToVector()
-            output.SetFromVector(status[[_SAFE, _REASON, _T_SAFE]])
-
         def _update(self, context, discrete_state):
             cfg = self.config
             # Lists of Python floats: this runs every tick, and elementwise list work is
             # several times cheaper than small numpy arrays (same values, same tests).
             values = np.ndarray.tolist if T is float else \
                 lambda a: [value_of(v) for v in a.tolist()]
-            old = values(context.get_discrete_state(self.status_state).CopyToVector())
-            new = list(old)
-            estimate = self.estimate_port.Eval(context)
-            est_v = values(estimate)
+            status = values(context.get_discrete_state(self.status_state).CopyToVector())
+            old = values(context.get_discrete_state(self.watchdog_state).CopyToVector())
+            est_v = values(self.estimate_port.Eval(context))
             imu_v = values(self.imu_port.Eval(context))
+            n_est, n_imu = old[_N_EST], old[_N_IMU]
             if cfg.check_stale:
-                new[_N_EST] = old[_N_EST] + 1.0 if _same(est_v, old[_EST]) else 0.0
-                new[_N_IMU] = old[_N_IMU] + 1.0 if _same(imu_v, old[_IMU]) else 0.0
-            new[_EST], new[_IMU] = est_v, imu_v
-            if old[_SAFE] == 1.0 and value_of(self.command_port.Eval(context)[
-                    _C_MODE]) == MODE["recovery"]:
-                # the mode manager found the robot at rest, level on its rollers, and takes
-                # it from here (fold, stand up); the watchdog stays on
-                new[_SAFE] = 0.0
-            elif old[_SAFE] == 0.0:
-                reason = self._check(context, est_v, new)
+                # list == on fresh float lists is np.array_equal: no entry is the same
+                # object as its old one, so a NaN never equals itself
+                n_est = n_est + 1.0 if est_v == old[_EST] else 0.0
+                n_imu = n_imu + 1.0 if imu_v == old[_IMU] else 0.0
+            watchdog = [n_est, n_imu, *est_v, *imu_v]
+            new = None  # the status, if it changes (most ticks it does not)
+            if status[_SAFE] == 1.0:
+                if value_of(self.command_port.Eval(context)[_C_MODE]) == MODE["recovery"]:
+                    # the mode manager found the robot at rest, level on its rollers, and
+                    # takes it from here (fold, stand up); the watchdog stays on
+                    new = [0.0, status[_REASON], status[_T_SAFE]]
+            elif status[_SAFE] == 0.0:
+                reason = self._check(context, est_v, n_est, n_imu)
                 if reason:
-                    new[_SAFE], new[_REASON] = 1.0, _CODE[reason]
-                    new[_T_SAFE] = context.get_time()
+                    new = [1.0, float(_CODE[reason]), value_of(context.get_time())]
             # Stored as constants: the mode is a decision, it carries no derivative.
-            discrete_state.set_value(self.status_state, np.array(
-                new if T is float else [T(v) for v in new]))
+            constants = (lambda v: np.array(v)) if T is float else \
+                (lambda v: np.array([T(x) for x in v]))
+            discrete_state.set_value(self.watchdog_state, constants(watchdog))
+            if new is not None:
+                discrete_state.set_value(self.status_state, constants(new))
 
-        def _check(self, context, estimate, new) -> str:
+        def _check(self, context, estimate, n_est, n_imu) -> str:
             cfg = self.config
             if not _finite(estimate):
                 return "estimate not finite"
             if not _finite(self.torque_port.Eval(context)):
                 return "torque command not finite"
-            if new[_N_EST] >= cfg.stale_ticks:
+            if n_est >= cfg.stale_ticks:
                 return "estimate stale"
-            if new[_N_IMU] >= cfg.stale_ticks:
+            if n_imu >= cfg.stale_ticks:
                 return "imu stale"
             return fall_reason(estimate, self.command_port.Eval(context).tolist(), cfg,
                                self.geometry)
