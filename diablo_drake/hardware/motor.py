@@ -129,15 +129,6 @@ def MotorModel_(T):
             # Lists of Python floats (or AutoDiffXd): cheaper scalar work than numpy scalars.
             command = self.command_port.Eval(context).tolist()
             rates = self.rates_port.Eval(context).tolist()
-            if T is float:  # available_torque's arithmetic, inlined (evaluated twice a tick)
-                out = []
-                for tau, w, envelope in zip(command, rates, self._envelopes, strict=True):
-                    limit = envelope.driving_limit(w) if tau * w > 0.0 else \
-                        envelope.ceiling_nm
-                    # clamp's 0 * tau + bound is the bound itself for a float tau
-                    out.append(-limit if tau < -limit else limit if tau > limit else tau)
-                output.SetFromVector(out)
-                return
             output.SetFromVector(as_array([
                 available_torque(tau, w, envelope)
                 for tau, w, envelope in zip(command, rates, self._envelopes, strict=True)
