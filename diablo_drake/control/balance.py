@@ -188,14 +188,20 @@ class BalanceLaw:
         ])
         return L, error, np.array([tau_trim + tau_H_a, 0.0 * tau_trim + tau_w_a])
 
-    def step(self, estimate, command, memory):
-        L, error, u_ff = self.error_vector(estimate, command, memory)
+    def torques_and_integrals(self, L, error, u_ff, memory):
+        """The LQR torques (clamped) and the integrals' next values (clamped)."""
         u = self.schedule.gain(L) @ error + u_ff
         lim, dt = self.limits, self.schedule.dt_s
         u = [clamp(ui, -lim.max_torque_nm, lim.max_torque_nm) for ui in u]
         int_pitch = clamp(memory[_INT_PITCH] - dt * error[0], -lim.max_integral_pitch,
                           lim.max_integral_pitch)
         int_x = clamp(memory[_INT_X] - dt * error[2], -lim.max_integral_x, lim.max_integral_x)
+        return u, int_pitch, int_x
+
+    def step(self, estimate, command, memory):
+        L, error, u_ff = self.error_vector(estimate, command, memory)
+        u, int_pitch, int_x = self.torques_and_integrals(L, error, u_ff, memory)
+        lim, dt = self.limits, self.schedule.dt_s
         # x_d follows the speed command but never runs further ahead of the robot than the
         # error clamp: a robot that cannot keep up is not pulled ever harder.
         x = value_of(estimate[_E_X])
@@ -355,12 +361,8 @@ class PlannedBalanceLaw(BalanceLaw):
 
     def step(self, estimate, command, memory):
         L, error, u_ff, (y1, y2, j) = self.error_vector(estimate, command, memory)
-        u = self.schedule.gain(L) @ error + u_ff
+        u, int_pitch, int_x = self.torques_and_integrals(L, error, u_ff, memory)
         lim, dt = self.limits, self.schedule.dt_s
-        u = [clamp(ui, -lim.max_torque_nm, lim.max_torque_nm) for ui in u]
-        int_pitch = clamp(memory[_INT_PITCH] - dt * error[0], -lim.max_integral_pitch,
-                          lim.max_integral_pitch)
-        int_x = clamp(memory[_INT_X] - dt * error[2], -lim.max_integral_x, lim.max_integral_x)
         x = value_of(estimate[_E_X])
         if value_of(command[_C_HOLD]) > 0.5:
             # another mode drives the motors: the plan restarts at the command, at rest
