@@ -557,6 +557,20 @@ def _check(src, name, value, lo, hi, lo_open=False, hi_open=False):
     return v
 
 
+def _check_by(src, name, value, lo, hi, lo_text=None, hi_text=None, lo_open=False,
+              hi_open=False):
+    """As :func:`_check`, the message naming the field an end comes from (``lo_text``,
+    ``hi_text``: e.g. "stall_torque_nm"): "allowed (0, stall_torque_nm=5]"."""
+    try:
+        return _check(src, name, value, lo, hi, lo_open, hi_open)
+    except ConfigError:
+        src = f"{src}: " if src else ""
+        lo_s = f"{lo_text}={lo:g}" if lo_text else f"{lo:g}"
+        hi_s = f"{hi_text}={hi:g}" if hi_text else f"{hi:g}"
+        raise ConfigError(f"{src}{name}={_short(value)}: allowed {'(' if lo_open else '['}"
+                          f"{lo_s}, {hi_s}{')' if hi_open else ']'}") from None
+
+
 def check_duration(value, src="", name="--duration") -> float:
     return _check(src, name, value, 0.0, MAX_DURATION_S, lo_open=True)
 
@@ -702,11 +716,22 @@ def validate(config: DiabloConfig) -> list[str]:
                  "rated_speed_rpm", "stall_current_a", "rated_current_a", "current_limit_a",
                  "rated_voltage_v"):
         _check(src, f"robot.motor.{name}", getattr(m, name), 0.0, 1e4, lo_open=True)
+    _check(src, "robot.motor.mass_kg", m.mass_kg, 0.0, 1e4, lo_open=True)
+    if isinstance(m.encoder_counts_per_rev, bool) or not (
+            isinstance(m.encoder_counts_per_rev, int) and 1 <= m.encoder_counts_per_rev <= 2**24):
+        raise ConfigError(f"{src}: robot.motor.encoder_counts_per_rev="
+                          f"{_short(m.encoder_counts_per_rev)}: allowed [1, {2**24}]")
     # The curve needs the rated point under the stall torque and before the no-load speed.
-    _check(src, "robot.motor.rated_torque_nm", m.rated_torque_nm, 0.0, m.stall_torque_nm,
-           lo_open=True)
-    _check(src, "robot.motor.rated_speed_rpm", m.rated_speed_rpm, 0.0, m.no_load_speed_rpm,
-           lo_open=True, hi_open=True)
+    _check_by(src, "robot.motor.rated_torque_nm", m.rated_torque_nm, 0.0, m.stall_torque_nm,
+              hi_text="stall_torque_nm", lo_open=True)
+    _check_by(src, "robot.motor.rated_speed_rpm", m.rated_speed_rpm, 0.0, m.no_load_speed_rpm,
+              hi_text="no_load_speed_rpm", lo_open=True, hi_open=True)
+    # The continuous current is at most the stall current; the driver's limit may be above
+    # the stall current (a driver may allow some overcurrent), up to twice it.
+    _check_by(src, "robot.motor.rated_current_a", m.rated_current_a, 0.0, m.stall_current_a,
+              hi_text="stall_current_a", lo_open=True)
+    _check_by(src, "robot.motor.current_limit_a", m.current_limit_a, 0.0,
+              2.0 * m.stall_current_a, hi_text="2 x stall_current_a", lo_open=True)
     _check(src, "robot.motor.max_efficiency", m.max_efficiency, 0.0, 1.0, lo_open=True)
     # A sagging battery down to a quarter of the rating, a fresh one to 1.25 x.
     _check(src, "robot.motor.bus_voltage_v", m.bus_voltage_v, 0.25 * m.rated_voltage_v,
@@ -725,8 +750,9 @@ def validate(config: DiabloConfig) -> list[str]:
     lp = config.controllers.lean_planning
     _check(src, "controllers.lean_planning.bandwidth_radps", lp.bandwidth_radps, 0.0, 500.0,
            lo_open=True)
-    _check(src, "controllers.lean_planning.wheel_torque_reserve_nm",
-           lp.wheel_torque_reserve_nm, 0.0, 17.0)
+    _check_by(src, "controllers.lean_planning.wheel_torque_reserve_nm",
+              lp.wheel_torque_reserve_nm, 0.0, m.stall_torque_nm,
+              hi_text="robot.motor.stall_torque_nm", hi_open=True)
     sh = config.controllers.speed_shaping
     _check(src, "controllers.speed_shaping.lean_budget_rad", sh.lean_budget_rad, 0.0, 1.2,
            lo_open=True)
@@ -751,7 +777,30 @@ def validate(config: DiabloConfig) -> list[str]:
         if config.modes.initial_mode not in MODE:
             raise ConfigError(f"{src}: modes.initial_mode={_short(config.modes.initial_mode)}: "
                               f"allowed {sorted(MODE)}")
+        _validate_modes(src, config)
     return out
+
+
+def _validate_modes(src, config: DiabloConfig) -> None:
+    """The contact estimate's accelerometer bounds and the step reflex's numbers."""
+    md = config.modes
+    free = _check(src, "modes.freefall_fraction", md.freefall_fraction, 0.0, 1.0,
+                  lo_open=True, hi_open=True)
+    _check_by(src, "modes.lifted_fraction", md.lifted_fraction, free, 10.0,
+              lo_text="freefall_fraction", lo_open=True)
+    r = md.step_reflex
+    # speed_loss divides by the commanded speed once it is at least min_speed_mps
+    _check(src, "modes.step_reflex.min_speed_mps", r.min_speed_mps, 0.0, 10.0, lo_open=True)
+    _check(src, "modes.step_reflex.speed_loss_fraction", r.speed_loss_fraction, 0.0, 1.0,
+           lo_open=True, hi_open=True)
+    _check(src, "modes.step_reflex.min_pitch_rate_radps", r.min_pitch_rate_radps, 0.0, 100.0)
+    _check(src, "modes.step_reflex.onset_s", r.onset_s, 0.0, 1.0)
+    _check(src, "modes.step_reflex.confirm_s", r.confirm_s, 0.0, 1.0)
+    b = config.controllers.balance
+    _check_by(src, "modes.step_reflex.crouch_leg_m", r.crouch_leg_m, b.leg_length_min_m,
+              b.leg_length_max_m, lo_text="controllers.balance.leg_length_min_m",
+              hi_text="leg_length_max_m")
+    _check(src, "modes.step_reflex.crouch_s", r.crouch_s, 0.0, 10.0, lo_open=True)
 
 
 def _check_finite(src, obj, where) -> None:
@@ -886,8 +935,16 @@ ALLOWED = {
     "robot.head_mass_scale": "[0.1, 3]", "robot.head_com_offset_m": "3 numbers in [-0.1, 0.1]",
     "robot.wheel_friction": "(0, 1.6) or null (the model's 0.8)",
     "robot.motor_torque_scale": "6 numbers in [0, 2], ACTUATORS order",
+    "robot.motor.stall_torque_nm": "(0, 1e4]",
     "robot.motor.rated_torque_nm": "(0, stall_torque_nm]",
+    "robot.motor.no_load_speed_rpm": "(0, 1e4]",
     "robot.motor.rated_speed_rpm": "(0, no_load_speed_rpm)",
+    "robot.motor.encoder_counts_per_rev": "[1, 2^24]",
+    "robot.motor.mass_kg": "(0, 1e4]",
+    "robot.motor.rated_voltage_v": "(0, 1e4]",
+    "robot.motor.stall_current_a": "(0, 1e4]",
+    "robot.motor.rated_current_a": "(0, stall_current_a]",
+    "robot.motor.current_limit_a": "(0, 2 x stall_current_a] (a driver may allow overcurrent)",
     "robot.motor.max_efficiency": "(0, 1]",
     "robot.motor.bus_voltage_v": "[0.25, 1.25] x rated_voltage_v",
     "robot.motor.envelope": "table2 (Table II's rated point on the curve), linear",
@@ -899,8 +956,17 @@ ALLOWED = {
     "controllers.yaw.gain_scale": "[0, 100]",
     "controllers.split.kp": ">= 0 or null (the designed schedule); set kd with it",
     "controllers.lean_planning.bandwidth_radps": "(0, 500]",
-    "controllers.lean_planning.wheel_torque_reserve_nm": "[0, 17] (per wheel)",
+    "controllers.lean_planning.wheel_torque_reserve_nm":
+        "[0, robot.motor.stall_torque_nm) (per wheel)",
     "modes.initial_mode": "balance, crawl, stand_up, sit_down, jump, recovery, safe",
+    "modes.freefall_fraction": "(0, 1) (of g)",
+    "modes.lifted_fraction": "(freefall_fraction, 10] (of g)",
+    "modes.step_reflex.min_speed_mps": "(0, 10]",
+    "modes.step_reflex.speed_loss_fraction": "(0, 1)",
+    "modes.step_reflex.min_pitch_rate_radps": "[0, 100]",
+    "modes.step_reflex.onset_s": "[0, 1]", "modes.step_reflex.confirm_s": "[0, 1]",
+    "modes.step_reflex.crouch_leg_m": "[leg_length_min_m, leg_length_max_m] = [0.06, 0.2681]",
+    "modes.step_reflex.crouch_s": "(0, 10]",
     "modes": "null: no mode manager (balance only)", "supervisor": "null: no supervisor",
 }
 

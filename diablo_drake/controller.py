@@ -91,9 +91,11 @@ class ControllerSpec:
     system: Callable | None = None
 
 
-#: A measured option, off (docs/performance.md, issue 15): the mode manager's period (s;
-#: None: the controller's). Its contact estimate, filters and confirmation counts then run
-#: at that period, which changes the trajectories of every scenario.
+#: A measured and rejected option, off (docs/performance.md, issue 15): the mode manager's
+#: period (s; None: the controller's). Its contact estimate, filters and confirmation counts
+#: then run at that period, which changes the trajectories of every scenario. Kept only so
+#: that docs/performance.md's table can be reproduced (benchmarks/rows.py --setup sets it);
+#: nothing in the package sets it.
 MODE_MANAGER_PERIOD_S: float | None = None
 
 LawController_ = held_controller_system("LawController")

@@ -43,11 +43,13 @@ from diablo_drake.model import robot
 from diablo_drake.signals import SIDES
 from diablo_drake.systems import skip_witness_lookup
 
-#: A measured option, off (docs/performance.md, issue 15): ``False`` builds the simulation's
-#: plant with ``MultibodyPlantConfig(use_sampled_output_ports=False)``. The plant's outputs
-#: are then computed from the state on demand instead of sampled at its step: the
-#: accelerometer reads the accelerations of the step about to be taken, not of the step just
-#: taken, which changes the trajectories.
+#: A measured and rejected option, off (docs/performance.md, issue 15): ``False`` builds the
+#: simulation's plant with ``MultibodyPlantConfig(use_sampled_output_ports=False)``. The
+#: plant's outputs are then computed from the state on demand instead of sampled at its
+#: step: the accelerometer reads the accelerations of the step about to be taken, not of the
+#: step just taken, which changes the trajectories. Kept only so that docs/performance.md's
+#: table can be reproduced (benchmarks/ab.py and benchmarks/rows.py --setup set it);
+#: nothing in the package sets it.
 SAMPLED_OUTPUT_PORTS = True
 
 # Noise streams: the same seed drives both sources, apart.

@@ -18,7 +18,7 @@ from diablo_drake.scenarios.claims import ALL_CLAIMS
 from diablo_drake.scenarios.reproduce import ScenarioRun
 from diablo_drake.scenarios.run import run_scenario
 
-SCENARIOS = ("straight-2ms", "pitch-hold", "spacewalk")
+SCENARIOS = ("straight-2ms", "pitch-hold", "spacewalk-1hz", "ramp-shortest")
 ENVELOPES = ("linear", "table2")
 
 

@@ -270,3 +270,85 @@ def test_campaign_outputs_are_checked_before_the_runs(tmp_path, argv, needle):
     lines = [line for line in done.stderr.splitlines() if "WARNING:drake" not in line]
     assert len(lines) == 1 and needle in lines[0], done.stderr
     assert time.perf_counter() - t0 < 15  # no simulation ran
+
+
+# --------------------------------------------------------------------------------------------
+# Mode, step-reflex, motor and lean-planning numbers (review: validated like the others)
+# --------------------------------------------------------------------------------------------
+BAD_NUMBERS = [
+    ("modes: {freefall_fraction: 0.0}", r"modes.freefall_fraction=0.0: allowed range \(0, 1\)"),
+    ("modes: {freefall_fraction: 1.0}", r"modes.freefall_fraction=1.0: allowed range \(0, 1\)"),
+    ("modes: {lifted_fraction: 0.2}",
+     r"modes.lifted_fraction=0.2: allowed \(freefall_fraction=0.25, 10\]"),
+    ("modes: {freefall_fraction: 0.9}",  # the default lifted_fraction 0.8 is then below it
+     r"modes.lifted_fraction=0.8: allowed \(freefall_fraction=0.9, 10\]"),
+    ("modes: {lifted_fraction: 11.0}", r"modes.lifted_fraction=11.0: allowed"),
+    ("modes: {step_reflex: {min_speed_mps: 0.0}}",
+     r"modes.step_reflex.min_speed_mps=0.0: allowed range \(0, 10\]"),
+    ("modes: {step_reflex: {min_speed_mps: 11.0}}", r"modes.step_reflex.min_speed_mps=11.0"),
+    ("modes: {step_reflex: {speed_loss_fraction: 1.0}}",
+     r"modes.step_reflex.speed_loss_fraction=1.0: allowed range \(0, 1\)"),
+    ("modes: {step_reflex: {speed_loss_fraction: 0.0}}",
+     r"modes.step_reflex.speed_loss_fraction=0.0"),
+    ("modes: {step_reflex: {min_pitch_rate_radps: -0.1}}",
+     r"modes.step_reflex.min_pitch_rate_radps=-0.1: allowed range \[0, 100\]"),
+    ("modes: {step_reflex: {onset_s: 2.0}}",
+     r"modes.step_reflex.onset_s=2.0: allowed range \[0, 1\]"),
+    ("modes: {step_reflex: {confirm_s: -0.001}}", r"modes.step_reflex.confirm_s=-0.001"),
+    ("modes: {step_reflex: {crouch_leg_m: 0.03}}",
+     r"modes.step_reflex.crouch_leg_m=0.03: allowed \[controllers.balance.leg_length_min_m=0.06, "
+     r"leg_length_max_m=0.2681\]"),
+    ("modes: {step_reflex: {crouch_leg_m: 0.3}}", r"modes.step_reflex.crouch_leg_m=0.3"),
+    ("modes: {step_reflex: {crouch_s: 0.0}}",
+     r"modes.step_reflex.crouch_s=0.0: allowed range \(0, 10\]"),
+    ("controllers: {lean_planning: {wheel_torque_reserve_nm: 17.0}}",
+     r"controllers.lean_planning.wheel_torque_reserve_nm=17.0: allowed \[0, "
+     r"robot.motor.stall_torque_nm=17\)"),
+    ("{controllers: {lean_planning: {wheel_torque_reserve_nm: 12.0}},"
+     " robot: {motor: {stall_torque_nm: 10.0, rated_torque_nm: 5.0}}}",
+     r"wheel_torque_reserve_nm=12.0: allowed \[0, robot.motor.stall_torque_nm=10\)"),
+    ("robot: {motor: {stall_torque_nm: 5.0}}",
+     r"robot.motor.rated_torque_nm=9.6: allowed \(0, stall_torque_nm=5\]"),
+    ("robot: {motor: {no_load_speed_rpm: 100.0}}",
+     r"robot.motor.rated_speed_rpm=115.0: allowed \(0, no_load_speed_rpm=100\)"),
+    ("robot: {motor: {rated_current_a: 16.0}}",
+     r"robot.motor.rated_current_a=16.0: allowed \(0, stall_current_a=15.5\]"),
+    ("robot: {motor: {current_limit_a: 40.0}}",
+     r"robot.motor.current_limit_a=40.0: allowed \(0, 2 x stall_current_a=31\]"),
+    ("robot: {motor: {stall_current_a: 0.0}}",
+     r"robot.motor.stall_current_a=0.0: allowed range \(0, 10000\]"),
+    ("robot: {motor: {rated_voltage_v: -24.0}}", r"robot.motor.rated_voltage_v=-24.0"),
+    ("robot: {motor: {mass_kg: 0.0}}", r"robot.motor.mass_kg=0.0: allowed range \(0, 10000\]"),
+    ("robot: {motor: {encoder_counts_per_rev: 0}}",
+     r"robot.motor.encoder_counts_per_rev=0: allowed \[1, 16777216\]"),
+]
+
+
+@pytest.mark.parametrize("text, match", BAD_NUMBERS)
+def test_mode_reflex_and_motor_numbers_are_validated(tmp_path, text, match):
+    with pytest.raises(ConfigError, match=match) as err:
+        load_config(_file(tmp_path, text + "\n"))
+    assert "\n" not in str(err.value) and str(err.value).startswith(str(tmp_path))
+
+
+@pytest.mark.parametrize("text, named", [
+    ("modes: {step_reflex: {min_speed_mps: 0.0}}", "modes.step_reflex.min_speed_mps=0.0"),
+    ("modes: {lifted_fraction: 0.2}", "modes.lifted_fraction=0.2"),
+    ("robot: {motor: {current_limit_a: 40.0}}", "robot.motor.current_limit_a=40.0"),
+])
+def test_mode_and_motor_numbers_exit_2_on_simulate(tmp_path, capsys, text, named):
+    path = _file(tmp_path, text + "\n")
+    assert main(["simulate", str(path), "--duration", "0.01", "--quiet"]) == 2
+    lines = [line for line in error_lines(capsys.readouterr().err) if "warning:" not in line]
+    assert len(lines) == 1 and named in lines[0] and str(path) in lines[0], lines
+
+
+@pytest.mark.parametrize("text", [
+    "modes: {freefall_fraction: 0.5, lifted_fraction: 0.6}",
+    "modes: {step_reflex: {min_speed_mps: 10.0, onset_s: 0.0, confirm_s: 1.0, crouch_s: 10.0,"
+    " crouch_leg_m: 0.06, min_pitch_rate_radps: 0.0}}",
+    "robot: {motor: {current_limit_a: 31.0, rated_current_a: 15.5}}",  # overcurrent: allowed
+    "controllers: {lean_planning: {wheel_torque_reserve_nm: 16.9}}",
+])
+def test_numbers_at_their_bounds_load(tmp_path, text):
+    load_config(_file(tmp_path, text + "\n"))

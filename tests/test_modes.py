@@ -161,24 +161,55 @@ def test_shaper_is_the_identity_in_balance_and_ramps_elsewhere():
             pytest.approx(leg)
 
 
+def _autodiff_input(name, size):
+    """A plausible input: standing at 0.2 m, driving at 0.3 m/s, 1 g on the IMU."""
+    value = np.zeros(size)
+    if name == "estimate":
+        value = _estimate(speed=0.3, pitch_rate=0.05)
+    elif name == "imu":
+        value[IMU["accel_z"]] = 9.81
+    elif name == "command":
+        value[COMMAND["leg_length"]], value[COMMAND["speed"]] = 0.2, 0.3
+    elif name in ("torque", "stack_torque"):
+        value[:] = 0.5
+    return value
+
+
 @pytest.mark.parametrize("make", [
     lambda: ModeManager(ModeConfig(), L_LINK, M_U, WEIGHT),
     lambda: CommandShaper(ModeConfig()),
     lambda: ModeTorque(ModeConfig()),
 ])
 def test_autodiff_conversion(make):
+    """The AutoDiff system gives the float system's values (finite, the same size), and
+    finite derivatives, at the same inputs: its output and, if it has one, its update."""
     system = make()
     ad = system.ToAutoDiffXd()
-    context = ad.CreateDefaultContext()
-    for k in range(ad.num_input_ports()):
-        n = ad.get_input_port(k).size()
-        value = np.zeros(n)
-        if ad.get_input_port(k).get_name() == "estimate":
-            value = _estimate()
-        ad.get_input_port(k).FixValue(context, np.array([AutoDiffXd(v, [1.0]) for v in value]))
-    if ad.num_discrete_state_groups():
-        ad.EvalUniquePeriodicDiscreteUpdate(context)
-    ad.get_output_port(0).Eval(context)
+    contexts = system.CreateDefaultContext(), ad.CreateDefaultContext()
+    for k in range(system.num_input_ports()):
+        port = system.get_input_port(k)
+        value = _autodiff_input(port.get_name(), port.size())
+        port.FixValue(contexts[0], value)
+        ad.get_input_port(k).FixValue(contexts[1],
+                                      np.array([AutoDiffXd(v, [1.0]) for v in value]))
+
+    def check(float_values, ad_values):
+        float_values = np.asarray(float_values, dtype=float)
+        assert len(ad_values) == len(float_values) > 0
+        values = np.array([v.value() for v in ad_values])
+        derivatives = [v.derivatives() for v in ad_values]
+        assert np.all(np.isfinite(values)) and np.all(np.isfinite(float_values))
+        assert all(np.all(np.isfinite(d)) for d in derivatives)
+        np.testing.assert_array_equal(values, float_values)
+
+    if system.num_discrete_state_groups():
+        updates = [s.EvalUniquePeriodicDiscreteUpdate(c).get_vector().CopyToVector()
+                   for s, c in ((system, contexts[0]), (ad, contexts[1]))]
+        check(*updates)
+    output = system.get_output_port(0)
+    assert output.size() == ad.get_output_port(0).size()
+    check(output.Eval(contexts[0]), ad.get_output_port(0).Eval(contexts[1]))
+    assert len(output.Eval(contexts[0])) == output.size()
 
 
 def test_crawl_torques_hold_the_folded_pose():

@@ -25,7 +25,7 @@ KNOWN_FAILURES = {
     "spacewalk_1hz_speed": "same run as spacewalk_1hz_split (fell)",
 }
 
-pytestmark = pytest.mark.slow  # ~1.5 min: fifteen scenarios, two processes
+pytestmark = pytest.mark.slow  # ~6 min: 29 scenarios, two processes
 
 
 @pytest.fixture(scope="module")

@@ -266,9 +266,11 @@ class PlannedBalanceLaw(BalanceLaw):
     Memory adds y', y'' and the last y''' (y'''' is its difference)."""
 
     planning: LeanPlanning = dc.field(default_factory=LeanPlanning)
-    wheel_speed_limit_mps: float = 2.05  # V, from the motor envelope (for_motor)
-    wheel_radius_m: float = 0.0935
-    motor_slope_nm_per_radps: float = 0.873  # the envelope line's (for_motor)
+    # From the motor and the geometry, no defaults (build the law with for_motor): V, the
+    # wheel speed where the envelope's line leaves the reserve; R; the line's slope.
+    wheel_speed_limit_mps: float = dc.field(kw_only=True)
+    wheel_radius_m: float = dc.field(kw_only=True)
+    motor_slope_nm_per_radps: float = dc.field(kw_only=True)
     memory_size: int = 6
     memory_fields: ClassVar[tuple[str, ...]] = ("int_pitch", "int_x", "x_d", "plan_speed",
                                                 "plan_accel", "plan_jerk")
@@ -334,8 +336,9 @@ class PlannedBalanceLaw(BalanceLaw):
                 j = 0.0 * j - s * room / c
         return y1, y2, j, (j - j_last) / dt
 
-    def error_vector(self, estimate, command, memory):
-        """As the base law's, about the planned motion; also (y', y'', y''')."""
+    def planned_error_vector(self, estimate, command, memory):
+        """As the base law's :meth:`error_vector`, about the planned motion; also
+        (y', y'', y''')."""
         e, lim = estimate, self.limits
         L = 0.5 * (e[_E_LEG_L] + e[_E_LEG_R])
         pitch_d = command[_C_PITCH]
@@ -360,7 +363,7 @@ class PlannedBalanceLaw(BalanceLaw):
         return L, error, u_ff, (y1, y2, j)
 
     def step(self, estimate, command, memory):
-        L, error, u_ff, (y1, y2, j) = self.error_vector(estimate, command, memory)
+        L, error, u_ff, (y1, y2, j) = self.planned_error_vector(estimate, command, memory)
         u, int_pitch, int_x = self.torques_and_integrals(L, error, u_ff, memory)
         lim, dt = self.limits, self.schedule.dt_s
         x = value_of(estimate[_E_X])

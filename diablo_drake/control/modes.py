@@ -262,7 +262,8 @@ def ModeManager_(T):
             s[M["specific_force"]] = value_of(s[M["specific_force"]]) \
                 + a * (f - value_of(s[M["specific_force"]]))
             f_g = value_of(s[M["specific_force"]]) / GRAVITY
-            unsupported = f_g < cfg.freefall_fraction or f_g >= cfg.lifted_fraction
+            # the accelerometer agrees with a flight: free fall, or lifted (held up by a hand)
+            imu_allows_airborne = f_g < cfg.freefall_fraction or f_g >= cfg.lifted_fraction
             airborne = value_of(s[M["airborne"]]) > 0.5
             if int(value_of(s[M["mode"]])) not in (MODE["balance"], MODE["jump"]):
                 # seated or fallen: the rollers or the head carry the weight, not the legs
@@ -274,7 +275,7 @@ def ModeManager_(T):
                     s[M["airborne"]], s[M["ground_ticks"]] = 0.0, 0.0
             else:
                 s[M["air_ticks"]] = s[M["air_ticks"]] + 1 \
-                    if load < cfg.airborne_fraction and unsupported else 0
+                    if load < cfg.airborne_fraction and imu_allows_airborne else 0
                 if value_of(s[M["air_ticks"]]) * dt >= cfg.airborne_s:
                     s[M["airborne"]], s[M["air_ticks"]] = 1.0, 0.0
             self._transition(t, s, estimate, command, status)

@@ -53,6 +53,7 @@ import math
 from typing import ClassVar
 
 from diablo_drake.control.antisymmetric import AntisymmetricSchedule, measured_leg_length
+from diablo_drake.params import Geometry
 from diablo_drake.signals import COMMAND, ESTIMATE
 from diablo_drake.systems import Coordinate, clamp, held_controller_system, value_of
 
@@ -88,9 +89,9 @@ class YawLaw:
     gain_scale: float = 1.0  # multiplies the gain (or the schedule's): tuning studies
     # Let the head yaw with the commanded split so that both wheels roll at the same speed
     # (module docstring), instead of holding the heading; half_track_m: w, the wheels'
-    # contact planes from the centre plane.
+    # contact planes from the centre plane (default: the model's geometry).
     head_counter_yaw: bool = False
-    half_track_m: float = 0.24125
+    half_track_m: float = dc.field(default_factory=lambda: Geometry().half_track_m)
     output_name: str = "wheel_torque_delta"
     output_size: int = 1
     memory_size: int = 1  # psi_d

@@ -85,7 +85,9 @@ CLAIMS: tuple[Claim, ...] = (
           "max |pendulum angle|, both legs", "rad", 0.0, 0.5,
           lambda c, m: _max_abs(_pendulum_extremes(c))),
     Claim("straight_pitch", "Fig. 7B", "straight-2ms", "head pitch within 0.02 rad",
-          "max |head pitch|", "rad", 0.0, 0.02, lambda c, m: _max_abs(c["pitch_rad"])),
+          "max |head pitch| from the ramp's start (0.5 s on; before it, the standing start's "
+          "settle)", "rad", 0.0, 0.02,
+          lambda c, m: _max_abs(c["pitch_rad"][_window(c, 0.5)])),
     Claim("pitch_hold_pitch_lo", "Fig. 8C", "pitch-hold",
           "pitch 1.0 +- 0.15 rad while tracking 2 m/s (real robot)",
           "min head pitch once held (2.0 s on)", "rad", 0.85, 1.15,
@@ -112,9 +114,10 @@ CLAIMS: tuple[Claim, ...] = (
     Claim("spacewalk_speed", "Fig. 10", "spacewalk", "... while maintaining 2 m/s",
           "max |speed - command| during the 0.2 Hz wave (4.5 s on)", "m/s", 0.0,
           SPEED_TOLERANCE_MPS, lambda c, m: _speed_error(c, 4.5, math.inf), "ours",
-          "The paper gives no frequency; the row runs 0.2 Hz, the highest of the spacewalk "
-          "map (`scripts/spacewalk_map.py`, docs/reproduction/spacewalk_map.png: 0.2 .. 1 Hz x "
-          "1 .. 2 m/s) that completes at 2 m/s, two full periods, with the heading held. At "
+          "The paper gives no frequency; the row runs 0.2 Hz, the only frequency of the "
+          "spacewalk map (`scripts/spacewalk_map.py`, docs/reproduction/spacewalk_map.png: "
+          "0.2 .. 1 Hz x 1 .. 2 m/s) that completes at 2 m/s, two full periods, with the "
+          "heading held. At "
           "2 m/s the wheels turn at 93 % of the motors' no-load speed (2.15 m/s) and Table "
           "II's envelope leaves 1.44 N m per wheel for driving. The split moves each wheel "
           "+-L cos(theta) s'/2 about the robot, and its motor turns relative to the shin, "
@@ -315,15 +318,16 @@ def _continuous_torque_nm() -> float:
     return _envelope().continuous_torque_nm
 
 
-_TILT = "LQR balance within about 30 deg of the equilibrium"
+_TILT = "LQR balance within about 30 deg"
 
 #: Tilt recovery, crawling payload, standing payload and yaw-rate bounds (issue 14.4).
 ENVELOPE_CLAIMS: tuple[Claim, ...] = (
-    Claim("tilt_30deg_forward", "Sec. VI", "tilt-30deg-forward", _TILT + " (0.52 rad forward)",
+    Claim("tilt_30deg_forward", "Sec. VI", "tilt-30deg-forward",
+          _TILT + " (0.52 rad forward of vertical, 0.61 of the trim)",
           "rod deviation in the last second, balancing at the end", "rad", 0.0, 0.01,
           _balanced_at_end, "ours"),
     Claim("tilt_30deg_backward", "Sec. VI", "tilt-30deg-backward",
-          _TILT + " (0.52 rad backward)",
+          _TILT + " (0.61 rad backward of vertical, 0.52 of the trim)",
           "rod deviation in the last second, balancing at the end", "rad", 0.0, 0.01,
           _balanced_at_end, "ours"),
     Claim("crawl_80kg_distance", "Sec. III-A", "crawl-80kg", "carries 80 kg crawling",
@@ -348,7 +352,7 @@ ENVELOPE_CLAIMS: tuple[Claim, ...] = (
     Claim("yaw_3radps", "Sec. V-B (no figure)", "yaw-3radps",
           "yaw-rate tracking at 3 rad/s on the spot (envelope bound 8.9 rad/s)",
           "RMS yaw-rate error, 3.0-6.0 s (1 s after the ramp)", "rad/s", 0.0, 0.15,
-          lambda c, m: _rms_yaw(c, 3.0, 6.0), "ours"),
+          lambda c, m: _rms_yaw(c, 3.0, 6.0), "ours: 5 % of the 3 rad/s command"),
 )
 
 def _ramp_end_s(scenario: str) -> float:
@@ -356,6 +360,20 @@ def _ramp_end_s(scenario: str) -> float:
     from diablo_drake.scenarios.config import load_scenario
 
     return float(load_scenario(scenario, warn=False).commands[-1].t)
+
+
+def _ramp_start_s(scenario: str) -> float:
+    """When a ramp scenario's speed command starts rising: its breakpoint before the last."""
+    from diablo_drake.scenarios.config import load_scenario
+
+    return float(load_scenario(scenario, warn=False).commands[-2].t)
+
+
+def _ramp_pitch(scenario: str):
+    """max |head pitch| from the ramp's start (the standing start's settle comes before)."""
+    def measure(cols, metrics):
+        return _max_abs(cols["pitch_rad"][_window(cols, _ramp_start_s(scenario))])
+    return measure
 
 
 def _ramp_speed_error(scenario: str):
@@ -379,8 +397,8 @@ def _ramp_rows(scenario: str, what: str, notes: dict | None = None) -> tuple[Cla
               "rad", 0.0, 0.5, lambda c, m: _max_abs(_pendulum_extremes(c)), "paper",
               notes.get("pendulum", "")),
         Claim(f"{key}_pitch", "Fig. 7B (ramp)", scenario,
-              f"{what}: head pitch within 0.02 rad", "max |head pitch|", "rad", 0.0, 0.02,
-              lambda c, m: _max_abs(c["pitch_rad"]), "paper", notes.get("pitch", "")),
+              f"{what}: head pitch within 0.02 rad", "max |head pitch| from the ramp's start",
+              "rad", 0.0, 0.02, _ramp_pitch(scenario), "paper", notes.get("pitch", "")),
     )
 
 

@@ -206,8 +206,9 @@ def summary_table(report: dict) -> str:
         lo, hi = (-math.inf if lo is None else lo), (math.inf if hi is None else hi)
         bound = f"[{_fmt(lo)}, {_fmt(hi)}]" if math.isfinite(hi) else f">= {_fmt(lo)}"
         result = "pass" if r["pass"] else ("FAIL (fell)" if r["fell"] else "FAIL")
+        unit = "" if r["unit"] == "-" else f" {r['unit']}"
         lines.append(f"| `{r['key']}` | {r['figure']} | `{r['scenario']}` | "
-                     f"{r['measured']:.3f} {r['unit']} | {bound} | {result} |")
+                     f"{r['measured']:.3f}{unit} | {bound} | {result} |")
     return "\n".join(lines)
 
 

@@ -1,5 +1,5 @@
-# The 8 cm step of `obstacle`, crossed with a running jump (beyond rolling into it, which
-# trips): approach at 1 m/s, the operator asks for a jump at 1.07 s, the robot crouches and
+# The 8 cm step of `obstacle`, crossed with a running jump timed by the operator (in
+# `obstacle` the step reflex hops instead): approach at 1 m/s, the operator asks for a jump at 1.07 s, the robot crouches and
 # thrusts on the move, clears the edge in the air, lands on the step, rolls off its far side
 # and balances on. The robot has no perception, so the jump is timed by the operator, as a
 # teleoperated DIABLO's would be: with the motor envelope of Table II, asked at 1.04 .. 1.09 s

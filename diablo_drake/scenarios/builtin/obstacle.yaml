@@ -1,6 +1,6 @@
-# Paper Sec. II: "on flat ground it can easily traverse obstacles of up to 8 cm": an 8 cm
-# step across both tracks at x = 1.5 m, approached at 1 m/s. No jump in the commands: the
-# step reflex (control/step_reflex.py) feels the wheels stop at the edge and hops onto it.
+# Paper Sec. II, "easily traverse obstacles of up to 8 cm", by the step reflex: an 8 cm step
+# across both tracks at x = 1.5 m, approached at 1 m/s, no jump in the commands; the reflex
+# (control/step_reflex.py) feels the wheels stop at the edge and hops onto it.
 name: obstacle
 duration_s: 5.0
 seed: 0

@@ -1,4 +1,4 @@
-# Issue 14.4: a 1.5 s ramp to 2 m/s (smoothstep, as the paper's accelerations are brisk)
+# Paper Fig. 7 (brisker), planned: a 1.5 s ramp to 2 m/s (smoothstep, as the paper's accelerations are brisk)
 # with the planned lean (controllers.lean_planning, control/balance.py PlannedBalanceLaw):
 # the LQR tracks the design model's flat-output reference, the rod leaning ahead as the
 # wheels first roll back, and the plan's approach to 2 m/s kept inside the wheels' torque

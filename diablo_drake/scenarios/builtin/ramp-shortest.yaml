@@ -1,4 +1,4 @@
-# Issue 14.4: the shortest 0 -> 2 m/s ramp (smoothstep) that the default controller (speed
+# Paper Fig. 7 (brisker): the shortest 0 -> 2 m/s ramp (smoothstep) that the default controller (speed
 # shaper on, as by default; it passes ramps of 1.41 s and longer unchanged) holds within
 # Fig. 7's bounds: 2.5 s. Ramps of 2.25-2.4 s still balance but overshoot the speed by more
 # than 0.1 m/s; 2.2 s and shorter fall forward, the wheels at their no-load speed (see

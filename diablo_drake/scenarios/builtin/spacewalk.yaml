@@ -1,6 +1,6 @@
-# Paper Fig. 10: a sinusoidal split-angle command reaching 0.5 rad while moving at 2 m/s.
-# The paper gives no frequency; this row runs 0.2 Hz, the highest of the spacewalk map's
-# (scripts/spacewalk_map.py, docs/reproduction/spacewalk_map.png: 0.2 .. 1 Hz x 1 .. 2 m/s)
+# Paper Fig. 10: a 0.2 Hz split wave reaching 0.5 rad while moving at 2 m/s.
+# The paper gives no frequency; this row runs 0.2 Hz, the only frequency of the spacewalk
+# map (scripts/spacewalk_map.py, docs/reproduction/spacewalk_map.png: 0.2 .. 1 Hz x 1 .. 2 m/s)
 # that completes at 2 m/s with the heading held: 0.3 Hz and above fall within two periods
 # (0.5 Hz completes one and falls in the second). The margin is thin: each wheel moves
 # +-L cos(theta) s'/2 = +-0.06 m/s about the robot at 0.2 Hz, 2.06 m/s of the 2.15 m/s

@@ -1,7 +1,7 @@
 # A 3 cm step (h/R = 0.32) across both tracks at x = 1.5 m, approached at 0.8 m/s: the
 # wheels climb it and roll down its far side without a hop (the step reflex,
 # control/step_reflex.py, must not fire: the impact costs 35 % of the command, the reflex
-# needs 42 %). Before issue 14.3 it fell: the drop off the far side read as a flight that
+# needs 42 %). Without the airborne gate and the kept legs it fell: the drop off the far side read as a flight that
 # pulled the legs in and stopped the wheels.
 name: step-3cm
 duration_s: 5.0

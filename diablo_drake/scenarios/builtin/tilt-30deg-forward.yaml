@@ -1,7 +1,6 @@
-# Balance within about 30 deg (paper Sec. VI): recovers from a 0.52 rad forward rod tilt.
-# Standing still at 0.20 m, started at rest with the rods tilted 30 deg forward
-# (hips ahead of the wheels),
-# sensor noise and IMU biases on: the robot must catch itself and settle.
+# Balance within about 30 deg (paper Sec. VI): recovers from a 0.52 rad (30 deg) forward rod
+# tilt. Standing still at 0.20 m, started at rest with the hips ahead of the wheels, sensor
+# noise and IMU biases on: the robot must catch itself and settle.
 # The rods settle at about -0.088 rad (the head's CoM 2 cm ahead of the hips), so the
 # start is 0.61 rad (35 deg) ahead of it.
 name: tilt-30deg-forward
