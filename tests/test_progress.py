@@ -178,21 +178,24 @@ def test_analyze_delay_margin_json_stays_clean(monkeypatch, capsys, quiet):
 
 
 def _fake_roa(monkeypatch):
-    def certify(leg_length_m, params=None, steps=roa.RHO_BISECTION_STEPS, progress=None):
+    def certify(leg_length_m, params=None, steps=roa.RHO_BISECTION_STEPS, progress=None,
+                **_options):  # fast=...: the real one's paths, not the fake's concern
         for _ in range(roa.certify_solves(steps)):
             progress.advance(status="fake SOS")
         S = np.eye(8)
         return roa.Certificate(leg_length_m, 0.04, 0.01, 0.09, S, 0.0, 0.2, None, "fake", 0.0)
 
     monkeypatch.setattr(roa, "certify", certify)
-    monkeypatch.setattr(roa, "survives", lambda leg, theta, pitch=0.0, supervisor=True:
-                        abs(theta) < (0.5 if supervisor else 0.7))
+    monkeypatch.setattr(roa, "survives", lambda leg, theta, pitch=0.0, supervisor=True,
+                        **_options: abs(theta) < (0.5 if supervisor else 0.7))
 
 
 @pytest.mark.parametrize("quiet", [False, True])
 def test_roa_progress_per_bisection_step(monkeypatch, capsys, quiet):
     _fake_roa(monkeypatch)
-    args = ["roa", "--leg-length", "0.2", "--json"] + (["--quiet"] if quiet else [])
+    # one process: the fakes exist only in this one (a pool's workers would run the real roa)
+    args = ["roa", "--leg-length", "0.2", "--json", "--workers", "1"] \
+        + (["--quiet"] if quiet else [])
     assert cli.main(args) == 0
     captured = capsys.readouterr()
     report = json.loads(captured.out)
