@@ -450,10 +450,6 @@ def _hints(cls) -> dict:
     return typing.get_type_hints(cls)
 
 
-def _one_line(text: str) -> str:
-    return " ".join(str(text).split())
-
-
 @functools.cache
 def _yaml_fields(cls):
     return {f.name: f for f in dc.fields(cls) if f.metadata.get("yaml", True)}

@@ -140,8 +140,7 @@ def _yaw_law(config: DiabloConfig):
     return YawLaw(gain=gain, schedule=schedule, dt_s=config.dt_s,
                   max_angle_error_rad=float(y.max_angle_error_rad),
                   gain_scale=float(y.gain_scale),
-                  head_counter_yaw=bool(y.head_counter_yaw),
-                  half_track_m=Geometry().half_track_m)
+                  head_counter_yaw=bool(y.head_counter_yaw))
 
 
 def _split_law(config: DiabloConfig):
@@ -192,7 +191,7 @@ def build_controller(config: DiabloConfig, controllers: dict | None = None):
     speed_shaper = None
     if shaping.enabled and not config.linearization:  # linearised: a constant command
         speed_shaper = builder.AddNamedSystem("speed_shaper", SpeedShaper(
-            shaping, _balance_law(config).schedule, dt))
+            shaping, BalanceSchedule.from_params(config.params), dt))
         builder.ExportInput(speed_shaper.get_input_port(), "command")
         systems["speed_shaper"] = speed_shaper
     if modes is not None:

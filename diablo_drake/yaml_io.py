@@ -121,11 +121,6 @@ def load_yaml_text(text: str, where: str):
         raise ConfigError(f"{where}: nested too deeply") from None
 
 
-def load_yaml_file(path: str | Path):
-    """The data of a YAML file (:func:`read_yaml_text`, :func:`load_yaml_text`)."""
-    return load_yaml_text(read_yaml_text(path), str(path))
-
-
 def load_typed_yaml(schema, path: str | Path, defaults):
     """``yaml_load_typed`` of ``path`` over ``defaults``; unknown keys are an error."""
     import yaml

@@ -11,6 +11,7 @@ import tempfile
 import warnings
 from pathlib import Path
 
+import pytest
 import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -163,7 +164,11 @@ def test_a_tree_loads_and_runs_or_is_one_line(tree):
         assert "\n" not in str(err) and len(str(err)) < 600, str(err)
         return
     result = DiabloSimulation(config).run(0.2)  # no Python exception; a fall is fine
-    assert result.metrics["simulated_s"] > 0.0 or result.metrics["fell"]
+    m = result.metrics
+    if m["fell"]:
+        assert m["fell_reason"], m  # a fall names its cause
+    else:
+        assert m["simulated_s"] == pytest.approx(0.2, abs=1e-9), m  # the whole run
 
 
 @settings(max_examples=30, **SETTINGS)
@@ -176,5 +181,6 @@ def test_an_invalid_tree_is_one_line_exit_2(tree):
 
 def test_the_generators_cover_the_schema():
     assert len(LEAVES) > 80
-    assert _range("initial.leg_length_m") is None or _range("payload_kg") == (0.0, 100.0)
+    assert _range("initial.leg_length_m") is None  # its range is text naming the design
+    assert _range("payload_kg") == (0.0, 100.0)
     assert math.isclose(_range("split_wave.frequency_hz")[1], 50.0)

@@ -111,8 +111,11 @@ def test_planned_law_at_a_steady_command_is_the_base_law():
         u1, m1 = planned.step(e, c, [0.01, -0.02, 0.05, speed, 0.0, 0.0])
         np.testing.assert_allclose(u1, u0, rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(m1[:3], m0, rtol=1e-12, atol=1e-12)
-    # V: where Table II's line leaves the 1 N m reserve, 2.05 m/s of wheel
-    assert planned.wheel_speed_limit_mps == pytest.approx(2.047, abs=0.002)
+    # V: where Table II's line, 9.6 N m / 105 rpm, leaves the 1 N m reserve: R (w0 - 1 / k)
+    rpm = 2 * np.pi / 60
+    k = 9.6 / (105 * rpm)
+    assert planned.wheel_speed_limit_mps == pytest.approx(0.0935 * (220 * rpm - 1.0 / k),
+                                                          rel=1e-9)
 
 
 def test_the_plan_never_asks_the_wheels_past_their_limit():
@@ -130,6 +133,7 @@ def test_the_plan_never_asks_the_wheels_past_their_limit():
         if y2 > 0:
             worst = max(worst, y1 - c_ * j + y2 / beta)
         _, memory = law.step(_estimate(), _command(v, a), memory)
+    assert np.isfinite(worst)  # the ramp did accelerate the plan
     assert worst <= law.wheel_speed_limit_mps + law.reserve_speed_mps + 1e-6
     assert memory[3] == pytest.approx(2.0, abs=0.01)
 

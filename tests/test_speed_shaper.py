@@ -33,12 +33,12 @@ def test_limits_come_from_the_design():
 def test_a_commanded_stop_from_2_mps_stays_under_half_a_radian():
     peak, overshoot, result = _stop(2.0, shaped=True)
     assert not result.fell and not result.metrics["safe_mode_entered"]
-    assert peak < 0.5  # the paper's pendulum bound (measured 0.43)
+    assert peak < 0.5  # the paper's pendulum bound (scripts/measure_results.py: 0.396)
     assert overshoot < 0.1
 
 
 @pytest.mark.slow
 def test_without_the_shaper_the_same_stop_from_1_5_mps_is_a_close_call():
     peak, overshoot, _ = _stop(1.5, shaped=False)
-    assert peak > 0.6  # the reproducer: -0.70 rad, 88 % of the 0.8 rad trip
+    assert peak > 0.6  # scripts/measure_results.py: 0.715 rad, 89 % of the 0.8 rad trip
     assert overshoot > 0.3

@@ -78,7 +78,6 @@ class StandingStatics:
     rod_torque_nm: float  # per leg, generalized force on the rod angle
     hip_nm: float
     knee_nm: float
-    wheel_nm: float = 0.0
 
 
 @functools.cache

@@ -498,8 +498,6 @@ def cli_montecarlo(args) -> int:
     if args.first_seed < 0 or args.first_seed + args.n > 2**32:
         raise ConfigError(f"--first-seed={args.first_seed}: seeds must lie in [0, 2**32)")
     out = Path(args.out)
-    if not out.resolve().parent.is_dir():
-        raise ConfigError(f"--out={out}: the directory {out.resolve().parent} does not exist")
     from diablo_drake.yaml_io import check_output_file
 
     check_output_file("--out", out)  # a folder or a read-only place: before the runs

@@ -529,11 +529,10 @@ def _run_until_fallen(config, key) -> bool:
             step = math.floor(ctx.get_time() / SIM_CHECK_S + 1e-6) + 1  # on the check grid
             sim.simulator.AdvanceTo(min(end, step * SIM_CHECK_S))
             now = truth.evaluate(plant.GetPositionsAndVelocities(plant_context)[:, None])
-            if (now["clearance"][0] < mx.CONTACT_CLEARANCE_M
-                    or abs(now["pitch"][0]) > mx.FALL_ANGLE_RAD
-                    or max(abs(now["pendulum_left"][0]), abs(now["pendulum_right"][0]))
-                    > mx.FALL_ANGLE_RAD):
-                return True  # fallen: no later sample can undo a flagged one
+            # the fell metric's own tests on this one sample (one sample: no end-of-run
+            # divergence test); fallen is final, no later sample can undo a flagged one
+            if mx.fall_check(np.array([ctx.get_time()]), now)[0]:
+                return True
     except (Exception, SystemExit) as err:  # as DiabloSimulation.run
         if not sim._on_the_ground():
             raise

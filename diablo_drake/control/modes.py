@@ -464,7 +464,7 @@ def CommandShaper_(T):
                 # most ticks: the command as is, with mode (balance) and hold (0) written
                 # in; shaped_command's values, without its list and array round trip
                 output.SetFromVector(self.command_port.Eval(context))
-                output.SetAtIndex(_C_MODE, 0.0)
+                output.SetAtIndex(_C_MODE, _BALANCE)
                 output.SetAtIndex(_C_HOLD, 0.0)
                 return
             c, ramp = shaped_command(self.command_port.Eval(context), mode_state,
@@ -482,6 +482,8 @@ CommandShaper = CommandShaper_[None]
 def passes_stack_torque(mode_state) -> bool:
     """Whether the balance stack's torques go to the motors unchanged in this mode (in
     safe mode the supervisor's safe torques take over downstream)."""
+    if value_of(mode_state[_MODE]) in _PASS_MODES:  # the balance tick's answer, at once
+        return True
     mode = int(value_of(mode_state[MODE_STATE["mode"]]))
     if mode in STACK_MODES or mode == MODE["safe"]:
         return True
@@ -585,10 +587,7 @@ def ModeTorque_(T):
 
         def _calc(self, context, output):
             mode_state = self.mode_port.Eval(context)
-            if T is float and mode_state[_MODE] in _PASS_MODES:  # most ticks: no other input
-                output.SetFromVector(self.stack_port.Eval(context))
-                return
-            if passes_stack_torque(mode_state):  # read no other input
+            if passes_stack_torque(mode_state):  # most ticks: read no other input
                 output.SetFromVector(self.stack_port.Eval(context))
                 return
             out = joint_space_torque(

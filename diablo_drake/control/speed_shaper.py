@@ -98,9 +98,10 @@ class SpeedShaper(LeafSystem):
         return EventStatus.Succeeded()
 
     def _update(self, context, discrete_state):
-        c = self._in.Eval(context)
-        v, a = context.get_discrete_state(self._state).CopyToVector()
-        a_min, a_max, j_max = self.limits(float(c[_LEG]))
+        # Python floats, not numpy scalars: the same IEEE arithmetic, cheaper at 1 kHz
+        c = self._in.Eval(context).tolist()
+        v, a = context.get_discrete_state(self._state).CopyToVector().tolist()
+        a_min, a_max, j_max = self.limits(c[_LEG])
         # The command's own acceleration, plus a pull on the speed error: linear (gain w)
         # near zero, and for large errors the acceleration from which the jerk limit can
         # still bring it to zero without overshoot (sqrt(2 j |e|): a time-optimal approach).
@@ -113,11 +114,11 @@ class SpeedShaper(LeafSystem):
         discrete_state.set_value(self._state, [v + self.dt_s * a_new, a_new])
 
     def _calc(self, context, output):
-        c = self._in.Eval(context).copy()
-        if self.config.enabled:
-            v, a = context.get_discrete_state(self._state).CopyToVector()
-            c[_SPEED], c[_ACCEL] = v, a
-        output.SetFromVector(c)
+        # in the diagram only when enabled (controller.py): the shaped speed, always
+        output.SetFromVector(self._in.Eval(context))
+        v, a = context.get_discrete_state(self._state).CopyToVector().tolist()
+        output.SetAtIndex(_SPEED, v)
+        output.SetAtIndex(_ACCEL, a)
 
 
 def stop_scenario(speed_mps: float, shaped: bool = True):

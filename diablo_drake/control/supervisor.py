@@ -62,7 +62,6 @@ WATCHDOG_STATE_FIELDS = ("stale_estimate_ticks", "stale_imu_ticks",
                          *(f"last_{n}" for n in ESTIMATE.names),
                          *(f"last_{n}" for n in IMU.names))
 STATUS = ("safe", "reason", "safe_since_s")  # the status output's entries
-STATUS_STATE_FIELDS = (*STATUS, *WATCHDOG_STATE_FIELDS)  # both groups, in that order
 
 # Indices looked up once (the checks run at 1 kHz).
 _E_PITCH, _E_ROLL = ESTIMATE["pitch"], ESTIMATE["roll"]
@@ -180,6 +179,14 @@ def SafetySupervisor_(T):
             LeafSystem_[T].__init__(self, converter)
             self.config = config or SupervisorConfig()
             self.geometry = geometry or Geometry()
+            # Lists of Python floats in the update: this runs every tick, and elementwise list
+            # work is several times cheaper than small numpy arrays (same values, same
+            # tests). The state is stored back as constants: the mode is a decision, it
+            # carries no derivative.
+            self._values = np.ndarray.tolist if T is float else \
+                (lambda a: [value_of(v) for v in a.tolist()])
+            self._constants = np.array if T is float else \
+                (lambda v: np.array([T(x) for x in v]))
             self.torque_port = self.DeclareVectorInputPort("torque_command", ACTUATORS.size)
             self.estimate_port = self.DeclareVectorInputPort("estimate", ESTIMATE.size)
             self.command_port = self.DeclareVectorInputPort("command", COMMAND.size)
@@ -224,10 +231,7 @@ def SafetySupervisor_(T):
 
         def _update(self, context, discrete_state):
             cfg = self.config
-            # Lists of Python floats: this runs every tick, and elementwise list work is
-            # several times cheaper than small numpy arrays (same values, same tests).
-            values = np.ndarray.tolist if T is float else \
-                lambda a: [value_of(v) for v in a.tolist()]
+            values = self._values
             status = values(context.get_discrete_state(self.status_state).CopyToVector())
             old = values(context.get_discrete_state(self.watchdog_state).CopyToVector())
             est_v = values(self.estimate_port.Eval(context))
@@ -249,9 +253,7 @@ def SafetySupervisor_(T):
                 reason = self._check(context, est_v, n_est, n_imu)
                 if reason:
                     new = [1.0, float(_CODE[reason]), value_of(context.get_time())]
-            # Stored as constants: the mode is a decision, it carries no derivative.
-            constants = (lambda v: np.array(v)) if T is float else \
-                (lambda v: np.array([T(x) for x in v]))
+            constants = self._constants
             discrete_state.set_value(self.watchdog_state, constants(watchdog))
             if new is not None:
                 discrete_state.set_value(self.status_state, constants(new))
