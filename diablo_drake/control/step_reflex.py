@@ -39,20 +39,20 @@ class StepReflexConfig:
     """When the step reflex hops; each number says where it comes from."""
 
     enabled: bool = True
-    # Only this fast, commanded; measured, not derived (8 cm edge, 1 ms log, seed 0). With
-    # the reflex off the edge stops the wheels and the robot stands at it balancing at 0.5
-    # and 0.6 m/s; from 0.65 m/s (0.65, 0.7, 0.75, 0.8, 1.0) it trips over them and falls.
-    # The hop crosses from 0.75 m/s (0.75, 0.8, 0.9, 1.0); fired at 0.6, 0.65 or 0.7 it
-    # falls too. So below the floor there is no fall to prevent at 8 cm, and a lower floor
-    # only adds falls: at 0.5 (floor lowered to 0.5) a 3 cm step, which the wheels climb,
-    # loses 44 % of the command within 15 ms, past the fraction, the reflex hops and the
-    # robot falls; 8 cm at 0.6 hops and falls instead of stopping. Left open: 0.65-0.7 m/s
-    # at 8 cm, and 6 cm from 0.6 m/s (it stops at 0.5, trips at 0.6-0.7, its hop crosses at
-    # 0.8 and 1.0), fall either way. A model gives the trip speed only roughly: the wheels
-    # slip on the edge (their odometry runs on while the axles stand), so the torque that
-    # can catch the body's pitch is friction's, mu W R = 0.8 x 225 N x 0.0935 m = 17 N m,
-    # which absorbs 4.3 J before the lean it can no longer hold (0.52 rad); that is the
-    # pitch energy of a body stopped at 0.64 m/s (1/2 I w^2, w = v / z, z = 0.20 m, I = 0.84
+    # Only this fast, commanded; measured, not derived (8 cm edge, 1 ms log, seed 0). With the
+    # reflex off the edge stops the wheels and the robot stands at it balancing at 0.5 and 0.6
+    # m/s; from 0.65 m/s (0.65, 0.7, 0.75, 0.8, 1.0) it trips over them and falls. With the
+    # reflex on (scripts/measure_step_reflex.py) the hop crosses from 0.7 m/s (0.7, 0.75, 0.8,
+    # 1.0; 0.75 in the first measurement); fired at 0.6 or 0.65 it falls. So below the floor
+    # there is no fall to prevent at 8 cm, and a lower floor only adds falls: at 0.5 (floor
+    # lowered to 0.5) a 3 cm step, which the wheels climb, loses 44 % of the command within 15
+    # ms, past the fraction, the reflex hops and the robot falls; 8 cm at 0.6 hops and falls
+    # instead of stopping. Left open: 8 cm at 0.65 m/s, and 6 cm at 0.6 (below the floor: it
+    # trips; it stops at 0.5, its hop crosses from 0.7). A model gives the trip speed only
+    # roughly: the wheels slip on the edge (their odometry runs on while the axles stand), so
+    # the torque that can catch the body's pitch is friction's, mu W R = 0.8 x 225 N x 0.0935 m
+    # = 17 N m, which absorbs 4.3 J before the lean it can no longer hold (0.52 rad); that is
+    # the pitch energy of a body stopped at 0.64 m/s (1/2 I w^2, w = v / z, z = 0.20 m, I = 0.84
     # kg m^2 about the axles) or at 0.79 m/s (w from the angular momentum, M v z / I).
     min_speed_mps: float = 0.65
     # An edge of h/R = 0.42 by the impact model (3.9 cm): 3 cm loses 33-35 % of the
