@@ -766,6 +766,9 @@ def validate(config: DiabloConfig) -> list[str]:
             _check(src, f"supervisor.{name}", getattr(sv, name), 0.0, 100.0, lo_open=True)
         for name in ("min_clearance_m", "wheel_damping_nms", "joint_damping_nms"):
             _check(src, f"supervisor.{name}", getattr(sv, name), 0.0, 100.0)
+        # no faster than the controller; a period above stale_s sees a stale frame at the
+        # first check after it (stale_ticks is then 1)
+        _check(src, "supervisor.check_period_s", sv.check_period_s, float(config.dt_s), 0.1)
     _check_finite(src, config, "")
     if config.modes is not None:
         from diablo_drake.control.modes import MODE
@@ -963,6 +966,13 @@ ALLOWED = {
     "modes.step_reflex.onset_s": "[0, 1]", "modes.step_reflex.confirm_s": "[0, 1]",
     "modes.step_reflex.crouch_leg_m": "[leg_length_min_m, leg_length_max_m] = [0.06, 0.2681]",
     "modes.step_reflex.crouch_s": "(0, 10]",
+    **{f"supervisor.{name}": "(0, 100]" for name in (
+        "max_pendulum_rad", "max_pitch_error_rad", "max_roll_error_rad", "stale_s",
+        "safe_torque_nm")},
+    **{f"supervisor.{name}": "[0, 100]" for name in (
+        "min_clearance_m", "wheel_damping_nms", "joint_damping_nms")},
+    "supervisor.check_period_s":
+        "[controllers.balance.dt_s, 0.1], rounded to whole controller periods",
     "modes": "null: no mode manager (balance only)", "supervisor": "null: no supervisor",
 }
 

@@ -104,8 +104,9 @@ def build_diablo_diagram(config: DiabloConfig | str | None = None, *, meshcat=No
     station = builder.AddSystem(station_parts.diagram)
     controller_diagram, controller_systems = build_controller(config, controllers)
     controller = builder.AddSystem(controller_diagram)
-    for port in ("imu", "joints", "torque"):
+    for port in ("imu", "joints"):
         builder.Connect(station.GetOutputPort(port), controller.GetInputPort(port))
+    builder.Connect(station.GetOutputPort("measured_torque"), controller.GetInputPort("torque"))
     builder.Connect(controller.GetOutputPort("torque_command"),
                     station.GetInputPort("torque_command"))
     systems = dict(station_parts.systems, **controller_systems, station=station,

@@ -198,10 +198,10 @@ class DiabloSimulation:
             if isinstance(seed, bool) or not isinstance(seed, int | np.integer) \
                     or not 0 <= int(seed) < 2**32:
                 raise ValueError(f"reset: seed={seed!r}: allowed range [0, {2**32 - 1}]")
-            for name in ("encoder_noise", "imu_noise"):
-                source = systems[name]
-                if hasattr(source, "set_seed"):
-                    source.set_seed(source.GetMyMutableContextFromRoot(self.context), int(seed))
+            for name in ("encoders", "imu"):  # each draws its own seeded noise stream
+                sensor = systems[name]
+                if sensor.seed_index is not None:
+                    sensor.set_seed(sensor.GetMyMutableContextFromRoot(self.context), int(seed))
             imu = systems["imu"]
             imu.set_bias(imu.GetMyMutableContextFromRoot(self.context),
                          imu_bias(self.config, int(seed)))

@@ -9,6 +9,7 @@ controller, a visualiser or a test needs::
     applied_spatial_force ─┤  station  ├─ joints         (JOINTS layout, after faults/delay)
                                          ├─ plant_state    (the plant's q, v)
                                          ├─ torque         (applied, ACTUATORS order)
+                                         ├─ measured_torque (the last step's, ACTUATORS)
                                          ├─ query_object   (for MeshcatVisualizer)
                                          ├─ contact_results
                                          └─ body_poses
@@ -30,14 +31,13 @@ from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.multibody.tree import SpatialInertia, UnitInertia
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
-from pydrake.systems.primitives import ConstantVectorSource, MatrixGain
+from pydrake.systems.primitives import MatrixGain
 from pydrake.systems.sensors import Accelerometer, Gyroscope
 
 from diablo_drake.config import DiabloConfig
 from diablo_drake.hardware.delay import SensorDelay
 from diablo_drake.hardware.faults import MOTOR_KINDS, SENSOR_KINDS, MotorFaults, SensorFaults
 from diablo_drake.hardware.motor import MotorModel
-from diablo_drake.hardware.noise import WhiteNoiseSource
 from diablo_drake.hardware.sensors import ImuSensor, JointEncoders, draw_imu_bias
 from diablo_drake.model import robot
 from diablo_drake.signals import SIDES
@@ -53,7 +53,7 @@ from diablo_drake.systems import skip_witness_lookup
 SAMPLED_OUTPUT_PORTS = True
 
 # Noise streams: the same seed drives both sources, apart.
-_ENCODER_STREAM, _IMU_STREAM = 1, 2
+ENCODER_NOISE_STREAM, IMU_NOISE_STREAM = 1, 2
 
 
 class PushSource(LeafSystem):
@@ -201,21 +201,14 @@ def build_station(config: DiabloConfig) -> StationParts:
     noise = config.noise
     systems = {}
 
-    def noise_source(name, size, stream):
-        if noise.enabled:
-            src = WhiteNoiseSource(size, dt, config.seed, stream)
-        else:
-            src = ConstantVectorSource(np.zeros(size))
-        src.set_name(name)
-        systems[name] = builder.AddSystem(src)
-        return src
+    def own_noise(stream):  # each sensor draws its own seeded stream (no system per stream)
+        return (dt, int(config.seed), stream) if noise.enabled else None
 
     # Sensors.
     encoders = builder.AddNamedSystem(
-        "encoders", JointEncoders(pos_idx, vel_idx, plant.num_multibody_states(), noise))
+        "encoders", JointEncoders(pos_idx, vel_idx, plant.num_multibody_states(), noise,
+                                  own_noise(ENCODER_NOISE_STREAM)))
     builder.Connect(plant.get_state_output_port(), encoders.GetInputPort("plant_state"))
-    builder.Connect(noise_source("encoder_noise", 6, _ENCODER_STREAM).get_output_port(0),
-                    encoders.GetInputPort("noise"))
     X_HI = handles.imu.GetFixedPoseInBodyFrame()
     gyro = builder.AddNamedSystem("gyroscope", Gyroscope(handles.head, X_HI))
     accel = builder.AddNamedSystem(
@@ -227,11 +220,10 @@ def build_station(config: DiabloConfig) -> StationParts:
                         sensor.get_body_velocities_input_port())
     builder.Connect(plant.get_body_spatial_accelerations_output_port(),
                     accel.get_body_accelerations_input_port())
-    imu = builder.AddNamedSystem("imu", ImuSensor(noise, imu_bias(config)))
+    imu = builder.AddNamedSystem("imu", ImuSensor(noise, imu_bias(config),
+                                                  own_noise(IMU_NOISE_STREAM)))
     builder.Connect(gyro.get_measurement_output_port(), imu.GetInputPort("angular_velocity"))
     builder.Connect(accel.get_measurement_output_port(), imu.GetInputPort("specific_force"))
-    builder.Connect(noise_source("imu_noise", 6, _IMU_STREAM).get_output_port(0),
-                    imu.GetInputPort("noise"))
     systems.update(encoders=encoders, gyroscope=gyro, accelerometer=accel, imu=imu)
 
     imu_out, joints_out = imu.GetOutputPort("imu"), encoders.GetOutputPort("joints")
@@ -270,7 +262,15 @@ def build_station(config: DiabloConfig) -> StationParts:
         "actuation_order", MatrixGain(robot.actuation_matrix(plant, handles)))
     builder.Connect(torque, actuation.get_input_port())
     builder.Connect(actuation.get_output_port(), plant.get_actuation_input_port())
-    systems.update(motors=motors, joint_rates=joint_rates, actuation_order=actuation)
+    # What the drivers report: the torque the plant applied over the step just taken (its
+    # sampled net actuation, a C++ read). The mode manager's contact estimate reads this; read
+    # from the motors' output instead, it re-ran the whole torque chain on the new joint
+    # rates once more every tick (docs/performance.md).
+    measured = builder.AddNamedSystem(
+        "measured_torque", MatrixGain(robot.actuation_matrix(plant, handles).T))
+    builder.Connect(plant.get_net_actuation_output_port(), measured.get_input_port())
+    systems.update(motors=motors, joint_rates=joint_rates, actuation_order=actuation,
+                   measured_torque=measured)
 
     # External forces: the pushes and the optional input. Without pushes (and in the
     # linearisation build, which has none) the plant's own optional port is exported: a
@@ -290,6 +290,7 @@ def build_station(config: DiabloConfig) -> StationParts:
     builder.ExportOutput(joints_out, "joints")
     builder.ExportOutput(plant.get_state_output_port(), "plant_state")
     builder.ExportOutput(torque, "torque")
+    builder.ExportOutput(measured.get_output_port(), "measured_torque")
     builder.ExportOutput(scene_graph.get_query_output_port(), "query_object")
     builder.ExportOutput(plant.get_contact_results_output_port(), "contact_results")
     builder.ExportOutput(plant.get_body_poses_output_port(), "body_poses")
@@ -306,7 +307,8 @@ def MakeDiabloStation(config: DiabloConfig, builder: DiagramBuilder):
     pushes, payload) to ``builder`` as one Diagram named ``station``, and return it.
 
     Inputs ``torque_command`` (6, ``ACTUATORS`` order, N m) and ``applied_spatial_force``
-    (optional); outputs ``imu``, ``joints``, ``plant_state``, ``torque``, ``query_object``,
+    (optional); outputs ``imu``, ``joints``, ``plant_state``, ``torque``,
+    ``measured_torque``, ``query_object``,
     ``contact_results``, ``body_poses``. Inner systems by name:
     ``station.GetSubsystemByName("plant")``.
     """

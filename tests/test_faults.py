@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from helpers import assert_scenario_error, error_lines, run_cli
 
+from diablo_drake.control.supervisor import SupervisorConfig
 from diablo_drake.hardware.faults import Fault, MotorFaults, SensorFaults
 from diablo_drake.scenarios.config import ScenarioWarning, command_profile, load_scenario
 from diablo_drake.signals import ACTUATORS, IMU, JOINTS
@@ -162,8 +163,11 @@ def _run(tmp_path, fault, duration=1.5):
 def test_nan_imu_enters_safe_mode_with_finite_torques(tmp_path):
     m = _run(tmp_path, "{t: 0.8, duration_s: 0.002, kind: imu_nan}")
     assert m["safe_mode_entered"] and m["safe_mode_reason"] == "estimate not finite"
-    # the NaN frame is read at the first tick of the fault; the mode latches one tick later
-    assert 0.8 <= m["safe_mode_time_s"] <= 0.8 + 2 * DT + 1e-9
+    # the NaN frame is read at the first tick of the fault, and from that tick the torque
+    # output damps (torques_finite above); the mode latches at the supervisor's next check
+    # (every check_period_s), one tick after the frame at the earliest
+    period = SupervisorConfig().check_period_s
+    assert 0.8 <= m["safe_mode_time_s"] <= 0.8 + period + 2 * DT + 1e-9
 
 
 def test_short_dropout_rides_through(tmp_path):

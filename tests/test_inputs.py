@@ -276,6 +276,9 @@ def test_campaign_outputs_are_checked_before_the_runs(tmp_path, argv, needle):
 # Mode, step-reflex, motor and lean-planning numbers (review: validated like the others)
 # --------------------------------------------------------------------------------------------
 BAD_NUMBERS = [
+    ("supervisor: {check_period_s: 0.0005}",
+     r"supervisor.check_period_s=0.0005: allowed range \[0.001, 0.1\]"),
+    ("supervisor: {check_period_s: 0.5}", r"supervisor.check_period_s=0.5: allowed range"),
     ("modes: {freefall_fraction: 0.0}", r"modes.freefall_fraction=0.0: allowed range \(0, 1\)"),
     ("modes: {freefall_fraction: 1.0}", r"modes.freefall_fraction=1.0: allowed range \(0, 1\)"),
     ("modes: {lifted_fraction: 0.2}",

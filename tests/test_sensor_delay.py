@@ -101,13 +101,14 @@ def test_diagram_with_delay_converts_and_balances():
         "initial": {"leg_length_m": 0.2, "pendulum_rad": 0.05},
         "sensors": {"noise": False, "delay_s": delay_s}}, warn=False))
     assert "sensor_delay" in built.systems
-    # one shared period, so the closed-loop tools still apply
-    assert built.diagram.GetUniquePeriodicDiscreteUpdateAttribute().period_sec() == DT
     # the simulation build holds the (Python) push source: convert the same graph's
     # linearisation build, which keeps the delay line
     lin_config = dc.replace(built.config, linearization=True)
     lin = build_diablo_diagram(lin_config)
     assert "sensor_delay" in lin.systems
+    # one shared period in the build the closed-loop tools take (the simulation build's
+    # supervisor checks at its own, slower period)
+    assert lin.diagram.GetUniquePeriodicDiscreteUpdateAttribute().period_sec() == DT
     lin.diagram.ToAutoDiffXd()
     sim = Simulator(built.diagram)
     context = sim.get_mutable_context()

@@ -15,6 +15,7 @@ from diablo_drake.control.split import SplitAngleController, SplitLaw
 from diablo_drake.control.yaw import YawController, YawLaw
 from diablo_drake.estimation.complementary import StateEstimator
 from diablo_drake.hardware.motor import MotorModel, TorqueEnvelope
+from diablo_drake.hardware.noise import WhiteNoiseSource
 from diablo_drake.hardware.sensors import ImuSensor, JointEncoders, SensorNoise
 from diablo_drake.model import kinematics, planar
 from diablo_drake.params import Motor
@@ -114,8 +115,44 @@ def test_encoders_quantise_and_select():
     np.testing.assert_allclose(joints[:6], np.round(state[:6] / step) * step)
     np.testing.assert_allclose(joints[6:], state[10:16])
     exact = JointEncoders(range(6), range(10, 16), 20, SensorNoise(enabled=False))
-    np.testing.assert_allclose(_output(exact, [state, np.ones(6)])[0][:6], state[:6])
+    np.testing.assert_allclose(_output(exact, [state])[0][:6], state[:6])
     _check_autodiff(encoders, [state, np.zeros(6)])
+
+
+@pytest.mark.parametrize("sensor", ["encoders", "imu"])
+def test_sensor_own_noise_stream_is_the_white_noise_source(sensor):
+    """A sensor drawing its own stream (what the station builds) reads, at every tick and
+    for a reseeded context, exactly what a WhiteNoiseSource of that seed and stream would
+    feed its noise port."""
+    dt, seed, stream = 1e-3, 7, 2
+    noise = SensorNoise()
+    if sensor == "encoders":
+        def make(own):
+            return JointEncoders(range(6), range(10, 16), 20, noise, own)
+        ideal = [np.arange(20) * 0.01]
+    else:
+        def make(own):
+            return ImuSensor(noise, np.arange(6) * 0.01, own)
+        ideal = [np.ones(3), np.array([0.0, 0.0, 9.81])]
+    own, ported = make((dt, seed, stream)), make(None)
+    source = WhiteNoiseSource(6, dt, seed, stream)
+    c_own, c_ported, c_source = (s.CreateDefaultContext() for s in (own, ported, source))
+    for k, value in enumerate(ideal):
+        own.get_input_port(k).FixValue(c_own, value)
+        ported.get_input_port(k).FixValue(c_ported, value)
+    for new_seed in (seed, 11):
+        own.set_seed(c_own, new_seed)
+        source.set_seed(c_source, new_seed)
+        for t in (0.0, 0.0005, 0.001, 0.0123, 1.7):
+            for c in (c_own, c_ported, c_source):
+                c.SetTime(t)
+            ported.get_input_port(len(ideal)).FixValue(
+                c_ported, source.get_output_port().Eval(c_source))
+            np.testing.assert_array_equal(own.get_output_port().Eval(c_own),
+                                          ported.get_output_port().Eval(c_ported))
+    assert own.num_input_ports() == len(ideal)  # no noise port: the stream is its own
+    with pytest.raises(ValueError, match="draws no noise of its own"):
+        ported.set_seed(c_ported, 3)
 
 
 def test_imu_adds_bias_and_scaled_noise():

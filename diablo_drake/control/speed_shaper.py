@@ -101,6 +101,10 @@ class SpeedShaper(LeafSystem):
         # Python floats, not numpy scalars: the same IEEE arithmetic, cheaper at 1 kHz
         c = self._in.Eval(context).tolist()
         v, a = context.get_discrete_state(self._state).CopyToVector().tolist()
+        if v == c[_SPEED] and a == 0.0 and c[_ACCEL] == 0.0:
+            # on the command and still (most balance ticks): the update below is then the
+            # identity, exactly, and discrete_state already holds the state
+            return
         a_min, a_max, j_max = self.limits(c[_LEG])
         # The command's own acceleration, plus a pull on the speed error: linear (gain w)
         # near zero, and for large errors the acceleration from which the jerk limit can

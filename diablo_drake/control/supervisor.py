@@ -95,6 +95,12 @@ class SupervisorConfig:
     # (the Monte Carlo draws up to 10 ms), short against the ~0.3 s fall time constant.
     stale_s: float = 0.02
     check_stale: bool = True
+    # How often the checks run [est]: every 10 ms, a whole number of controller periods
+    # (rounded). A fall takes ~0.3 s to develop and the staleness test counts seconds, so a
+    # trip comes at most 9 ms later than a check every tick would give; the checks then
+    # cost a tenth (docs/performance.md). The torque output still refuses a non-finite
+    # command at every tick, at once.
+    check_period_s: float = 0.01
     # Safe-mode damping [est]: 0.5 N m s/rad stops a wheel at 1 m/s (10.7 rad/s) with
     # 5 N m; 2 N m s/rad lets the legs fold under the 20 kg head at a few rad/s.
     wheel_damping_nms: float = 0.5
@@ -103,8 +109,14 @@ class SupervisorConfig:
     safe_torque_nm: float = 5.0
 
     @property
+    def check_period(self) -> float:
+        """The checks' period: ``check_period_s`` as a whole number of controller periods."""
+        return max(1, round(self.check_period_s / self.dt_s)) * self.dt_s
+
+    @property
     def stale_ticks(self) -> int:
-        return max(1, round(self.stale_s / self.dt_s))
+        """Checks in a row that see the same frame before it counts as stale."""
+        return max(1, round(self.stale_s / self.check_period))
 
 
 def estimated_clearance(estimate, geometry: Geometry) -> float:
@@ -197,7 +209,8 @@ def SafetySupervisor_(T):
             self.state_groups = {self.status_state: StateGroup("status", STATUS),
                                  self.watchdog_state: StateGroup("watchdog",
                                                                  WATCHDOG_STATE_FIELDS)}
-            self.DeclarePeriodicDiscreteUpdateEvent(self.config.dt_s, 0.0, self._update)
+            self.DeclarePeriodicDiscreteUpdateEvent(self.config.check_period, 0.0,
+                                                    self._update)
             status = {self.discrete_state_ticket(self.status_state)}
             self.DeclareVectorOutputPort(
                 "torque_command", ACTUATORS.size, self._calc_torque,

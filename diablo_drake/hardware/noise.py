@@ -19,6 +19,31 @@ _BLOCK = 1000  # samples per block (1 s at 1 kHz)
 _EPS = 1e-9  # a sample time read back as k dt - 1e-16 still belongs to sample k
 
 
+class NoiseStream:
+    """The samples of one seeded stream: ``sample(seed, k)`` is a pure function of
+    ``(seed, stream, k)`` (blocks of ``_BLOCK`` samples, computed once and cached), and
+    ``index(t)`` the sample held at time ``t``. Shared by :class:`WhiteNoiseSource` and the
+    sensor models that draw their own noise (one system less per sensor in the loop)."""
+
+    def __init__(self, size: int, period_s: float, stream: int):
+        self.size, self.period_s, self.stream = int(size), float(period_s), int(stream)
+        self._blocks: dict = {}
+
+    def index(self, t: float) -> int:
+        return max(0, math.floor(t / self.period_s + _EPS))
+
+    def sample(self, seed: int, k: int) -> np.ndarray:
+        block, row = divmod(k, _BLOCK)
+        key = (seed, block)
+        values = self._blocks.get(key)
+        if values is None:
+            if len(self._blocks) > 64:  # long runs: keep the cache small
+                self._blocks.clear()
+            rng = np.random.default_rng([seed, self.stream, block])
+            values = self._blocks[key] = rng.standard_normal((_BLOCK, self.size))
+        return values[row]
+
+
 class WhiteNoiseSource(LeafSystem):
     """Unit Gaussian white noise, ``size`` samples held for ``period_s``.
 
@@ -33,9 +58,10 @@ class WhiteNoiseSource(LeafSystem):
 
     def __init__(self, size: int, period_s: float, seed: int, stream: int):
         super().__init__()
-        self.size, self.period_s, self.stream = int(size), float(period_s), int(stream)
+        self._stream = NoiseStream(size, period_s, stream)
+        self.size, self.period_s, self.stream = self._stream.size, self._stream.period_s, \
+            self._stream.stream
         self.seed_index = self.DeclareNumericParameter(BasicVector([float(seed)]))
-        self._blocks: dict = {}
         self.DeclareVectorOutputPort("noise", self.size, self._calc,
                                      prerequisites_of_calc={self.time_ticket(),
                                                             self.numeric_parameter_ticket(
@@ -47,17 +73,8 @@ class WhiteNoiseSource(LeafSystem):
         context.get_mutable_numeric_parameter(self.seed_index).SetAtIndex(0, float(seed))
 
     def sample(self, seed: int, k: int) -> np.ndarray:
-        block, row = divmod(k, _BLOCK)
-        key = (seed, block)
-        values = self._blocks.get(key)
-        if values is None:
-            if len(self._blocks) > 64:  # long runs: keep the cache small
-                self._blocks.clear()
-            rng = np.random.default_rng([seed, self.stream, block])
-            values = self._blocks[key] = rng.standard_normal((_BLOCK, self.size))
-        return values[row]
+        return self._stream.sample(seed, k)
 
     def _calc(self, context, output):
         seed = int(context.get_numeric_parameter(self.seed_index).GetAtIndex(0))
-        k = max(0, math.floor(context.get_time() / self.period_s + _EPS))
-        output.SetFromVector(self.sample(seed, k))
+        output.SetFromVector(self._stream.sample(seed, self._stream.index(context.get_time())))
