@@ -172,6 +172,18 @@ def _cmd_jump_limit(args) -> int:
     return cli_jump_limit(args)
 
 
+def _cmd_crosscheck(args) -> int:
+    try:  # an optional dependency: the extra ``mujoco``
+        import mujoco  # noqa: F401
+    except ImportError:
+        print("diablo-drake crosscheck: needs the mujoco package: "
+              "pip install 'diablo-drake[mujoco]'", file=sys.stderr)
+        return 2
+    from diablo_drake.mujoco.crosscheck import cli_crosscheck
+
+    return cli_crosscheck(args)
+
+
 def _version() -> str:
     """The installed distribution's version (the package's own when run from a source tree)."""
     from importlib.metadata import PackageNotFoundError, version
@@ -320,6 +332,25 @@ def build_parser() -> argparse.ArgumentParser:
     faults.add_argument("--duration", type=float, default=3.0, metavar="S",
                         help="each run's length (default 3 s; the fault comes at 1 s)")
     faults.set_defaults(func=_cmd_faults)
+
+    cross = sub.add_parser("crosscheck", help="a scenario on Drake and on MuJoCo (the same "
+                                              "laws), metrics side by side "
+                                              "(docs/crosscheck.md)")
+    cross.add_argument("scenario", help="balance, straight-2ms, yaw-turn, slope-single-leg, "
+                                        "height-change, pushes (or a built-in or YAML the "
+                                        "MuJoCo loop can run: no modes, faults or delays)")
+    cross.add_argument("--duration", type=float, default=None, metavar="S",
+                       help="override the scenario's duration_s")
+    cross.add_argument("--json", action="store_true", help="print one JSON object")
+    cross.add_argument("--markdown", action="store_true",
+                       help="print the table as Markdown (docs/crosscheck.md)")
+    cross.add_argument("--plot", default=None, metavar="PNG",
+                       help="the figure of both traces (default out/crosscheck/SCENARIO.png; "
+                            "none: no figure)")
+    cross.add_argument("--contact-time-constant", type=float, default=None, metavar="S",
+                       help="MuJoCo's contact time constant (default 0.0107 s: Drake's tyre's "
+                            "93 rad/s; a sensitivity study)")
+    cross.set_defaults(func=_cmd_crosscheck)
 
     render = sub.add_parser("render", help="write the diagram graphs (.dot, .svg)")
     render.add_argument("--out", default="diagrams", metavar="DIR",

@@ -108,13 +108,167 @@ def _dot3(a, b, c):
     return v @ v
 
 
+class ComplementaryFilter:
+    """The estimator's per-tick law, a plain object: what :class:`StateEstimator` (the
+    LeafSystem) runs at each update, and what a loop outside Drake calls the same way
+    (:mod:`diablo_drake.mujoco`).
+
+    ``step(imu, joints, filter_state, previous, initializing) -> (estimate, filter_state)``:
+    lists (``IMU``, ``JOINTS``, the ``FILTER_FIELDS``, ``ESTIMATE`` layouts) of Python floats,
+    or AutoDiffXd objects with ``autodiff=True`` (then numpy's sin and cos). ``initializing``:
+    the boot-time calibration from one set of readings taken at rest (attitude from the
+    accelerometer alone, yaw and x at zero; ``filter_state`` and ``previous`` are not read).
+    :meth:`start` is that step from zeros.
+    """
+
+    def __init__(self, config: EstimatorConfig = None, geometry: Geometry = None,
+                 autodiff: bool = False):
+        self.config = config or EstimatorConfig()
+        self.geometry = geometry or Geometry()
+        # Scalar maths: the math module's sin and cos for doubles (several times faster on
+        # a Python float than numpy's, and they round the same: checked bit for bit),
+        # numpy's for AutoDiffXd. tan and arctan2 stay numpy's: math's round differently.
+        self._sin, self._cos = (np.sin, np.cos) if autodiff else (math.sin, math.cos)
+
+    def start(self, imu, joints):
+        """(estimate, filter_state) of the boot-time calibration from these readings."""
+        return self.step(imu, joints, [0.0] * _FILTER_SIZE, [0.0] * ESTIMATE.size,
+                         initializing=True)
+
+    def _legs(self, pitch, pitch_rate, joints):
+        """Per side: (rod angle, its rate, leg length, knee, leg rate, wheel travel,
+        speed), from ``joints`` as a list."""
+        sin, cos = self._sin, self._cos
+        geo = self.geometry
+        L, R = geo.thigh_length_m, self.config.rolling_radius(geo)
+        out = []
+        for i_hip, i_knee, i_wheel, i_hip_rate, i_knee_rate, i_wheel_rate in _JOINT_INDEX:
+            hip, knee, wheel = joints[i_hip], joints[i_knee], joints[i_wheel]
+            hip_rate, knee_rate = joints[i_hip_rate], joints[i_knee_rate]
+            wheel_rate = joints[i_wheel_rate]
+            out.append((
+                pitch + hip + 0.5 * knee,
+                pitch_rate + hip_rate + 0.5 * knee_rate,
+                2.0 * L * cos(0.5 * knee),
+                knee,
+                -L * sin(0.5 * knee) * knee_rate,
+                R * (pitch + hip + wheel),
+                R * (pitch_rate + hip_rate + wheel_rate),
+            ))
+        return out
+
+    def step(self, imu, joints, f, prev, initializing: bool):
+        """One update (see the class docstring): ``f`` the filter state, ``prev`` the
+        previous estimate; returns the new estimate and filter state, as lists."""
+        # Lists of Python floats (AutoDiffXd objects when T is AutoDiffXd): scalar
+        # arithmetic on them is several times cheaper than on numpy scalars, and rounds
+        # the same.
+        sin, cos = self._sin, self._cos
+        cfg = self.config
+        dt = cfg.dt_s
+        ax, ay, az = imu[3:6]
+        # the gyro, its z less its estimated bias (zero at start: the boot calibration
+        # is one reading, too short to tell a bias from the body's motion)
+        bias_z = 0.0 * ax if initializing else f[_BIAS_Z]
+        gx, gy, gz = imu[0], imu[1], imu[2] - bias_z
+
+        if initializing:
+            a2 = _dot3(ax, ay, az)
+            if value_of(a2) > 1.0:
+                n = np.sqrt(a2)
+                up_pred = (ax / n, ay / n, az / n)
+            else:
+                up_pred = (0.0 * ax, 0.0 * ax, 1.0 + 0.0 * ax)
+            a_fwd = 0.0 * ax
+            pitch0, roll0 = _tilt(up_pred)
+        else:
+            u0, u1, u2 = f[_UP]
+            # u' = -w x u
+            up_pred = (u0 - dt * (gy * u2 - gz * u1), u1 - dt * (gz * u0 - gx * u2),
+                       u2 - dt * (gx * u1 - gy * u0))
+            a_fwd = f[_A_FWD]
+            pitch0, roll0 = prev[_PITCH], prev[_ROLL]
+
+        # Accelerometer, less the head's horizontal acceleration (in the IMU frame).
+        if cfg.accel_compensation and not initializing:
+            a_lat = prev[_SPEED] * prev[_YAW_RATE]
+            sp, cp = sin(pitch0), cos(pitch0)
+            sr, cr = sin(roll0), cos(roll0)
+            # forward in the IMU frame (cp, sp sr, sp cr); lateral (0, cr, -sr)
+            ax = ax - a_fwd * cp - a_lat * (0.0 * cr)
+            ay = ay - a_fwd * (sp * sr) - a_lat * cr
+            az = az - a_fwd * (sp * cr) - a_lat * -sr
+        norm = np.sqrt(_dot3(ax, ay, az))
+        up = up_pred
+        if not initializing and abs(value_of(norm) / GRAVITY - 1.0) < cfg.accel_trust_band:
+            k = dt / cfg.attitude_time_constant_s
+            up = tuple(p + k * (a / norm - p)
+                       for p, a in zip(up_pred, (ax, ay, az), strict=True))
+        n_up = np.sqrt(_dot3(*up))
+        up = (up[0] / n_up, up[1] / n_up, up[2] / n_up)
+        pitch, roll = _tilt(up)
+
+        # Euler-angle (yaw-pitch-roll) rates from the body rates.
+        sr, cr = sin(roll), cos(roll)
+        cp = cos(pitch)
+        pitch_rate = cr * gy - sr * gz
+        roll_rate = gx + np.tan(pitch) * (sr * gy + cr * gz)
+        yaw_rate = (sr * gy + cr * gz) / cp
+        yaw = 0.0 * yaw_rate if initializing else f[_YAW] + dt * yaw_rate
+
+        left, right = self._legs(pitch, pitch_rate, joints)
+        x_raw = 0.5 * (left[5] + right[5])
+        x0 = x_raw if initializing else f[_X0]
+        speed = 0.5 * (left[6] + right[6])
+        # Forward speed of the hips (the IMU): wheels plus the legs' swing.
+        v_hip = speed + sum(
+            leg[4] * sin(leg[0]) + leg[2] * cos(leg[0]) * leg[1]
+            for leg in (left, right)) * 0.5
+        if initializing:
+            a_fwd_new = a_fwd
+        else:
+            k = dt / (cfg.accel_filter_time_constant_s + dt)
+            a_fwd_new = a_fwd + k * ((v_hip - f[_V_PREV]) / dt - a_fwd)
+
+        bias_z = self._refine_bias(bias_z, (gx, gy, gz), left, right, initializing)
+
+        estimate = [None] * ESTIMATE.size
+        for name, value in (
+                ("pitch", pitch), ("pendulum", 0.5 * (left[0] + right[0])),
+                ("x", x_raw - x0), ("pitch_rate", pitch_rate),
+                ("pendulum_rate", 0.5 * (left[1] + right[1])), ("speed", speed),
+                ("roll", roll), ("roll_rate", roll_rate), ("yaw", yaw),
+                ("yaw_rate", yaw_rate), ("split", right[0] - left[0]),
+                ("split_rate", right[1] - left[1])):
+            estimate[_E[name]] = value
+        for leg, index in zip((left, right), _LEG_INDEX, strict=True):
+            for k, i in enumerate(index):  # _LEG_KEYS: the first five of a leg's tuple
+                estimate[i] = leg[k]
+        return estimate, [up[0], up[1], up[2], yaw, x0, v_hip, a_fwd_new, bias_z]
+
+    def _refine_bias(self, bias_z, rates, left, right, initializing):
+        """The gyro's z bias, moved toward the reading less the wheels' yaw rate while
+        the robot stands still (``rates``: the body rates, z less the bias)."""
+        cfg = self.config
+        if initializing or not cfg.gyro_bias_time_constant_s > 0.0:
+            return bias_z
+        half_track = self.geometry.half_track_m
+        odometry_yaw_rate = (right[6] - left[6]) / (2.0 * half_track)
+        still = (max(abs(value_of(left[6])), abs(value_of(right[6])))
+                 < cfg.still_speed_mps
+                 and max(abs(value_of(left[4])), abs(value_of(right[4])))
+                 < cfg.still_speed_mps
+                 and max(abs(value_of(r)) for r in rates) < cfg.still_rate_radps
+                 and abs(value_of(odometry_yaw_rate)) < cfg.still_rate_radps)
+        if not still:
+            return bias_z
+        k = cfg.dt_s / cfg.gyro_bias_time_constant_s
+        # rates[2] is the reading less the bias: reading - odometry - bias
+        return bias_z + k * (rates[2] - odometry_yaw_rate)
+
+
 @TemplateSystem.define("StateEstimator_", T_list=SCALARS)
 def StateEstimator_(T):
-    # Scalar maths: the math module's sin and cos for doubles (several times faster on a
-    # Python float than numpy's, and they round the same: checked bit for bit), numpy's for
-    # AutoDiffXd. tan and arctan2 stay numpy's: math's round differently.
-    sin, cos = (math.sin, math.cos) if T is float else (np.sin, np.cos)
-
     class Impl(LeafSystem_[T]):
         """Complementary-filter estimator, updated at the controller period.
 
@@ -129,7 +283,8 @@ def StateEstimator_(T):
 
         ``imu``: ``IMU`` layout; ``joints``: ``JOINTS`` layout; ``estimate``: ``ESTIMATE``
         layout, held between updates. It starts itself from its first readings (an
-        initialization event; :meth:`prime` does the same from given readings).
+        initialization event; :meth:`prime` does the same from given readings). The
+        per-tick logic is its ``law``, a :class:`ComplementaryFilter`.
         """
 
         def _construct(self, config: EstimatorConfig = None, geometry: Geometry = None,
@@ -137,6 +292,8 @@ def StateEstimator_(T):
             LeafSystem_[T].__init__(self, converter)
             self.config = config or EstimatorConfig()
             self.geometry = geometry or Geometry()
+            self.law = ComplementaryFilter(self.config, self.geometry,
+                                           autodiff=T is not float)
             self.imu_port = self.DeclareVectorInputPort("imu", IMU.size)
             self.joints_port = self.DeclareVectorInputPort("joints", JOINTS.size)
             self.filter_state = self.DeclareDiscreteState(_FILTER_SIZE)
@@ -170,139 +327,14 @@ def StateEstimator_(T):
             self._step(context, state.get_mutable_discrete_state(), initializing=True)
             return EventStatus.Succeeded()
 
-        def _legs(self, pitch, pitch_rate, joints):
-            """Per side: (rod angle, its rate, leg length, knee, leg rate, wheel travel,
-            speed), from ``joints`` as a list."""
-            geo = self.geometry
-            L, R = geo.thigh_length_m, self.config.rolling_radius(geo)
-            out = []
-            for i_hip, i_knee, i_wheel, i_hip_rate, i_knee_rate, i_wheel_rate in _JOINT_INDEX:
-                hip, knee, wheel = joints[i_hip], joints[i_knee], joints[i_wheel]
-                hip_rate, knee_rate = joints[i_hip_rate], joints[i_knee_rate]
-                wheel_rate = joints[i_wheel_rate]
-                out.append((
-                    pitch + hip + 0.5 * knee,
-                    pitch_rate + hip_rate + 0.5 * knee_rate,
-                    2.0 * L * cos(0.5 * knee),
-                    knee,
-                    -L * sin(0.5 * knee) * knee_rate,
-                    R * (pitch + hip + wheel),
-                    R * (pitch_rate + hip_rate + wheel_rate),
-                ))
-            return out
-
         def _step(self, context, discrete_state, initializing: bool):
-            # Lists of Python floats (AutoDiffXd objects when T is AutoDiffXd): scalar
-            # arithmetic on them is several times cheaper than on numpy scalars, and rounds
-            # the same.
-            cfg = self.config
-            dt = cfg.dt_s
-            imu = self.imu_port.Eval(context).tolist()
-            joints = self.joints_port.Eval(context).tolist()
-            f = context.get_discrete_state(self.filter_state).CopyToVector().tolist()
-            prev = context.get_discrete_state(self.estimate_state).CopyToVector().tolist()
-            ax, ay, az = imu[3:6]
-            # the gyro, its z less its estimated bias (zero at start: the boot calibration
-            # is one reading, too short to tell a bias from the body's motion)
-            bias_z = 0.0 * ax if initializing else f[_BIAS_Z]
-            gx, gy, gz = imu[0], imu[1], imu[2] - bias_z
-
-            if initializing:
-                a2 = _dot3(ax, ay, az)
-                if value_of(a2) > 1.0:
-                    n = np.sqrt(a2)
-                    up_pred = (ax / n, ay / n, az / n)
-                else:
-                    up_pred = (0.0 * ax, 0.0 * ax, 1.0 + 0.0 * ax)
-                a_fwd = 0.0 * ax
-                pitch0, roll0 = _tilt(up_pred)
-            else:
-                u0, u1, u2 = f[_UP]
-                # u' = -w x u
-                up_pred = (u0 - dt * (gy * u2 - gz * u1), u1 - dt * (gz * u0 - gx * u2),
-                           u2 - dt * (gx * u1 - gy * u0))
-                a_fwd = f[_A_FWD]
-                pitch0, roll0 = prev[_PITCH], prev[_ROLL]
-
-            # Accelerometer, less the head's horizontal acceleration (in the IMU frame).
-            if cfg.accel_compensation and not initializing:
-                a_lat = prev[_SPEED] * prev[_YAW_RATE]
-                sp, cp = sin(pitch0), cos(pitch0)
-                sr, cr = sin(roll0), cos(roll0)
-                # forward in the IMU frame (cp, sp sr, sp cr); lateral (0, cr, -sr)
-                ax = ax - a_fwd * cp - a_lat * (0.0 * cr)
-                ay = ay - a_fwd * (sp * sr) - a_lat * cr
-                az = az - a_fwd * (sp * cr) - a_lat * -sr
-            norm = np.sqrt(_dot3(ax, ay, az))
-            up = up_pred
-            if not initializing and abs(value_of(norm) / GRAVITY - 1.0) < cfg.accel_trust_band:
-                k = dt / cfg.attitude_time_constant_s
-                up = tuple(p + k * (a / norm - p)
-                           for p, a in zip(up_pred, (ax, ay, az), strict=True))
-            n_up = np.sqrt(_dot3(*up))
-            up = (up[0] / n_up, up[1] / n_up, up[2] / n_up)
-            pitch, roll = _tilt(up)
-
-            # Euler-angle (yaw-pitch-roll) rates from the body rates.
-            sr, cr = sin(roll), cos(roll)
-            cp = cos(pitch)
-            pitch_rate = cr * gy - sr * gz
-            roll_rate = gx + np.tan(pitch) * (sr * gy + cr * gz)
-            yaw_rate = (sr * gy + cr * gz) / cp
-            yaw = 0.0 * yaw_rate if initializing else f[_YAW] + dt * yaw_rate
-
-            left, right = self._legs(pitch, pitch_rate, joints)
-            x_raw = 0.5 * (left[5] + right[5])
-            x0 = x_raw if initializing else f[_X0]
-            speed = 0.5 * (left[6] + right[6])
-            # Forward speed of the hips (the IMU): wheels plus the legs' swing.
-            v_hip = speed + sum(
-                leg[4] * sin(leg[0]) + leg[2] * cos(leg[0]) * leg[1]
-                for leg in (left, right)) * 0.5
-            if initializing:
-                a_fwd_new = a_fwd
-            else:
-                k = dt / (cfg.accel_filter_time_constant_s + dt)
-                a_fwd_new = a_fwd + k * ((v_hip - f[_V_PREV]) / dt - a_fwd)
-
-            bias_z = self._refine_bias(bias_z, (gx, gy, gz), left, right, initializing)
-
-            estimate = [None] * ESTIMATE.size
-            for name, value in (
-                    ("pitch", pitch), ("pendulum", 0.5 * (left[0] + right[0])),
-                    ("x", x_raw - x0), ("pitch_rate", pitch_rate),
-                    ("pendulum_rate", 0.5 * (left[1] + right[1])), ("speed", speed),
-                    ("roll", roll), ("roll_rate", roll_rate), ("yaw", yaw),
-                    ("yaw_rate", yaw_rate), ("split", right[0] - left[0]),
-                    ("split_rate", right[1] - left[1])):
-                estimate[_E[name]] = value
-            for leg, index in zip((left, right), _LEG_INDEX, strict=True):
-                for k, i in enumerate(index):  # _LEG_KEYS: the first five of a leg's tuple
-                    estimate[i] = leg[k]
+            estimate, f = self.law.step(
+                self.imu_port.Eval(context).tolist(), self.joints_port.Eval(context).tolist(),
+                context.get_discrete_state(self.filter_state).CopyToVector().tolist(),
+                context.get_discrete_state(self.estimate_state).CopyToVector().tolist(),
+                initializing)
             discrete_state.set_value(self.estimate_state, as_array(estimate))
-            discrete_state.set_value(
-                self.filter_state,
-                as_array([up[0], up[1], up[2], yaw, x0, v_hip, a_fwd_new, bias_z]))
-
-        def _refine_bias(self, bias_z, rates, left, right, initializing):
-            """The gyro's z bias, moved toward the reading less the wheels' yaw rate while
-            the robot stands still (``rates``: the body rates, z less the bias)."""
-            cfg = self.config
-            if initializing or not cfg.gyro_bias_time_constant_s > 0.0:
-                return bias_z
-            half_track = self.geometry.half_track_m
-            odometry_yaw_rate = (right[6] - left[6]) / (2.0 * half_track)
-            still = (max(abs(value_of(left[6])), abs(value_of(right[6])))
-                     < cfg.still_speed_mps
-                     and max(abs(value_of(left[4])), abs(value_of(right[4])))
-                     < cfg.still_speed_mps
-                     and max(abs(value_of(r)) for r in rates) < cfg.still_rate_radps
-                     and abs(value_of(odometry_yaw_rate)) < cfg.still_rate_radps)
-            if not still:
-                return bias_z
-            k = cfg.dt_s / cfg.gyro_bias_time_constant_s
-            # rates[2] is the reading less the bias: reading - odometry - bias
-            return bias_z + k * (rates[2] - odometry_yaw_rate)
+            discrete_state.set_value(self.filter_state, as_array(f))
 
     return Impl
 

@@ -1,0 +1,39 @@
+"""A second engine: the same robot and the same control laws on MuJoCo, as a cross-check.
+
+Behind the optional extra ``[mujoco]`` (``pip install 'diablo-drake[mujoco]'``).
+
+* :func:`mjcf` (:mod:`.model`): the MJCF of ``models/diablo.urdf``'s robot, the same
+  masses, inertias, joint limits and wheel radius, its parallelogram loops closed by
+  ``connect`` equality constraints, on the scenario's terrain.
+* :class:`MujocoLoop` / :func:`simulate` (:mod:`.loop`): the estimator, the five
+  controllers' laws (the objects the Drake diagram wraps), the mixer and the motor envelope
+  at 1 kHz on MuJoCo's IMU and joint sensors, with the same noise models.
+* :func:`crosscheck` (:mod:`.crosscheck`): a scenario on both engines, its metrics side by
+  side with their differences and tolerances (``diablo-drake crosscheck``).
+
+docs/crosscheck.md has the measurements and what differs between the engines, and why.
+"""
+
+from __future__ import annotations
+
+INSTALL_HINT = "pip install 'diablo-drake[mujoco]'"
+
+
+def require_mujoco():
+    """Import ``mujoco``, or raise ImportError with the one line that installs it."""
+    try:
+        import mujoco
+    except ImportError as err:
+        raise ImportError(f"diablo_drake.mujoco needs the mujoco package ({err}): "
+                          f"{INSTALL_HINT}") from None
+    return mujoco
+
+
+require_mujoco()
+
+from diablo_drake.mujoco.crosscheck import SCENARIOS, TOLERANCES, crosscheck  # noqa: E402
+from diablo_drake.mujoco.loop import MujocoLoop, MujocoResult, simulate  # noqa: E402
+from diablo_drake.mujoco.model import MujocoContact, StateMap, mjcf  # noqa: E402
+
+__all__ = ["INSTALL_HINT", "SCENARIOS", "TOLERANCES", "MujocoContact", "MujocoLoop",
+           "MujocoResult", "StateMap", "crosscheck", "mjcf", "require_mujoco", "simulate"]

@@ -1,0 +1,344 @@
+"""``diablo-drake crosscheck SCENARIO``: one scenario on both engines, side by side.
+
+The Drake run is ``diablo-drake simulate``'s (:func:`diablo_drake.scenarios.run.run_scenario`);
+the MuJoCo run is :class:`~diablo_drake.mujoco.loop.MujocoLoop`, the same laws on the MJCF of
+the same robot. Both traces go through the same truth evaluator and metric functions
+(:mod:`diablo_drake.scenarios.metrics`), so each metric is computed once, by one function.
+
+Each compared metric is held to a tolerance ``|mujoco - drake| <= abs + rel |drake|``, with
+its reason (:data:`TOLERANCES`); ``fell`` must agree. The real-time factor of each engine is
+reported, not compared (a speed, not a behaviour).
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+#: The cross-checked scenarios: the built-ins of the same names, and ``pushes``.
+SCENARIOS = ("balance", "straight-2ms", "yaw-turn", "slope-single-leg", "height-change",
+             "pushes")
+
+#: ``pushes``: no built-in scenario pushes a balancing robot and lets it recover (`recovery`
+#: knocks it over for the modes to stand it up, which the MuJoCo loop does not run). This is
+#: ``balance`` started at rest with three shoves on the head of the Monte Carlo's largest
+#: push (60 N for 0.1 s, analysis/montecarlo.py), forward, backward and sideways.
+PUSHES = {
+    "name": "pushes", "duration_s": 6.0, "initial": {"pendulum_rad": 0.0},
+    "pushes": [{"t": 1.0, "duration_s": 0.1, "force_n": [60.0, 0.0, 0.0]},
+               {"t": 2.5, "duration_s": 0.1, "force_n": [-60.0, 0.0, 0.0]},
+               {"t": 4.0, "duration_s": 0.1, "force_n": [0.0, 60.0, 0.0]}],
+}
+
+
+@dc.dataclass(frozen=True)
+class Tolerance:
+    """``|mujoco - drake| <= abs + rel |drake|``, and why."""
+
+    abs: float
+    rel: float
+    reason: str
+
+    def holds(self, drake, mujoco) -> bool:
+        if drake is None or mujoco is None:
+            return drake is None and mujoco is None
+        return abs(mujoco - drake) <= self.abs + self.rel * abs(drake)
+
+
+#: The compared metrics, in the table's order. The contact models differ (Drake: a 1e5 N/m
+#: point contact under SAP; MuJoCo: a soft, acceleration-based constraint, docs/crosscheck.md),
+#: so the transients through the tyres differ; the mass properties and kinematics agree to
+#: 1e-15 (tests/test_mujoco.py), so what the statics set must agree closely.
+TOLERANCES = {
+    "max_abs_pitch_rad": Tolerance(
+        0.015, 0.2, "the head's pitch is held by the hips against the rods' reaction, whose "
+        "transients go through the tyres (the start, impacts): each engine's own"),
+    "max_abs_pendulum_rad": Tolerance(
+        0.02, 0.1, "the rods' peak is set by the start tilt or the ramp's lean, which the "
+        "laws command alike; the recovery's overshoot runs through the contact"),
+    "settled_pendulum_mean_rad": Tolerance(
+        0.005, 0.0, "the balanced rod lean over the last second is the statics' (CoM over "
+        "the wheels): mass properties agree to 1e-15, the contact point moves with the tyre's "
+        "deflection only"),
+    "speed_rmse_mps": Tolerance(
+        0.02, 0.2, "speed tracking: the estimator rolls on Drake's 1.1 mm tyre deflection "
+        "(its rolling radius); on MuJoCo's stiffer tyre the odometry reads 1 % slow, 0.02 "
+        "m/s at 2 m/s"),
+    "yaw_rate_rmse_radps": Tolerance(
+        0.01, 0.2, "the yaw rate is the wheels' differential over the track; tyre slip and "
+        "contact damping in a turn differ"),
+    "roll_variation_rad": Tolerance(
+        0.01, 0.3, "roll: the slope's ramp edge is met through each engine's own contact "
+        "(an impact); on flat ground it is noise"),
+    "max_abs_split_rad": Tolerance(
+        0.01, 0.3, "the split is the yaw-split loop's; small on these scenarios"),
+    "max_abs_wheel_torque_nm": Tolerance(
+        1.0, 0.15, "the peak wheel torque: the first tick's (the same estimate on both) or "
+        "an impact's"),
+    "max_abs_joint_torque_nm": Tolerance(
+        1.0, 0.15, "the peak hip/knee torque: the same statics; impacts differ"),
+    "leg_length_rmse_m": Tolerance(
+        0.003, 0.2, "leg-length tracking (height controller) on the same kinematics"),
+    "max_estimation_error_pitch_rad": Tolerance(
+        0.005, 0.0, "the estimator's pitch error: the accelerometer sees each engine's contact "
+        "vibration"),
+    "distance_m": Tolerance(
+        0.05, 0.02, "distance covered: the speed integrated, with the odometry's 1 % "),
+}
+#: Reported side by side, no tolerance: each engine's own loop-closure mechanism (SAP's
+#: near-rigid constraint, MuJoCo's soft ``connect``) and its speed.
+REPORTED = ("max_loop_closure_error_m", "realtime_factor")
+
+
+def resolve(scenario: str, duration: float | None = None):
+    """The :class:`~diablo_drake.config.DiabloConfig` of a cross-check scenario name (or a
+    built-in name or YAML file the MuJoCo loop can run); bad input raises ConfigError."""
+    from diablo_drake.config import check_duration, load_config
+    from diablo_drake.mujoco.loop import UnsupportedConfigError, check_supported
+    from diablo_drake.scenarios.config import to_diagram_config
+    from diablo_drake.yaml_io import ConfigError
+
+    if scenario == "pushes":
+        config = load_config("balance", PUSHES, warn=False)
+    else:
+        config = load_config(scenario, warn=False)
+    try:
+        check_supported(config)
+    except UnsupportedConfigError as err:
+        raise ConfigError(f"crosscheck: {err}; the cross-checked scenarios are "
+                          f"{', '.join(SCENARIOS)}") from None
+    end = config.duration_s if duration is None else check_duration(duration)
+    return to_diagram_config(config, end)
+
+
+def extra_metrics(times, truth, command) -> dict:
+    """Two metrics of the traces that ``compute_metrics`` has not: the mean leg length's
+    RMS error against the command (m) and the distance covered along the run (m)."""
+    from diablo_drake.signals import COMMAND
+
+    leg = 0.5 * (truth["leg_length_left"] + truth["leg_length_right"])
+    err = leg - command[COMMAND["leg_length"]]
+    path = np.hypot(np.diff(truth["x"]), np.diff(truth["y"]))
+    return {"leg_length_rmse_m": float(np.sqrt(np.mean(err**2))) if len(err) else None,
+            "distance_m": float(np.sum(path))}
+
+
+def crosscheck(scenario: str = "balance", *, duration: float | None = None,
+               plot: str | Path | None = None, contact=None) -> dict:
+    """Run ``scenario`` on Drake and on MuJoCo; the side-by-side report (the ``--json``
+    object, see docs/cli.md), and a figure of both traces at ``plot`` (PNG) if given."""
+    from diablo_drake.mujoco.loop import MujocoLoop
+    from diablo_drake.scenarios.run import run_scenario
+
+    config = resolve(scenario, duration)
+    end = config.duration_s
+    drake = run_scenario(config, duration=end)
+    loop = MujocoLoop(config, contact)
+    mj_contact = loop.contact
+    mj = loop.run(end)
+    engines = {}
+    for name, r in (("drake", drake), ("mujoco", mj)):
+        m = dict(r.metrics)
+        m.update(extra_metrics(r.times, r.truth, r.logs["command"].data))
+        engines[name] = m
+    rows = []
+    for key, tol in TOLERANCES.items():
+        a, b = engines["drake"][key], engines["mujoco"][key]
+        rows.append({"metric": key, "drake": a, "mujoco": b,
+                     "difference": None if a is None or b is None else b - a,
+                     "tolerance_abs": tol.abs, "tolerance_rel": tol.rel,
+                     "within": tol.holds(a, b), "reason": tol.reason})
+    for key in REPORTED:
+        a, b = engines["drake"][key], engines["mujoco"][key]
+        rows.append({"metric": key, "drake": a, "mujoco": b,
+                     "difference": None if a is None or b is None else b - a,
+                     "tolerance_abs": None, "tolerance_rel": None, "within": None,
+                     "reason": "reported, not compared"})
+    fell_agree = engines["drake"]["fell"] == engines["mujoco"]["fell"]
+    report = {
+        "scenario": config.name,
+        "duration_s": float(end),
+        "fell": {"drake": engines["drake"]["fell"], "mujoco": engines["mujoco"]["fell"]},
+        "fell_time_s": {"drake": engines["drake"]["fell_time_s"],
+                        "mujoco": engines["mujoco"]["fell_time_s"]},
+        "realtime_factor": {"drake": engines["drake"]["realtime_factor"],
+                            "mujoco": engines["mujoco"]["realtime_factor"]},
+        "metrics": rows,
+        "within_tolerance": bool(fell_agree and all(r["within"] for r in rows
+                                                    if r["within"] is not None)),
+        "outside_tolerance": [r["metric"] for r in rows if r["within"] is False]
+        + ([] if fell_agree else ["fell"]),
+        "mujoco": {
+            "mean_wheel_penetration_m": float(np.mean(mj.extras["wheel_penetration_m"])),
+            "max_loop_pin_gap_m": float(np.max(mj.extras["loop_error_m"])),
+            "timestep_s": float(config.dt_s),
+            "contact_solref": list(mj_contact.contact_solref),
+            "loop_solref": list(mj_contact.loop_solref),
+            "version": _mujoco_version(),
+        },
+        "engines": engines,
+        "plot": None if plot is None else str(plot),
+    }
+    if plot is not None:
+        plot_traces(drake, mj, plot, title=f"{config.name}: Drake and MuJoCo")
+    return _finite(report)
+
+
+def _mujoco_version() -> str:
+    import mujoco
+
+    return str(mujoco.__version__)
+
+
+def _finite(value):
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_finite(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def plot_traces(drake, mj, path, title: str = "") -> None:
+    """Both engines' traces, one panel per quantity (speed, rods, pitch, roll, yaw rate,
+    split, leg length, wheel and knee torques, distance), the command dashed."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    from diablo_drake.signals import ACTUATORS, COMMAND
+
+    fig = Figure(figsize=(11, 11), tight_layout=True)
+    axes = fig.subplots(5, 2, sharex=True).ravel()
+    panels = (
+        ("speed (m/s)", lambda r: r.truth["speed"], COMMAND["speed"]),
+        ("rod angle, mean (rad)", lambda r: r.truth["pendulum"], None),
+        ("head pitch (rad)", lambda r: r.truth["pitch"], COMMAND["pitch"]),
+        ("roll (rad)", lambda r: r.truth["roll"], COMMAND["roll"]),
+        ("yaw rate (rad/s)", lambda r: r.truth["yaw_rate"], COMMAND["yaw_rate"]),
+        ("split (rad)", lambda r: r.truth["split"], COMMAND["split"]),
+        ("leg length, mean (m)", lambda r: 0.5 * (r.truth["leg_length_left"]
+                                                  + r.truth["leg_length_right"]),
+         COMMAND["leg_length"]),
+        ("left wheel torque (N m)", lambda r: r.logs["torque"].data[ACTUATORS["left_wheel"]],
+         None),
+        ("left knee torque (N m)", lambda r: r.logs["torque"].data[ACTUATORS["left_knee"]],
+         None),
+        ("distance covered (m)", lambda r: np.concatenate(
+            [[0.0], np.cumsum(np.hypot(np.diff(r.truth["x"]), np.diff(r.truth["y"])))]), None),
+    )
+    for ax, (label, value, command) in zip(axes, panels, strict=True):
+        for r, name, style in ((drake, "Drake", "-"), (mj, "MuJoCo", "-")):
+            ax.plot(r.times, value(r), style, lw=1.0, label=name)
+        if command is not None:
+            ax.plot(drake.times, drake.logs["command"].data[command], "k--", lw=0.8,
+                    label="command")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="best", fontsize=8)
+    for ax in axes[-2:]:
+        ax.set_xlabel("t (s)")
+    fig.suptitle(title)
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=90)
+
+
+def _fmt(value, kind: str) -> str:
+    if value is None:
+        return "n/a"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if kind.endswith("_m") and abs(value) < 1e-2 and value != 0:
+        return f"{value:.2e}"
+    return f"{value:.4f}" if abs(value) < 100 else f"{value:.1f}"
+
+
+def format_report(report: dict) -> str:
+    """A human table: metric, Drake, MuJoCo, difference, tolerance, within."""
+    lines = [f"crosscheck {report['scenario']} ({report['duration_s']:.1f} s): fell "
+             f"Drake {_fmt(report['fell']['drake'], '')}, MuJoCo "
+             f"{_fmt(report['fell']['mujoco'], '')}; "
+             + ("all metrics within tolerance" if report["within_tolerance"] else
+                "outside tolerance: " + ", ".join(report["outside_tolerance"])),
+             f"  {'metric':34s} {'Drake':>10s} {'MuJoCo':>10s} {'diff':>10s}  tolerance"]
+    for r in report["metrics"]:
+        tol = ("reported" if r["tolerance_abs"] is None
+               else f"{r['tolerance_abs']:g} + {r['tolerance_rel']:g} |Drake|")
+        mark = "" if r["within"] is None else ("ok" if r["within"] else "OUTSIDE")
+        lines.append(f"  {r['metric']:34s} {_fmt(r['drake'], r['metric']):>10s} "
+                     f"{_fmt(r['mujoco'], r['metric']):>10s} "
+                     f"{_fmt(r['difference'], r['metric']):>10s}  {tol} {mark}")
+    mj = report["mujoco"]
+    lines.append(f"  MuJoCo: mean tyre penetration {mj['mean_wheel_penetration_m'] * 1e3:.2f} "
+                 f"mm, largest loop pin gap {mj['max_loop_pin_gap_m'] * 1e3:.3f} mm")
+    if report.get("plot"):
+        lines.append(f"  plot: {report['plot']}")
+    return "\n".join(lines)
+
+
+def format_markdown(report: dict) -> str:
+    """The report as Markdown table rows (docs/crosscheck.md)."""
+    lines = [f"**{report['scenario']}** ({report['duration_s']:.0f} s): fell Drake "
+             f"{_fmt(report['fell']['drake'], '')}, MuJoCo "
+             f"{_fmt(report['fell']['mujoco'], '')}; "
+             + ("all within tolerance." if report["within_tolerance"] else
+                "outside tolerance: " + ", ".join(f"`{m}`" for m in
+                                                  report["outside_tolerance"]) + "."),
+             "", "| metric | Drake | MuJoCo | MuJoCo - Drake | tolerance | within |",
+             "|---|---:|---:|---:|---|---|"]
+    for r in report["metrics"]:
+        tol = ("reported" if r["tolerance_abs"] is None
+               else f"{r['tolerance_abs']:g} + {r['tolerance_rel']:g} x Drake")
+        mark = "" if r["within"] is None else ("yes" if r["within"] else "**no**")
+        lines.append(f"| `{r['metric']}` | {_fmt(r['drake'], r['metric'])} | "
+                     f"{_fmt(r['mujoco'], r['metric'])} | "
+                     f"{_fmt(r['difference'], r['metric'])} | {tol} | {mark} |")
+    mj = report["mujoco"]
+    lines.append("")
+    lines.append(f"MuJoCo: mean tyre penetration {mj['mean_wheel_penetration_m'] * 1e3:.2f} mm, "
+                 f"largest loop pin gap {mj['max_loop_pin_gap_m'] * 1e3:.3f} mm.")
+    return "\n".join(lines)
+
+
+def cli_crosscheck(args) -> int:
+    """The subcommand: the table (or ``--json``, or ``--markdown``), the plot at ``--plot``."""
+    from diablo_drake.config import check_duration
+    from diablo_drake.scenarios.run import check_outputs
+    from diablo_drake.yaml_io import ConfigError
+
+    duration = None if args.duration is None else check_duration(args.duration)
+    resolve(args.scenario, duration)  # bad input before any run
+    plot = args.plot
+    if plot is None:  # the default figure, in out/crosscheck/ (made here)
+        plot = Path("out") / "crosscheck" / f"{Path(args.scenario).stem}.png"
+        plot.parent.mkdir(parents=True, exist_ok=True)
+        plot = str(plot)
+    if plot == "none":
+        plot = None
+    if plot is not None:
+        check_outputs({"--plot": plot})
+    contact = None
+    if args.contact_time_constant is not None:
+        from diablo_drake.mujoco.model import MujocoContact
+
+        tc = args.contact_time_constant
+        if not (math.isfinite(tc) and 0.002 <= tc <= 1.0):
+            raise ConfigError(f"--contact-time-constant={tc}: allowed range [0.002, 1] s "
+                              "(MuJoCo needs at least two time steps)")
+        contact = MujocoContact(contact_solref=(tc, 1.0))
+    report = crosscheck(args.scenario, duration=duration, plot=plot, contact=contact)
+    if args.json:
+        print(json.dumps(report))
+    elif getattr(args, "markdown", False):
+        print(format_markdown(report))
+    else:
+        print(format_report(report))
+    sys.stdout.flush()
+    return 0

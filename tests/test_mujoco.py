@@ -1,0 +1,251 @@
+"""The second engine (diablo_drake.mujoco): the MJCF against the Drake plant, the laws in
+the MuJoCo loop, and ``diablo-drake crosscheck``."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+mujoco = pytest.importorskip("mujoco")
+
+from diablo_drake.config import load_config  # noqa: E402
+from diablo_drake.model import kinematics, robot  # noqa: E402
+from diablo_drake.mujoco.model import MOTOR_JOINTS, StateMap, drake_plant, mjcf  # noqa: E402
+from diablo_drake.params import Geometry  # noqa: E402
+from diablo_drake.signals import SIDES  # noqa: E402
+
+TOL = 1e-6  # the issue's agreement bound (they agree to ~1e-15: the same numbers, parsed)
+
+
+@pytest.fixture(scope="module")
+def engines():
+    config = load_config("balance", warn=False)
+    model = mujoco.MjModel.from_xml_string(mjcf(config))
+    plant, _, handles = drake_plant(config)
+    return model, mujoco.MjData(model), plant, handles, StateMap.build(plant, model)
+
+
+def _body(model, name):
+    return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)
+
+
+def test_mjcf_mass_inertia_limits_and_wheel_agree_with_the_plant(engines):
+    model, data, plant, handles, _ = engines
+    context = plant.CreateDefaultContext()
+    assert abs(model.body_subtreemass[_body(model, "head")] - plant.CalcTotalMass(context)) \
+        < TOL
+    # each body's spatial inertia about its origin, in its own frame
+    for index in plant.GetBodyIndices(handles.model_instance):
+        body = plant.get_body(index)
+        b = _body(model, body.name())
+        M = body.CalcSpatialInertiaInBodyFrame(context)
+        assert abs(model.body_mass[b] - M.get_mass()) < TOL, body.name()
+        assert np.abs(model.body_ipos[b] - M.get_com()).max() < TOL, body.name()
+        R = np.zeros(9)
+        mujoco.mju_quat2Mat(R, model.body_iquat[b])
+        R = R.reshape(3, 3)
+        I_mj = R @ np.diag(model.body_inertia[b]) @ R.T  # about the CoM, body frame
+        I_drake = M.Shift(M.get_com()).CalcRotationalInertia().CopyToFullMatrix3()
+        assert np.abs(I_mj - I_drake).max() < TOL, body.name()
+    # the knee's limits and the wheel radius
+    for side in SIDES:
+        knee = handles.leg(side).knee
+        j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"{side}_knee_joint")
+        assert model.jnt_limited[j]
+        assert np.abs(model.jnt_range[j] - [knee.position_lower_limits()[0],
+                                            knee.position_upper_limits()[0]]).max() < TOL
+        g = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"{side}_wheel_sphere")
+        assert model.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE
+        assert abs(model.geom_size[g][0] - Geometry().wheel_radius_m) < TOL
+    assert model.neq == 2 and all(model.eq_type == mujoco.mjtEq.mjEQ_CONNECT)
+    assert model.nu == 6 and model.opt.timestep == 0.001
+
+
+@pytest.mark.parametrize("leg_length", np.linspace(0.06, 0.268, 6))
+def test_mjcf_com_and_leg_kinematics_agree_over_the_leg_range(engines, leg_length):
+    """At poses over the legs' range (rods leaning, head pitched, yawed), the CoM, every
+    body's pose, the legs' (length, rod angle) and the loop pins agree with Drake's."""
+    model, data, plant, handles, states = engines
+    context = plant.CreateDefaultContext()
+    for pendulum, pitch, yaw in ((0.0, 0.0, 0.0), (0.3, -0.2, 0.7), (-0.4, 0.3, -1.2)):
+        robot.standing_state(plant, context, handles, leg_length_m=leg_length,
+                             pendulum_rad=pendulum, pitch_rad=pitch)
+        q = plant.GetPositions(context)
+        if yaw:  # a heading too: the base's quaternion, turned about z
+            from pydrake.math import RigidTransform, RotationMatrix
+
+            X = handles.base_joint.GetPose(context)
+            handles.base_joint.SetPose(context, RigidTransform(
+                RotationMatrix.MakeZRotation(yaw).multiply(X.rotation()), X.translation()))
+            q = plant.GetPositions(context)
+        data.qpos[:] = states.qpos(q)
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
+        head = _body(model, "head")
+        assert np.abs(data.subtree_com[head]
+                      - plant.CalcCenterOfMassPositionInWorld(context)).max() < TOL
+        for index in plant.GetBodyIndices(handles.model_instance):
+            body = plant.get_body(index)
+            X = plant.EvalBodyPoseInWorld(context, body)
+            b = _body(model, body.name())
+            assert np.abs(data.xpos[b] - X.translation()).max() < TOL, body.name()
+            assert np.abs(data.xmat[b].reshape(3, 3) - X.rotation().matrix()).max() < TOL
+        g = handles.geometry
+        R_WH = data.xmat[head].reshape(3, 3)
+        for side in SIDES:
+            # the leg in the heading frame, as metrics' leg_from_plant measures it
+            hip = robot.hip_position_in_head(handles, side)
+            d_W = data.xpos[_body(model, f"{side}_wheel")] - (data.xpos[head] + R_WH @ hip)
+            c, s = math.cos(-yaw), math.sin(-yaw)
+            d = np.array([c * d_W[0] - s * d_W[1], s * d_W[0] + c * d_W[1], d_W[2]])
+            length, rod = math.hypot(d[0], d[2]), math.atan2(-d[0], -d[2])
+            assert abs(length - leg_length) < TOL
+            assert abs(rod - pendulum) < TOL
+            expected = robot.leg_from_plant(plant, context, handles, side)
+            assert abs(length - expected[0]) < TOL and abs(rod - expected[1]) < TOL
+            # the loop is closed at the pose Drake puts on the loop manifold
+            pins = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"{side}_{b}_loop_pin")
+                    for b in ("coupler", "shin")]
+            assert np.linalg.norm(data.site_xpos[pins[0]] - data.site_xpos[pins[1]]) < TOL
+            knee = data.qpos[model.jnt_qposadr[mujoco.mj_name2id(
+                model, mujoco.mjtObj.mjOBJ_JOINT, f"{side}_knee_joint")]]
+            assert abs(kinematics.leg_length(knee, g.thigh_length_m) - leg_length) < TOL
+
+
+def test_state_map_round_trips_the_plant_state(engines):
+    model, data, plant, handles, states = engines
+    context = plant.CreateDefaultContext()
+    robot.standing_state(plant, context, handles, leg_length_m=0.2, pendulum_rad=0.1)
+    x = plant.GetPositionsAndVelocities(context)
+    rng = np.random.default_rng(0)
+    v = rng.normal(size=plant.num_velocities())
+    plant.SetVelocities(context, v)
+    x = plant.GetPositionsAndVelocities(context)
+    qpos = states.qpos(x[:plant.num_positions()])
+    # MuJoCo's free joint: linear velocity in the world, angular in the body
+    R = plant.EvalBodyPoseInWorld(context, handles.head).rotation().matrix()
+    base = handles.base_joint.velocity_start()
+    qvel = np.zeros(model.nv)
+    qvel[0:3] = v[base + 3:base + 6]
+    qvel[3:6] = R.T @ v[base:base + 3]
+    qvel[states.mj_v] = v[states.drake_v]
+    assert np.abs(states.drake_state(qpos, qvel) - x).max() < 1e-12
+    assert [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, model.actuator_trnid[i][0])
+            for i in range(model.nu)] == list(MOTOR_JOINTS)
+
+
+def test_sensor_models_are_the_drake_systems_bit_for_bit():
+    """imu_reading and encoder_reading are ImuSensor's and JointEncoders' outputs exactly."""
+    from diablo_drake.hardware.sensors import (
+        ImuSensor,
+        JointEncoders,
+        SensorNoise,
+        encoder_reading,
+        imu_reading,
+    )
+
+    rng = np.random.default_rng(1)
+    noise = SensorNoise(scale=1.3)
+    bias = rng.normal(size=6) * 0.01
+    imu = ImuSensor(noise, bias)
+    ctx = imu.CreateDefaultContext()
+    ideal, e = rng.normal(size=6), rng.normal(size=6)
+    imu.GetInputPort("angular_velocity").FixValue(ctx, ideal[:3])
+    imu.GetInputPort("specific_force").FixValue(ctx, ideal[3:])
+    imu.GetInputPort("noise").FixValue(ctx, e)
+    sigma = [noise.gyro_sigma_radps * noise.scale] * 3 + [noise.accel_sigma_mps2 * noise.scale] * 3
+    assert imu.GetOutputPort("imu").Eval(ctx).tolist() == imu_reading(
+        ideal.tolist(), bias.tolist(), sigma, e.tolist())
+    encoders = JointEncoders(list(range(6)), list(range(6, 12)), 12, noise)
+    ctx = encoders.CreateDefaultContext()
+    state, e = rng.normal(size=12), rng.normal(size=6)
+    encoders.GetInputPort("plant_state").FixValue(ctx, state)
+    encoders.GetInputPort("noise").FixValue(ctx, e)
+    assert encoders.GetOutputPort("joints").Eval(ctx).tolist() == encoder_reading(
+        state[:6].tolist(), state[6:].tolist(), noise, e.tolist())
+
+
+def test_estimator_law_is_what_the_system_runs():
+    """The LeafSystem's update is its ComplementaryFilter's step (one law, two callers)."""
+    from diablo_drake.estimation.complementary import ComplementaryFilter, StateEstimator
+
+    rng = np.random.default_rng(2)
+    est = StateEstimator()
+    ctx = est.CreateDefaultContext()
+    imu = np.array([0.01, -0.02, 0.003, 0.4, 0.1, 9.7])
+    joints = rng.normal(size=12) * 0.1
+    joints[2:4] = -1.2  # knees
+    est.prime(ctx, imu, joints)
+    law = ComplementaryFilter(est.config, est.geometry)
+    estimate, f = law.start(imu.tolist(), joints.tolist())
+    assert ctx.get_discrete_state(est.estimate_state).CopyToVector().tolist() == estimate
+    est.GetInputPort("imu").FixValue(ctx, imu + 0.01)
+    est.GetInputPort("joints").FixValue(ctx, joints)
+    values = est.EvalUniquePeriodicDiscreteUpdate(ctx)
+    estimate, f = law.step((imu + 0.01).tolist(), joints.tolist(), f, estimate, False)
+    assert values.get_vector(est.estimate_state).CopyToVector().tolist() == estimate
+    assert values.get_vector(est.filter_state).CopyToVector().tolist() == f
+
+
+def test_the_laws_balance_on_mujoco():
+    """``balance`` (0.1 rad start tilt, noise on) for 3 s on MuJoCo: up, and settled at the
+    statics' lean. Bounds: the trim lean is set by the mass properties (identical) and the
+    laws' trim, so the settled mean is held to 5 mrad of the balance design's trim at
+    0.20 m (-0.0875 rad here; Drake settles at the same, docs/crosscheck.md); the peak is
+    the start tilt's plus the recovery's overshoot, which stays under 0.2 rad."""
+    from diablo_drake.control.balance import BalanceSchedule
+    from diablo_drake.mujoco.loop import simulate
+
+    config = load_config("balance", warn=False)
+    result = simulate(config, 3.0)
+    m = result.metrics
+    assert not m["fell"], m["fell_reason"]
+    trim = float(BalanceSchedule.from_params(config.params).trim(0.20, 0.0)[0])
+    assert abs(m["settled_pendulum_mean_rad"] - trim) < 0.005
+    assert m["max_abs_pendulum_rad"] < 0.2
+    assert m["max_abs_pitch_rad"] < 0.05
+    # the loops stay closed to a fraction of a millimetre (MuJoCo's soft connect)
+    assert result.extras["loop_error_m"].max() < 5e-4
+    assert m["realtime_factor"] > 0
+
+
+def test_crosscheck_cli_json_has_the_documented_keys(capsys):
+    from diablo_drake.cli import main
+
+    assert main(["crosscheck", "balance", "--duration", "1", "--json", "--plot", "none"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert set(report) >= {"scenario", "duration_s", "fell", "fell_time_s", "realtime_factor",
+                           "metrics", "within_tolerance", "outside_tolerance", "mujoco",
+                           "engines", "plot"}
+    assert set(report["realtime_factor"]) == {"drake", "mujoco"}
+    assert set(report["engines"]) == {"drake", "mujoco"}
+    row = report["metrics"][0]
+    assert set(row) == {"metric", "drake", "mujoco", "difference", "tolerance_abs",
+                        "tolerance_rel", "within", "reason"}
+    from diablo_drake.mujoco.crosscheck import REPORTED, TOLERANCES
+
+    assert [r["metric"] for r in report["metrics"]] == [*TOLERANCES, *REPORTED]
+    assert report["fell"] == {"drake": False, "mujoco": False}
+
+
+def test_crosscheck_bad_scenario_is_one_line(capsys):
+    from diablo_drake.cli import main
+
+    assert main(["crosscheck", "no-such-scenario"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no-such-scenario" in err[0]
+    assert main(["crosscheck", "jump"]) == 2  # needs the mode manager
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "mode" in err[0]
+
+
+def test_crosscheck_without_mujoco_says_how_to_install(capsys, monkeypatch):
+    import sys
+
+    from diablo_drake.cli import main
+
+    monkeypatch.setitem(sys.modules, "mujoco", None)  # import mujoco -> ImportError
+    assert main(["crosscheck", "balance"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "pip install 'diablo-drake[mujoco]'" in err[0]
