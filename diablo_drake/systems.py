@@ -186,6 +186,19 @@ def _law_fields(law) -> tuple[tuple[str, ...], tuple[str, ...]]:
     return out, mem
 
 
+def start_law(law, estimate, command):
+    """A law's first ``(output, memory)``: its step from zero memory on the first estimate
+    and command, then ``law.initial_memory`` (if it has one) on that memory. What a held
+    controller system does at initialisation, and what a loop outside Drake calls
+    (:mod:`diablo_drake.mujoco`); afterwards each tick is ``law.step(estimate, command,
+    memory)``."""
+    output, memory = law.step(estimate, command, [0.0] * law.memory_size)
+    if law.memory_size:
+        begin = getattr(law, "initial_memory", None)
+        memory = begin(memory) if begin is not None else memory
+    return output, memory
+
+
 def held_controller_system(name: str):
     """A TemplateSystem class for a controller law, held at the law's period.
 
@@ -231,13 +244,10 @@ def held_controller_system(name: str):
             def _initialize(self, context, discrete_state):
                 from pydrake.systems.framework import EventStatus
 
-                output, memory = self.law.step(
-                    self.estimate_port.Eval(context).tolist(),
-                    self.command_port.Eval(context).tolist(), [0.0] * self.law.memory_size)
+                output, memory = start_law(self.law, self.estimate_port.Eval(context).tolist(),
+                                           self.command_port.Eval(context).tolist())
                 discrete_state.set_value(self.output_state, as_array(output))
                 if self.memory_state is not None:
-                    start = getattr(self.law, "initial_memory", None)
-                    memory = start(memory) if start is not None else memory
                     discrete_state.set_value(self.memory_state, as_array(memory))
                 return EventStatus.Succeeded()
 

@@ -62,7 +62,7 @@ def test_mjcf_mass_inertia_limits_and_wheel_agree_with_the_plant(engines):
     assert model.nu == 6 and model.opt.timestep == 0.001
 
 
-@pytest.mark.parametrize("leg_length", np.linspace(0.06, 0.268, 6))
+@pytest.mark.parametrize("leg_length", np.linspace(0.04, 0.268, 6))
 def test_mjcf_com_and_leg_kinematics_agree_over_the_leg_range(engines, leg_length):
     """At poses over the legs' range (rods leaning, head pitched, yawed), the CoM, every
     body's pose, the legs' (length, rod angle) and the loop pins agree with Drake's."""
@@ -249,3 +249,56 @@ def test_crosscheck_without_mujoco_says_how_to_install(capsys, monkeypatch):
     assert main(["crosscheck", "balance"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "pip install 'diablo-drake[mujoco]'" in err[0]
+
+
+def test_velocities_and_gyro_agree_with_the_plant(engines):
+    """Independent of StateMap's own convention: at a random state, every body's spatial
+    velocity (MuJoCo's mj_objectVelocity) and the gyro (IMU site) are Drake's."""
+    model, data, plant, handles, states = engines
+    context = plant.CreateDefaultContext()
+    robot.standing_state(plant, context, handles, leg_length_m=0.15, pendulum_rad=0.2,
+                         pitch_rad=-0.1)
+    rng = np.random.default_rng(3)
+    v = rng.normal(size=plant.num_velocities())
+    plant.SetVelocities(context, v)
+    x = plant.GetPositionsAndVelocities(context)
+    # MuJoCo's qvel from Drake's v by the documented free-joint convention, checked below
+    R = plant.EvalBodyPoseInWorld(context, handles.head).rotation().matrix()
+    b = handles.base_joint.velocity_start()
+    data.qpos[:] = states.qpos(x[:plant.num_positions()])
+    data.qvel[:] = 0.0
+    data.qvel[0:3], data.qvel[3:6] = v[b + 3:b + 6], R.T @ v[b:b + 3]
+    data.qvel[states.mj_v] = v[states.drake_v]
+    mujoco.mj_forward(model, data)
+    for index in plant.GetBodyIndices(handles.model_instance):
+        body = plant.get_body(index)
+        V = plant.EvalBodySpatialVelocityInWorld(context, body)
+        out = np.zeros(6)  # (angular, linear), world frame, at the body origin
+        mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_XBODY,
+                                 _body(model, body.name()), out, 0)
+        assert np.abs(out[:3] - V.rotational()).max() < TOL, body.name()
+        assert np.abs(out[3:] - V.translational()).max() < TOL, body.name()
+    gyro = data.sensordata[model.sensor_adr[mujoco.mj_name2id(
+        model, mujoco.mjtObj.mjOBJ_SENSOR, "gyro")]:][:3]
+    assert np.abs(gyro - R.T @ v[b:b + 3]).max() < TOL  # IMU frame = head frame
+
+
+def test_push_is_a_force_at_the_head_origin(engines):
+    """The push wrench (xfrc_applied at the CoM) is the force at the head's origin, as
+    Drake's PushSource applies it: no moment about the origin (the free joint's anchor)."""
+    from diablo_drake.mujoco.loop import MujocoLoop
+
+    loop = MujocoLoop(load_config("balance", {"pushes": [
+        {"t": 0.0, "duration_s": 0.1, "force_n": [30.0, -20.0, 10.0]}]}, warn=False))
+    m, d = loop.model, loop.data
+    d.qpos[:] = loop.map.qpos(loop.q0)
+    mujoco.mj_forward(m, d)
+    loop._push(0.05)
+    head = loop._head
+    qfrc = np.zeros(m.nv)
+    mujoco.mj_applyFT(m, d, d.xfrc_applied[head, :3].copy(), d.xfrc_applied[head, 3:].copy(),
+                      d.xipos[head].copy(), head, qfrc)
+    assert np.abs(qfrc[0:3] - [30.0, -20.0, 10.0]).max() < 1e-9
+    assert np.abs(qfrc[3:6]).max() < 1e-9  # moment about the head's origin
+    loop._push(0.2)
+    assert not d.xfrc_applied[head].any()

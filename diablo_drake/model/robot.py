@@ -155,6 +155,30 @@ def _terrain_properties() -> ProximityProperties:
     return props
 
 
+def terrain_boxes(terrain: TerrainConfig, geometry: Geometry = _GEOMETRY) -> list:
+    """The terrain's blocks above the ground plane: ``(name, X_WB, (x, y, z) size)`` per box
+    (both engines build the same terrain from this: :func:`add_terrain`, and
+    :mod:`diablo_drake.mujoco`'s MJCF)."""
+    h, x0, length = terrain.height_m, terrain.start_x_m, terrain.length
+    if terrain.kind == "step":
+        return [("step", RigidTransform([x0 + length / 2, 0.0, h / 2]), (length, 2.0, h))]
+    if terrain.kind != "slope":
+        return []
+    a = math.radians(terrain.angle_deg)
+    y, run, x1, x2 = terrain.slope_layout(geometry)
+    thick = h  # >= h cos(a): buried underneath
+    slant = h / math.sin(a)
+    boxes = []
+    for name, xs, tilt in (("ramp_up", x0, a), ("ramp_down", x2, -a)):
+        n = np.array([-math.sin(tilt), 0.0, math.cos(tilt)])  # top-face normal
+        centre = np.array([xs + run / 2, y, h / 2]) - 0.5 * thick * n
+        boxes.append((name, RigidTransform(RotationMatrix.MakeYRotation(-tilt), centre),
+                      (slant, SLOPE_WIDTH_M, thick)))
+    boxes.append(("plateau", RigidTransform([(x1 + x2) / 2, y, h / 2]),
+                  (length, SLOPE_WIDTH_M, h)))
+    return boxes
+
+
 def add_terrain(plant: MultibodyPlant, terrain: TerrainConfig = FLAT_TERRAIN,
                 geometry: Geometry = _GEOMETRY) -> list:
     """Register the terrain on the world body (collision + visual); returns geometry ids."""
@@ -166,26 +190,11 @@ def add_terrain(plant: MultibodyPlant, terrain: TerrainConfig = FLAT_TERRAIN,
     plant.RegisterVisualGeometry(world, RigidTransform([0, 0, -0.01]), Box(40, 40, 0.02),
                                  "ground_visual", color)
 
-    def block(name, X, box):
+    for name, X, size in terrain_boxes(terrain, geometry):
+        box = Box(*size)
         ids.append(plant.RegisterCollisionGeometry(world, X, box, name, _terrain_properties()))
         plant.RegisterVisualGeometry(world, X, box, name + "_visual",
                                      np.array([0.75, 0.6, 0.4, 1.0]))
-
-    h, x0, length = terrain.height_m, terrain.start_x_m, terrain.length
-    if terrain.kind == "step":
-        block("step", RigidTransform([x0 + length / 2, 0.0, h / 2]), Box(length, 2.0, h))
-    elif terrain.kind == "slope":
-        a = math.radians(terrain.angle_deg)
-        y, run, x1, x2 = terrain.slope_layout(geometry)
-        thick = h  # >= h cos(a): buried underneath
-        slant = h / math.sin(a)
-        for name, xs, tilt in (("ramp_up", x0, a), ("ramp_down", x2, -a)):
-            n = np.array([-math.sin(tilt), 0.0, math.cos(tilt)])  # top-face normal
-            centre = np.array([xs + run / 2, y, h / 2]) - 0.5 * thick * n
-            X = RigidTransform(RotationMatrix.MakeYRotation(-tilt), centre)
-            block(name, X, Box(slant, SLOPE_WIDTH_M, thick))
-        block("plateau", RigidTransform([(x1 + x2) / 2, y, h / 2]),
-              Box(length, SLOPE_WIDTH_M, h))
     return ids
 
 

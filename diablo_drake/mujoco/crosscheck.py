@@ -52,8 +52,9 @@ class Tolerance:
 
 #: The compared metrics, in the table's order. The contact models differ (Drake: a 1e5 N/m
 #: point contact under SAP; MuJoCo: a soft, acceleration-based constraint, docs/crosscheck.md),
-#: so the transients through the tyres differ; the mass properties and kinematics agree to
-#: 1e-15 (tests/test_mujoco.py), so what the statics set must agree closely.
+#: so the transients through the tyres differ; the mass properties and kinematics are the
+#: same numbers (tests/test_mujoco.py holds them to 1e-6), so what the statics set must
+#: agree closely.
 TOLERANCES = {
     "max_abs_pitch_rad": Tolerance(
         0.015, 0.2, "the head's pitch is held by the hips against the rods' reaction, whose "
@@ -63,8 +64,8 @@ TOLERANCES = {
         "laws command alike; the recovery's overshoot runs through the contact"),
     "settled_pendulum_mean_rad": Tolerance(
         0.005, 0.0, "the balanced rod lean over the last second is the statics' (CoM over "
-        "the wheels): mass properties agree to 1e-15, the contact point moves with the tyre's "
-        "deflection only"),
+        "the wheels): the mass properties are the same numbers, the contact point moves "
+        "with the tyre's deflection only"),
     "speed_rmse_mps": Tolerance(
         0.02, 0.2, "speed tracking: the estimator rolls on Drake's 1.1 mm tyre deflection "
         "(its rolling radius); on MuJoCo's stiffer tyre the odometry reads 1 % slow, 0.02 "
@@ -160,6 +161,7 @@ def crosscheck(scenario: str = "balance", *, duration: float | None = None,
                      "tolerance_abs": None, "tolerance_rel": None, "within": None,
                      "reason": "reported, not compared"})
     fell_agree = engines["drake"]["fell"] == engines["mujoco"]["fell"]
+    left_balance = _left_balance_s(drake)  # the MuJoCo loop has no mode manager
     report = {
         "scenario": config.name,
         "duration_s": float(end),
@@ -169,10 +171,12 @@ def crosscheck(scenario: str = "balance", *, duration: float | None = None,
         "realtime_factor": {"drake": engines["drake"]["realtime_factor"],
                             "mujoco": engines["mujoco"]["realtime_factor"]},
         "metrics": rows,
-        "within_tolerance": bool(fell_agree and all(r["within"] for r in rows
-                                                    if r["within"] is not None)),
+        "within_tolerance": bool(fell_agree and left_balance is None
+                                 and all(r["within"] for r in rows if r["within"] is not None)),
         "outside_tolerance": [r["metric"] for r in rows if r["within"] is False]
-        + ([] if fell_agree else ["fell"]),
+        + ([] if fell_agree else ["fell"])
+        + ([] if left_balance is None else ["drake_left_balance_mode"]),
+        "drake_left_balance_s": left_balance,
         "mujoco": {
             "mean_wheel_penetration_m": float(np.mean(mj.extras["wheel_penetration_m"])),
             "max_loop_pin_gap_m": float(np.max(mj.extras["loop_error_m"])),
@@ -187,6 +191,17 @@ def crosscheck(scenario: str = "balance", *, duration: float | None = None,
     if plot is not None:
         plot_traces(drake, mj, plot, title=f"{config.name}: Drake and MuJoCo")
     return _finite(report)
+
+
+def _left_balance_s(result):
+    """The first time the Drake run's command left balance mode (-1: no mode manager), or
+    None: the MuJoCo loop runs balance only, so a comparison past it compares two stacks."""
+    from diablo_drake.control.modes import MODE
+    from diablo_drake.signals import COMMAND
+
+    mode = np.round(result.logs["command"].data[COMMAND["mode"]])
+    off = np.flatnonzero((mode != MODE["balance"]) & (mode != -1))
+    return None if off.size == 0 else float(result.times[off[0]])
 
 
 def _mujoco_version() -> str:
@@ -314,16 +329,7 @@ def cli_crosscheck(args) -> int:
     from diablo_drake.yaml_io import ConfigError
 
     duration = None if args.duration is None else check_duration(args.duration)
-    resolve(args.scenario, duration)  # bad input before any run
-    plot = args.plot
-    if plot is None:  # the default figure, in out/crosscheck/ (made here)
-        plot = Path("out") / "crosscheck" / f"{Path(args.scenario).stem}.png"
-        plot.parent.mkdir(parents=True, exist_ok=True)
-        plot = str(plot)
-    if plot == "none":
-        plot = None
-    if plot is not None:
-        check_outputs({"--plot": plot})
+    resolve(args.scenario, duration)  # bad input before any run (and any folder made)
     contact = None
     if args.contact_time_constant is not None:
         from diablo_drake.mujoco.model import MujocoContact
@@ -333,6 +339,15 @@ def cli_crosscheck(args) -> int:
             raise ConfigError(f"--contact-time-constant={tc}: allowed range [0.002, 1] s "
                               "(MuJoCo needs at least two time steps)")
         contact = MujocoContact(contact_solref=(tc, 1.0))
+    plot = args.plot
+    if plot is None:  # the default figure, in out/crosscheck/ (made here)
+        plot = Path("out") / "crosscheck" / f"{Path(args.scenario).stem}.png"
+        plot.parent.mkdir(parents=True, exist_ok=True)
+        plot = str(plot)
+    if plot == "none":
+        plot = None
+    if plot is not None:
+        check_outputs({"--plot": plot})
     report = crosscheck(args.scenario, duration=duration, plot=plot, contact=contact)
     if args.json:
         print(json.dumps(report))

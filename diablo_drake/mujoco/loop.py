@@ -34,7 +34,7 @@ import time
 import numpy as np
 
 from diablo_drake.hardware.sensors import encoder_reading, imu_reading
-from diablo_drake.signals import ACTUATORS, COMMAND
+from diablo_drake.signals import ACTUATORS
 
 #: The mixer's inputs and their sizes (control/mixer.py: Mixer's ports, in mix's order).
 MIXER_INPUTS = (("balance_torque", 2), ("leg_force", 2), ("leg_force_delta", 2),
@@ -59,6 +59,10 @@ def check_supported(config) -> None:
         needs.append("sensors.delay_s > 0")
     if config.payload_kg > 0.0:
         needs.append("payload_kg > 0")
+    if config.terrain.kind == "step":
+        needs.append("terrain.kind: step (the mode manager's step reflex and flight gate)")
+    if abs(config.dt_s - 0.001) > 1e-12:
+        needs.append(f"controllers.balance.dt_s={config.dt_s} (MuJoCo steps at 1 ms)")
     if needs:
         raise UnsupportedConfigError(f"scenario {config.name!r} needs what the MuJoCo loop does "
                                 f"not have: {', '.join(needs)}")
@@ -70,9 +74,9 @@ def check_supported(config) -> None:
 class HeldLaw:
     """A controller law held at its period, called as
     :func:`diablo_drake.systems.held_controller_system` calls it: at start
-    ``law.step(estimate, command, zeros)`` then ``law.initial_memory`` (if it has one) on
-    the memory; at each tick ``law.step(estimate, command, memory)``. The output is held
-    (a list of floats, as the system's discrete state reads back)."""
+    :func:`~diablo_drake.systems.start_law`, at each tick ``law.step(estimate, command,
+    memory)``. The output is held (a list of floats, as the system's discrete state reads
+    back)."""
 
     def __init__(self, law):
         self.law = law
@@ -80,12 +84,11 @@ class HeldLaw:
         self.memory: list = []
 
     def start(self, estimate, command) -> None:
-        law = self.law
-        output, memory = law.step(estimate, command, [0.0] * law.memory_size)
-        if law.memory_size:
-            begin = getattr(law, "initial_memory", None)
-            memory = begin(memory) if begin is not None else memory
-        self.output, self.memory = _floats(output), _floats(memory) if law.memory_size else []
+        from diablo_drake.systems import start_law
+
+        output, memory = start_law(self.law, estimate, command)
+        self.output = _floats(output)
+        self.memory = _floats(memory) if self.law.memory_size else []
 
     def update(self, estimate, command) -> None:
         output, memory = self.law.step(estimate, command, self.memory)
@@ -252,9 +255,12 @@ class MujocoLoop:
                              for s in ("left", "right")]
         self._loops = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"{s}_{b}_loop_pin")
                        for s in ("left", "right") for b in ("coupler", "shin")]
-        from diablo_drake.control.modes import MODE
+        from diablo_drake.control.modes import MODE, MODE_STATE, ModeConfig
 
-        self._balance_mode = float(MODE["balance"])
+        # the mode manager's state in balance, for the command shaper's balance branch
+        balance = [0.0] * MODE_STATE.size
+        balance[MODE_STATE["mode"]] = float(MODE["balance"])
+        self._balance_state, self._modes = balance, config.modes or ModeConfig()
         self.build_time_s = time.perf_counter() - t0
 
     # -- one tick's pieces ---------------------------------------------------------------------
@@ -281,12 +287,13 @@ class MujocoLoop:
         return imu, joints
 
     def _command(self, t: float) -> list:
+        from diablo_drake.control.modes import shaped_command
+
         raw = self.profile.evaluate(t)
         shaped = raw if self.shaper is None else np.array(self.shaper.output(raw))
-        # the command shaper in balance mode: the command as is, mode and hold written in
-        shaped[COMMAND["mode"]] = self._balance_mode
-        shaped[COMMAND["hold"]] = 0.0
-        return shaped.tolist()
+        # the command shaper's balance mode (the loop runs no other): mode and hold written in
+        shaped, _ = shaped_command(shaped, self._balance_state, self._modes)
+        return [float(v) for v in shaped]
 
     def _torque(self) -> list:
         from diablo_drake.control.mixer import mix
@@ -336,7 +343,7 @@ class MujocoLoop:
         log = {"times": [], "state": [], "torque": [], "estimate": [], "command": []}
         truth_cols: list[dict] = []
         extras = {"wheel_penetration_m": [], "loop_error_m": []}
-        fell_at = None
+        fell_at = failure = None
         truth_time = 0.0
         wall0 = time.perf_counter()
         for k in range(n_ticks + 1):
@@ -382,8 +389,8 @@ class MujocoLoop:
                 self._push(t)
             d.ctrl[:] = torque
             mujoco.mj_step2(m, d)
-            if not np.all(np.isfinite(d.qpos)):
-                fell_at = t
+            if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+                failure = (t, "MuJoCo's state is not finite (diverged)")
                 break
         wall = time.perf_counter() - wall0 - truth_time
         times = np.array(log["times"])
@@ -392,7 +399,7 @@ class MujocoLoop:
         truth = {key: np.concatenate([c[key] for c in truth_cols]) for key in truth_cols[0]}
         metrics = mx.compute_metrics(
             self.config.name, times, truth, logs["torque"].data, logs["estimate"].data,
-            logs["command"].data, duration_s=end, wall_time_s=wall,
+            logs["command"].data, duration_s=end, wall_time_s=wall, failure=failure,
             build_time_s=self.build_time_s)
         extras = {key: np.array(v) for key, v in extras.items()}
         return MujocoResult(self.config, metrics, logs, truth, wall, extras)

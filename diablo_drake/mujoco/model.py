@@ -45,8 +45,8 @@ class MujocoContact:
     same frequency whatever the load. ``contact_solimp``: MuJoCo's default impedance.
     ``loop_solref``: the parallelogram ``connect`` constraints; 2 ms (two time steps, the
     stiffest MuJoCo advises) for a near-rigid pin like SAP's, and ``loop_solimp`` an
-    impedance of 0.99..0.999 (MuJoCo's default 0.9..0.95 left the pins 0.08 mm apart in
-    ``yaw-turn``, this 0.016 mm, with the same trajectories: docs/crosscheck.md).
+    impedance of 0.99..0.999, MuJoCo's stiffest range (the pin gaps it leaves:
+    docs/crosscheck.md).
     ``limit_solref``: the knee's joint limits, 2 ms likewise.
     """
 
@@ -247,26 +247,10 @@ def _add_terrain(world, terrain, terrain_mu, geometry: Geometry | None = None):
     common = dict(friction=f"{terrain_mu!r} 0 0", contype=str(_TERRAIN_BITS),
                   conaffinity=str(_ROBOT_BITS), rgba="0.55 0.55 0.52 1")
     ET.SubElement(world, "geom", name="ground", type="plane", size="0 0 1", **common)
-    h, x0, length = terrain.height_m, terrain.start_x_m, terrain.length
-
-    def block(name, centre, R, size):
-        ET.SubElement(world, "geom", name=name, type="box", pos=_fmt(centre),
-                      quat=_fmt(_quat(R)), size=_fmt(np.asarray(size) / 2), **common)
-
-    if terrain.kind == "step":
-        block("step", [x0 + length / 2, 0.0, h / 2], np.eye(3), [length, 2.0, h])
-    elif terrain.kind == "slope":
-        a = math.radians(terrain.angle_deg)
-        y, run, x1, x2 = terrain.slope_layout(geometry)
-        thick, slant = h, h / math.sin(a)
-        for name, xs, tilt in (("ramp_up", x0, a), ("ramp_down", x2, -a)):
-            n = np.array([-math.sin(tilt), 0.0, math.cos(tilt)])
-            centre = np.array([xs + run / 2, y, h / 2]) - 0.5 * thick * n
-            c, s = math.cos(-tilt), math.sin(-tilt)  # RotationMatrix.MakeYRotation(-tilt)
-            R = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
-            block(name, centre, R, [slant, robot.SLOPE_WIDTH_M, thick])
-        block("plateau", [(x1 + x2) / 2, y, h / 2], np.eye(3),
-              [length, robot.SLOPE_WIDTH_M, h])
+    for name, X, size in robot.terrain_boxes(terrain, geometry):
+        ET.SubElement(world, "geom", name=name, type="box", pos=_fmt(X.translation()),
+                      quat=_fmt(_quat(X.rotation().matrix())),
+                      size=_fmt(np.asarray(size) / 2), **common)
 
 
 # --------------------------------------------------------------------------------------------
