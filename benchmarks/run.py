@@ -231,7 +231,13 @@ def bench_per_tick(repeat: int, iterations: int) -> dict:
             entry["outputs_us"][port.get_name()] = median([_time_per_call(
                 lambda p=port, c=iso.context: p.EvalAbstract(c), iso.invalidate, iterations)
                 for _ in range(repeat)])
-        entry["total_us"] = (entry["update_us"] or 0.0) + sum(entry["outputs_us"].values())
+        # an update at a slower period than the 1 kHz tick (the supervisor's checks) counts
+        # per tick by its share of the ticks
+        attribute = system.GetUniquePeriodicDiscreteUpdateAttribute() if has_update else None
+        entry["update_every_ticks"] = 1 if attribute is None else \
+            max(1, round(attribute.period_sec() / built.config.dt_s))
+        entry["total_us"] = (entry["update_us"] or 0.0) / entry["update_every_ticks"] \
+            + sum(entry["outputs_us"].values())
         rows[name] = entry
     python_total = sum(r["total_us"] for r in rows.values() if r["python"])
     return {"iterations": iterations, "repeat": repeat, "systems": rows,
@@ -384,11 +390,11 @@ def markdown(r: dict, baseline: dict | None) -> str:
             f"figure is the median of {r['repeat']} runs; ratios are taken within a run.\n\n")
     if baseline:
         lo_b = baseline["load"]
-        head += (f"The before column is another session ({baseline['date']}, load "
-                 f"{lo_b['start'][0]} .. {lo_b['end'][0]}): across sessions the load moves "
+        head += (f"The before column was measured {baseline['date']} (load "
+                 f"{lo_b['start'][0]} .. {lo_b['end'][0]}): between two runs the load moves "
                  "the figures as much as the code does (see the plant alone, which did not "
                  "change); the ratios within a column and `benchmarks/ab.py` (both trees "
-                 "interleaved in one session) are the comparisons to read.\n\n")
+                 "interleaved in one run) are the comparisons to read.\n\n")
     base = {name: v for name, v, _ in _rows(baseline)} if baseline else {}
     lines = []
     if base:
@@ -407,7 +413,10 @@ def markdown(r: dict, baseline: dict | None) -> str:
     if pt:
         lines += ["", "Per system (µs per call): " + "; ".join(
             f"`{name}` " + ", ".join(
-                ([f"update {e['update_us']:.1f}"] if e["update_us"] is not None else [])
+                ([f"update {e['update_us']:.1f}"
+                  + (f" every {e['update_every_ticks']} ticks"
+                     if e.get("update_every_ticks", 1) > 1 else "")]
+                 if e["update_us"] is not None else [])
                 + [f"{k} {v:.1f}" for k, v in e["outputs_us"].items()])
             for name, e in sorted(pt["systems"].items(), key=lambda kv: -kv[1]["total_us"])
             if e["total_us"] > 0.05) + "."]
