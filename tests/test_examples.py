@@ -36,6 +36,16 @@ def test_simulate_and_plot(tmp_path):
     assert png.stat().st_size > 20_000
 
 
+def test_crosscheck(tmp_path):
+    pytest.importorskip("mujoco")
+    out = run_example("crosscheck.py", "--quick", cwd=tmp_path)
+    assert "balance: within tolerance: True" in out
+    assert re.search(r"max_abs_wheel_torque_nm\s+Drake \+15\.1700\s+MuJoCo \+15\.1700\s+ok", out)
+    assert "MuJoCo alone, yaw gain x0.5: fell False" in out
+    png = tmp_path / "out" / "crosscheck.png"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
 def test_linearize_and_controllability(tmp_path):
     out = run_example("linearize_and_controllability.py", "--quick", cwd=tmp_path)
     assert "IsControllable: True (controllability matrix rank 6 of 6)" in out
