@@ -18,6 +18,7 @@ from hypothesis import strategies as st
 
 from diablo_drake.cli import main
 from diablo_drake.config import ALLOWED, ScenarioWarning, load_config, schema_rows
+from diablo_drake.diagram import LOG_PERIOD_S
 from diablo_drake.simulation import DiabloSimulation
 from diablo_drake.yaml_io import ConfigError
 
@@ -163,12 +164,16 @@ def test_a_tree_loads_and_runs_or_is_one_line(tree):
     except ConfigError as err:
         assert "\n" not in str(err) and len(str(err)) < 600, str(err)
         return
-    result = DiabloSimulation(config).run(0.2)  # no Python exception; a fall is fine
+    # 0.2 s, or 200 controller ticks if fewer but at least two log samples (the loggers'
+    # 5 ms, what simulated_s reads): a drawn period of 1e-6 s is valid input, and 0.2 s of
+    # it (200 000 ticks) took over two minutes of the suite
+    duration = max(2 * LOG_PERIOD_S, min(0.2, 200 * config.dt_s))
+    result = DiabloSimulation(config).run(duration)  # no Python exception; a fall is fine
     m = result.metrics
     if m["fell"]:
         assert m["fell_reason"], m  # a fall names its cause
     else:
-        assert m["simulated_s"] == pytest.approx(0.2, abs=1e-9), m  # the whole run
+        assert m["simulated_s"] == pytest.approx(duration, abs=1e-9), m  # the whole run
 
 
 @settings(max_examples=30, **SETTINGS)
