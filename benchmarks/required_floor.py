@@ -105,25 +105,6 @@ def replay(config, times, torques):
     return cpu, x
 
 
-def plant_alone(duration_s: float) -> float:
-    """CPU s of ``run.plant_only_wall``'s plant (crawl pose, zero torque)."""
-    from pydrake.systems.analysis import Simulator
-    from pydrake.systems.primitives import ConstantVectorSource
-
-    from diablo_drake.model import robot
-
-    builder, plant, _, handles = robot.build_plant()
-    zero = builder.AddSystem(ConstantVectorSource(np.zeros(plant.num_actuated_dofs())))
-    builder.Connect(zero.get_output_port(), plant.get_actuation_input_port())
-    simulator = Simulator(builder.Build())
-    robot.crawling_state(plant, plant.GetMyMutableContextFromRoot(
-        simulator.get_mutable_context()), handles)
-    simulator.Initialize()
-    c0 = time.process_time()
-    simulator.AdvanceTo(duration_s)
-    return time.process_time() - c0
-
-
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=3)
@@ -145,7 +126,7 @@ def main(argv=None) -> int:
         cpu, x = replay(config, times, torques)
         samples["replay"].append(cpu)
         deviation.append(float(np.max(np.abs(x - x_end))))
-        samples["plant_alone"].append(plant_alone(args.duration))
+        samples["plant_alone"].append(run.plant_only_wall(args.duration, time.process_time))
         simulator = floor._simulator("python", 6)
         c0 = time.process_time()
         simulator.AdvanceTo(args.duration)

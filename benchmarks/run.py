@@ -55,9 +55,10 @@ def quiet():
 # --------------------------------------------------------------------------------------------
 # Real-time factor: the closed loop and the plant alone
 # --------------------------------------------------------------------------------------------
-def plant_only_wall(duration_s: float) -> float:
+def plant_only_wall(duration_s: float, clock=time.perf_counter) -> float:
     """The plant of the diagram (same config: SAP, 1 ms, flat terrain) with zero torques and
-    the robot resting in its crawl pose: the floor every closed-loop run stands on."""
+    the robot resting in its crawl pose: the floor every closed-loop run stands on. Seconds
+    of ``clock`` (wall by default; ``time.process_time`` for CPU)."""
     from pydrake.systems.analysis import Simulator
     from pydrake.systems.primitives import ConstantVectorSource
 
@@ -71,9 +72,9 @@ def plant_only_wall(duration_s: float) -> float:
     context = simulator.get_mutable_context()
     robot.crawling_state(plant, plant.GetMyMutableContextFromRoot(context), handles)
     simulator.Initialize()
-    t0 = time.perf_counter()
+    t0 = clock()
     simulator.AdvanceTo(duration_s)
-    return time.perf_counter() - t0
+    return clock() - t0
 
 
 def _balance_after(t_s: float):

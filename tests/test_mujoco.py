@@ -135,8 +135,10 @@ def test_state_map_round_trips_the_plant_state(engines):
             for i in range(model.nu)] == list(MOTOR_JOINTS)
 
 
-def test_sensor_models_are_the_drake_systems_bit_for_bit():
-    """imu_reading and encoder_reading are ImuSensor's and JointEncoders' outputs exactly."""
+def test_sensor_models_are_the_datasheet_formulas():
+    """The sensor functions the MuJoCo loop and the Drake systems share, against the models
+    written out here with numpy: IMU (y + b) + sigma e, encoders quantised to 2 pi / 16384
+    with rates plus sigma e; the Drake systems' outputs are the same numbers."""
     from diablo_drake.hardware.sensors import (
         ImuSensor,
         JointEncoders,
@@ -148,22 +150,31 @@ def test_sensor_models_are_the_drake_systems_bit_for_bit():
     rng = np.random.default_rng(1)
     noise = SensorNoise(scale=1.3)
     bias = rng.normal(size=6) * 0.01
+    ideal, e = rng.normal(size=6), rng.normal(size=6)
+    sigma = np.array([0.0037 * 1.3] * 3 + [0.026 * 1.3] * 3)  # BMI088 (SensorNoise), x1.3
+    expected = (ideal + bias) + sigma * e
+    assert imu_reading(ideal.tolist(), bias.tolist(), sigma.tolist(), e.tolist()) \
+        == expected.tolist()
     imu = ImuSensor(noise, bias)
     ctx = imu.CreateDefaultContext()
-    ideal, e = rng.normal(size=6), rng.normal(size=6)
     imu.GetInputPort("angular_velocity").FixValue(ctx, ideal[:3])
     imu.GetInputPort("specific_force").FixValue(ctx, ideal[3:])
     imu.GetInputPort("noise").FixValue(ctx, e)
-    sigma = [noise.gyro_sigma_radps * noise.scale] * 3 + [noise.accel_sigma_mps2 * noise.scale] * 3
-    assert imu.GetOutputPort("imu").Eval(ctx).tolist() == imu_reading(
-        ideal.tolist(), bias.tolist(), sigma, e.tolist())
+    np.testing.assert_allclose(imu.GetOutputPort("imu").Eval(ctx), expected, rtol=0,
+                               atol=1e-15)
+
+    state, e = rng.normal(size=12), rng.normal(size=6)
+    step = 2 * np.pi / 16384
+    expected = np.concatenate([np.round(state[:6] / step) * step,
+                               state[6:] + noise.joint_rate_sigma_radps * 1.3 * e])
+    np.testing.assert_allclose(encoder_reading(state[:6].tolist(), state[6:].tolist(), noise,
+                                               e.tolist()), expected, rtol=0, atol=1e-15)
     encoders = JointEncoders(list(range(6)), list(range(6, 12)), 12, noise)
     ctx = encoders.CreateDefaultContext()
-    state, e = rng.normal(size=12), rng.normal(size=6)
     encoders.GetInputPort("plant_state").FixValue(ctx, state)
     encoders.GetInputPort("noise").FixValue(ctx, e)
-    assert encoders.GetOutputPort("joints").Eval(ctx).tolist() == encoder_reading(
-        state[:6].tolist(), state[6:].tolist(), noise, e.tolist())
+    np.testing.assert_allclose(encoders.GetOutputPort("joints").Eval(ctx), expected, rtol=0,
+                               atol=1e-15)
 
 
 def test_estimator_law_is_what_the_system_runs():

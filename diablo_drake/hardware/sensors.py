@@ -187,7 +187,6 @@ def ImuSensor_(T):
             self.noise = noise or SensorNoise()
             self.bias = np.zeros(6) if bias is None else np.asarray(bias, dtype=float)
             self._sigma_list = imu_sigma(self.noise)
-            self._sigma = np.array(self._sigma_list)
             # The biases are a parameter (a new seed changes them without a rebuild).
             self.bias_index = self.DeclareNumericParameter(
                 BasicVector_[T]([T(b) for b in self.bias]))

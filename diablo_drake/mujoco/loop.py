@@ -33,6 +33,9 @@ import time
 
 import numpy as np
 
+from diablo_drake.control.mixer import mix
+from diablo_drake.control.modes import shaped_command
+from diablo_drake.hardware.motor import available_torque
 from diablo_drake.hardware.sensors import encoder_reading, imu_reading
 from diablo_drake.signals import ACTUATORS
 
@@ -287,8 +290,6 @@ class MujocoLoop:
         return imu, joints
 
     def _command(self, t: float) -> list:
-        from diablo_drake.control.modes import shaped_command
-
         raw = self.profile.evaluate(t)
         shaped = raw if self.shaper is None else np.array(self.shaper.output(raw))
         # the command shaper's balance mode (the loop runs no other): mode and hold written in
@@ -296,9 +297,6 @@ class MujocoLoop:
         return [float(v) for v in shaped]
 
     def _torque(self) -> list:
-        from diablo_drake.control.mixer import mix
-        from diablo_drake.hardware.motor import available_torque
-
         inputs = {name: [0.0] * size for name, size in MIXER_INPUTS}
         for name, mixer_input in self.wiring.items():
             inputs[mixer_input] = self.laws[name].output
