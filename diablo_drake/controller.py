@@ -40,11 +40,17 @@ from diablo_drake.control.balance import (
 )
 from diablo_drake.control.height import HeightController, HeightLaw
 from diablo_drake.control.mixer import Mixer
-from diablo_drake.control.modes import MODE_STATE, CommandShaper, ModeManager, ModeTorque
+from diablo_drake.control.modes import (
+    MODE_STATE,
+    CommandShaper,
+    ModeManager,
+    ModeTorque,
+    add_mode_switches,
+)
 from diablo_drake.control.roll import RollController, RollLaw
 from diablo_drake.control.speed_shaper import SpeedShaper
 from diablo_drake.control.split import SplitAngleController, SplitLaw
-from diablo_drake.control.supervisor import STATUS, SafetySupervisor
+from diablo_drake.control.supervisor import STATUS, add_supervisor
 from diablo_drake.control.yaw import YawController, YawLaw
 from diablo_drake.estimation.complementary import StateEstimator
 from diablo_drake.params import Geometry
@@ -205,17 +211,25 @@ def build_controller(config: DiabloConfig, controllers: dict | None = None):
             (nominal_mass_kg() + config.payload_kg) * lumped.g))
         shaper = builder.AddNamedSystem("command_shaper", CommandShaper(modes))
         if speed_shaper is not None:
-            builder.Connect(speed_shaper.get_output_port(), shaper.GetInputPort("command"))
-            builder.Connect(speed_shaper.get_output_port(), manager.GetInputPort("command"))
-        else:
-            command_in = builder.ExportInput(shaper.GetInputPort("command"), "command")
-            builder.ConnectInput(command_in, manager.GetInputPort("command"))
+            command = speed_shaper.get_output_port()
+        else:  # a pass-through for the exported command: the mode switch reads an output
+            command = builder.AddNamedSystem("command_in", PassThrough(COMMAND.size))
+            builder.ExportInput(command.get_input_port(), "command")
+            command = command.get_output_port()
+        builder.Connect(command, shaper.GetInputPort("command"))
+        builder.Connect(command, manager.GetInputPort("command"))
         builder.Connect(manager.GetOutputPort("mode"), shaper.GetInputPort("mode"))
         builder.Connect(estimate, manager.GetInputPort("estimate"))
         builder.ConnectInput("imu", manager.GetInputPort("imu"))
         builder.ExportInput(manager.GetInputPort("torque"), "torque")
-        shaped = shaper.GetOutputPort("command")
-        systems.update(mode_manager=manager, command_shaper=shaper)
+        mode_torque = builder.AddNamedSystem("mode_torque", ModeTorque(
+            modes, geometry.thigh_length_m, geometry.wheel_radius_m, geometry.half_track_m,
+            config.robot.motor.stall_torque_nm))
+        # In balance neither the shaper nor the mode torque is evaluated (C++ switches).
+        shaped, mode_torque_out = add_mode_switches(
+            builder, manager, shaper, mode_torque, command,
+            mixer.GetOutputPort("torque_command"))
+        systems.update(mode_manager=manager, command_shaper=shaper, mode_torque=mode_torque)
     else:  # the same ports without the modes: the command as is, the torque unread
         if speed_shaper is not None:
             shaped = speed_shaper.get_output_port()
@@ -251,30 +265,28 @@ def build_controller(config: DiabloConfig, controllers: dict | None = None):
 
     stack_torque = mixer.GetOutputPort("torque_command")
     if modes is not None:
-        mode_torque = builder.AddNamedSystem("mode_torque", ModeTorque(
-            modes, geometry.thigh_length_m, geometry.wheel_radius_m, geometry.half_track_m,
-            config.robot.motor.stall_torque_nm))
+        mode_torque = systems["mode_torque"]
         for port, source in (("stack_torque", stack_torque),
                              ("mode", systems["mode_manager"].GetOutputPort("mode")),
                              ("estimate", estimate), ("command", shaped)):
             builder.Connect(source, mode_torque.GetInputPort(port))
         builder.ConnectInput("joints", mode_torque.GetInputPort("joints"))
-        stack_torque = mode_torque.GetOutputPort("torque_command")
-        systems["mode_torque"] = mode_torque
+        stack_torque = mode_torque_out
     supervisor_config = None if config.linearization else config.supervisor
     if supervisor_config is not None:
         supervisor_config = dc.replace(
             supervisor_config, dt_s=dt,
             # noise-free sensors can repeat a frame at rest
             check_stale=supervisor_config.check_stale and config.noise.enabled)
-        supervisor = builder.AddNamedSystem("supervisor",
-                                            SafetySupervisor(supervisor_config, geometry))
+        # the torque passes by a C++ switch: no Python call per tick while it is normal
+        supervisor, switch = add_supervisor(builder, supervisor_config, geometry)
         for port, source in (("torque_command", stack_torque), ("estimate", estimate),
                              ("command", shaped)):
             builder.Connect(source, supervisor.GetInputPort(port))
+        builder.Connect(stack_torque, switch.GetInputPort("command"))
         builder.ConnectInput("joints", supervisor.GetInputPort("joints"))
         builder.ConnectInput("imu", supervisor.GetInputPort("imu"))
-        stack_torque = supervisor.GetOutputPort("torque_command")
+        stack_torque = switch.get_output_port()
         status = supervisor.GetOutputPort("status")
         systems["supervisor"] = supervisor
     else:

@@ -163,9 +163,9 @@ def _run(tmp_path, fault, duration=1.5):
 def test_nan_imu_enters_safe_mode_with_finite_torques(tmp_path):
     m = _run(tmp_path, "{t: 0.8, duration_s: 0.002, kind: imu_nan}")
     assert m["safe_mode_entered"] and m["safe_mode_reason"] == "estimate not finite"
-    # the NaN frame is read at the first tick of the fault, and from that tick the torque
-    # output damps (torques_finite above); the mode latches at the supervisor's next check
-    # (every check_period_s), one tick after the frame at the earliest
+    # the NaN frame is read at the first tick of the fault; from then the drives refuse the
+    # non-finite commands (torques_finite above) until the supervisor's next check (every
+    # check_period_s), one tick after the frame at the earliest, latches the damped mode
     period = SupervisorConfig().check_period_s
     assert 0.8 <= m["safe_mode_time_s"] <= 0.8 + period + 2 * DT + 1e-9
 

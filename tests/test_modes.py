@@ -253,3 +253,43 @@ def test_a_lifted_robot_stops_its_wheels(tmp_path):
     assert detected - off < 0.05, (off, detected)
     assert np.max(np.abs(cols["tau_left_wheel"][flight])) < 5.0
     assert np.max(np.abs(cols["tau_right_wheel"][flight])) < 5.0
+
+
+@pytest.mark.parametrize("mode, phase", [("balance", 0), ("crawl", 0), ("jump", "flight"),
+                                         ("stand_up", 0)])
+def test_the_mode_switches_pass_what_the_shaper_and_mode_torque_give(mode, phase):
+    """The controller's C++ route (modes.add_mode_switches): in balance the Selector's
+    command and the stack's torques, elsewhere the Python systems' outputs. The oracle is the
+    Python systems' own outputs on the same context, in every mode (they are exact in
+    balance too, where the switch does not evaluate them)."""
+    from diablo_drake.config import load_config
+    from diablo_drake.control.modes import ROUTE_BALANCE, ROUTE_MODES
+    from diablo_drake.diagram import build_diablo_diagram
+
+    built = build_diablo_diagram(load_config("balance", warn=False))
+    ctx = built.diagram.CreateDefaultContext()
+    built.diagram.ForcedPublish(ctx)
+    manager = built.systems["mode_manager"]
+    sub = manager.GetMyContextFromRoot(ctx)
+    state = sub.get_discrete_state(0).CopyToVector()
+    state[MODE_STATE["mode"]] = MODE[mode]
+    state[MODE_STATE["phase"]] = PHASE[phase] if isinstance(phase, str) else phase
+    sub.SetDiscreteState(0, state)
+    route = manager.GetOutputPort("route").Eval(sub)
+    assert route == (ROUTE_BALANCE if mode == "balance" else ROUTE_MODES)
+    controller = built.systems["controller"]
+    c_ctx = controller.GetMyContextFromRoot(ctx)
+    shaper, mode_torque = built.systems["command_shaper"], built.systems["mode_torque"]
+    np.testing.assert_array_equal(
+        controller.GetOutputPort("shaped_command").Eval(c_ctx),
+        shaper.GetOutputPort("command").Eval(shaper.GetMyContextFromRoot(ctx)))
+    supervisor_in = built.systems["supervisor"].GetInputPort("torque_command")
+    np.testing.assert_array_equal(
+        supervisor_in.Eval(built.systems["supervisor"].GetMyContextFromRoot(ctx)),
+        mode_torque.GetOutputPort("torque_command").Eval(mode_torque.GetMyContextFromRoot(ctx)))
+    if mode == "balance":  # the command as is, with mode and hold written in
+        command = built.systems["speed_shaper"].get_output_port().Eval(
+            built.systems["speed_shaper"].GetMyContextFromRoot(ctx)).copy()
+        command[COMMAND["mode"]], command[COMMAND["hold"]] = MODE["balance"], 0.0
+        np.testing.assert_array_equal(
+            controller.GetOutputPort("shaped_command").Eval(c_ctx), command)

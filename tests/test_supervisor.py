@@ -114,22 +114,63 @@ def test_thresholds_are_on_the_error_to_the_command():
     assert h.status()["safe"] == 0.0
 
 
-def test_nan_torque_command_never_reaches_the_motors():
+def test_nan_torque_command_trips_and_the_drives_refuse_it():
+    from diablo_drake.hardware.motor import MotorModel
+
     h = Harness()
     h.tick(2)
     bad = h.torque.copy()
     bad[2] = math.nan
     h.set(torque=bad)
-    out = h.torque_out()  # before the mode latches: replaced at once
-    assert np.all(np.isfinite(out))
-    np.testing.assert_allclose(out, h.damped())
-    h.tick(1)
+    # until the next check the command passes (the switch has no Python call per tick) and
+    # the motors' drives refuse the bad entry: no torque on it, the others as the envelope
+    motors = MotorModel()
+    ctx = motors.CreateDefaultContext()
+    motors.GetInputPort("torque_command").FixValue(ctx, h.torque_out())
+    motors.GetInputPort("joint_rates").FixValue(ctx, np.zeros(6))
+    applied = motors.GetOutputPort("torque").Eval(ctx)
+    assert applied[2] == 0.0
+    ceiling = 17.0  # at rest: the current limit's torque (Table II's stall torque)
+    np.testing.assert_array_equal(np.delete(applied, 2),
+                                  np.clip(np.delete(bad, 2), -ceiling, ceiling))
+    h.tick(1)  # the check: safe mode, the damped torques
     assert REASONS[int(h.status()["reason"])] == "torque command not finite"
+    np.testing.assert_allclose(h.torque_out(), h.damped())
     joints = h.joints.copy()
     joints[JOINTS["left_wheel_rate"]] = math.inf  # and a bad rate gives no torque
     h.set(joints=joints)
     out = h.torque_out()
     assert np.all(np.isfinite(out)) and out[ACTUATORS["left_wheel"]] == 0.0
+
+
+def test_the_switch_routes_as_the_status_says():
+    """add_supervisor's C++ PortSwitch: the command in normal mode, the damped torque (the
+    law computed here) in safe mode, and the safe torque evaluated only then."""
+    from pydrake.systems.framework import DiagramBuilder
+
+    from diablo_drake.control.supervisor import ROUTE_COMMAND, ROUTE_SAFE, add_supervisor
+
+    builder = DiagramBuilder()
+    supervisor, switch = add_supervisor(builder, CFG, Geometry())
+    for name in ("torque_command", "estimate", "command", "joints", "imu"):
+        builder.ExportInput(supervisor.GetInputPort(name), name)
+    builder.ConnectInput("torque_command", switch.GetInputPort("command"))
+    builder.ExportOutput(switch.get_output_port(), "torque")
+    diagram = builder.Build()
+    ctx = diagram.CreateDefaultContext()
+    tau, joints = RNG.normal(0, 3, 6), RNG.normal(0, 1, JOINTS.size)
+    for name, value in (("torque_command", tau), ("estimate", _standing_estimate()),
+                        ("command", np.zeros(COMMAND.size)), ("joints", joints),
+                        ("imu", np.zeros(IMU.size))):
+        diagram.GetInputPort(name).FixValue(ctx, value)
+    sub = supervisor.GetMyContextFromRoot(ctx)
+    assert supervisor.GetOutputPort("torque_route").Eval(sub) == ROUTE_COMMAND
+    np.testing.assert_array_equal(diagram.GetOutputPort("torque").Eval(ctx), tau)
+    sub.SetDiscreteState(0, np.array([1.0, 1.0, 0.0]))  # latched (a fall)
+    assert supervisor.GetOutputPort("torque_route").Eval(sub) == ROUTE_SAFE
+    h = Harness()
+    h.joints = joints
+    np.testing.assert_allclose(diagram.GetOutputPort("torque").Eval(ctx), h.damped())
 
 
 @pytest.mark.parametrize("port, reason", [("imu", "imu stale"), ("estimate", "estimate stale")])

@@ -38,7 +38,14 @@ import dataclasses as dc
 import math
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem_
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import InputPortIndex, LeafSystem_
+from pydrake.systems.primitives import (
+    ConstantVectorSource,
+    PortSwitch,
+    Selector,
+    SelectorParams,
+)
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from diablo_drake.control.antisymmetric import measured_leg_length
@@ -83,6 +90,12 @@ _M, _E, _I, _C = MODE_STATE.i, ESTIMATE.i, IMU.i, COMMAND.i
 _MODE, _BALANCE = MODE_STATE["mode"], float(MODE["balance"])
 _C_MODE, _C_HOLD = COMMAND["mode"], COMMAND["hold"]
 _PASS_MODES = frozenset(float(m) for m in (*STACK_MODES, MODE["safe"]))  # any phase
+# The mode manager's route output: which input of the controller's two mode switches passes
+# (add_mode_switches; a PortSwitch's port 0 is its selector). In balance: the command with
+# its mode and hold written in, and the balance stack's torques, both through C++, so a
+# balancing tick calls neither the command shaper nor the mode torque. In any other mode:
+# those two systems.
+ROUTE_BALANCE, ROUTE_MODES = 1, 2
 
 
 @dc.dataclass
@@ -183,12 +196,15 @@ def ModeManager_(T):
             - imu
             output_ports:
             - mode
+            - route
 
         ``estimate``: ``ESTIMATE``; ``command``: the scenario's ``COMMAND`` (its
         ``mode_request``, a ``MODES`` code or -1); ``torque``: the motors' torques
         (``ACTUATORS``, N m); ``supervisor_status``: the supervisor's ``[safe, reason,
         since]`` (zeros if there is none); ``imu``: ``IMU`` (the contact estimate's vertical
-        specific force); ``mode``: ``MODE_STATE``.
+        specific force); ``mode``: ``MODE_STATE``; ``route``: an ``InputPortIndex``,
+        ``ROUTE_BALANCE`` in balance mode and ``ROUTE_MODES`` otherwise (the selector of
+        :func:`add_mode_switches`).
         """
 
         def _construct(self, config: ModeConfig = None, link_length_m: float = 0.14,
@@ -214,10 +230,18 @@ def ModeManager_(T):
             self.state_groups = {self.state: StateGroup("mode", tuple(MODE_STATE.names))}
             self.DeclarePeriodicDiscreteUpdateEvent(self.config.dt_s, 0.0, self._update)
             self.DeclareStateOutputPort("mode", self.state)
+            self.DeclareAbstractOutputPort(
+                "route", lambda: AbstractValue.Make(InputPortIndex(ROUTE_BALANCE)),
+                self._calc_route,
+                prerequisites_of_calc={self.discrete_state_ticket(self.state)})
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other.config, other.link_length_m, other.unsprung_mass_kg,
                             other.weight_n, converter=converter)
+
+        def _calc_route(self, context, output):
+            mode = value_of(context.get_discrete_state(self.state).GetAtIndex(_MODE))
+            output.set_value(_ROUTES[mode == _BALANCE])
 
         def _update(self, context, discrete_state):
             s = context.get_discrete_state(self.state).CopyToVector()
@@ -378,6 +402,46 @@ def ModeManager_(T):
 
 
 ModeManager = ModeManager_[None]
+_ROUTES = {True: InputPortIndex(ROUTE_BALANCE), False: InputPortIndex(ROUTE_MODES)}
+
+
+def add_mode_switches(builder, manager, command_shaper, mode_torque, command, stack_torque):
+    """Route the command and the torques by the mode manager's ``route``, through two C++
+    ``PortSwitch``es (``command_switch``, ``torque_switch``). In balance the controllers
+    read ``command`` with its ``mode`` (balance) and ``hold`` (0) fields written in by a C++
+    ``Selector`` (``balance_command``): the command shaper's values in balance, bit for bit.
+    The motors get ``stack_torque``, as the mode torque passes it in balance. In the other
+    modes the command shaper's and the mode torque's outputs pass. ``command`` and
+    ``stack_torque`` are output ports; the caller connects the three systems' other inputs.
+    Returns the command and the torque output ports."""
+    P = SelectorParams
+    fields = builder.AddNamedSystem("balance_fields", ConstantVectorSource(
+        np.array([_BALANCE, 0.0])))
+    selections = [P.OutputSelection(input_port_index=0, input_offset=k)
+                  for k in range(COMMAND.size)]
+    selections[_C_MODE] = P.OutputSelection(input_port_index=1, input_offset=0)
+    selections[_C_HOLD] = P.OutputSelection(input_port_index=1, input_offset=1)
+    balance_command = builder.AddNamedSystem("balance_command", Selector(P(
+        inputs=[P.InputPortParams(name="command", size=COMMAND.size),
+                P.InputPortParams(name="fields", size=2)],
+        outputs=[P.OutputPortParams(name="command", selections=selections)])))
+    builder.Connect(command, balance_command.get_input_port(0))
+    builder.Connect(fields.get_output_port(), balance_command.get_input_port(1))
+    outputs = []
+    for name, size, in_balance, in_modes in (
+            ("command_switch", COMMAND.size, balance_command.get_output_port(0),
+             command_shaper.GetOutputPort("command")),
+            ("torque_switch", ACTUATORS.size, stack_torque,
+             mode_torque.GetOutputPort("torque_command"))):
+        switch = builder.AddNamedSystem(name, PortSwitch(size))
+        for route, port, source in ((ROUTE_BALANCE, "balance", in_balance),
+                                    (ROUTE_MODES, "modes", in_modes)):
+            switch_input = switch.DeclareInputPort(port)
+            assert int(switch_input.get_index()) == route
+            builder.Connect(source, switch_input)
+        builder.Connect(manager.GetOutputPort("route"), switch.get_port_selector_input_port())
+        outputs.append(switch.get_output_port())
+    return tuple(outputs)
 
 
 def shaped_command(command, mode_state, config: ModeConfig):

@@ -1,7 +1,7 @@
 """The safety supervisor between the controller and the motors.
 
 Normal mode passes the controller's torque command through unchanged (the map is the
-identity, so it adds no delay to the loop). At each controller tick it checks, from what
+identity, so it adds no delay to the loop). Every ``check_period_s`` it checks, from what
 the micro-controller knows (the estimate, the sensor frames and the command, never the
 plant's truth):
 
@@ -15,9 +15,16 @@ plant's truth):
 
 Any of these latches **safe mode** (a real robot needs a reset to leave it): every joint
 and wheel is velocity-damped, ``tau = -c * rate``, limited to ``safe_torque_nm``, from the
-encoders' rates, so the robot sits down on its rollers instead of driving or kicking. A
-non-finite torque command is replaced by the safe torque at once, before the mode latches
-at the next tick; a non-finite rate gives zero torque: no NaN ever reaches a motor.
+encoders' rates, so the robot sits down on its rollers instead of driving or kicking; a
+non-finite rate gives zero torque.
+
+The torque path is chosen by the ``torque_route`` output (the controller's command or the
+safe torque), which changes only when the status does. In the controller diagram a C++
+``PortSwitch`` reads it (:func:`add_supervisor`), so a balancing tick makes no Python call
+for the supervisor: its checks run every ``check_period_s`` on the values it already has.
+A command that is not finite trips the supervisor at its next check ("torque command not
+finite"); until then the motors' drives refuse it (:func:`diablo_drake.hardware.motor.
+available_torque`: zero torque), so no NaN ever reaches the plant.
 """
 
 # No `from __future__ import annotations`: Drake's YAML loader reads this module's
@@ -27,7 +34,9 @@ import dataclasses as dc
 import math
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem_
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import InputPortIndex, LeafSystem_
+from pydrake.systems.primitives import PortSwitch
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from diablo_drake.control.modes import MODE, SEATED_MODES
@@ -62,6 +71,9 @@ WATCHDOG_STATE_FIELDS = ("stale_estimate_ticks", "stale_imu_ticks",
                          *(f"last_{n}" for n in ESTIMATE.names),
                          *(f"last_{n}" for n in IMU.names))
 STATUS = ("safe", "reason", "safe_since_s")  # the status output's entries
+# The torque_route output, which torque goes to the motors: the index of that input port of
+# add_supervisor's PortSwitch (its port 0 is the selector).
+ROUTE_COMMAND, ROUTE_SAFE = 1, 2
 
 # Indices looked up once (the checks run at 1 kHz).
 _E_PITCH, _E_ROLL = ESTIMATE["pitch"], ESTIMATE["roll"]
@@ -98,8 +110,8 @@ class SupervisorConfig:
     # How often the checks run [est]: every 10 ms, a whole number of controller periods
     # (rounded). A fall takes ~0.3 s to develop and the staleness test counts seconds, so a
     # trip comes at most 9 ms later than a check every tick would give; the checks then
-    # cost a tenth (docs/performance.md). The torque output still refuses a non-finite
-    # command at every tick, at once.
+    # cost a tenth (docs/performance.md). Until a non-finite command trips it, the drives
+    # refuse that command (zero torque).
     check_period_s: float = 0.01
     # Safe-mode damping [est]: 0.5 N m s/rad stops a wheel at 1 m/s (10.7 rad/s) with
     # 5 N m; 2 N m s/rad lets the legs fold under the 20 kg head at a few rad/s.
@@ -178,12 +190,19 @@ def SafetySupervisor_(T):
             output_ports:
             - torque_command
             - status
+            - torque_route
+            - safe_torque
 
         ``torque_command``: ``ACTUATORS`` (N m), in from the controller and out to the
-        motors; ``estimate``, ``command``, ``joints``, ``imu``: what the controller reads
+        motors (the controller's command in normal mode, the safe torque in safe mode);
+        ``estimate``, ``command``, ``joints``, ``imu``: what the controller reads
         (``ESTIMATE``, ``COMMAND``, ``JOINTS``, ``IMU``); ``status``: ``STATUS`` (safe 0/1,
-        the ``REASONS`` code, the time safe mode began or -1). The mode is discrete state
-        updated at ``dt_s``; the torque output is a memoryless map of it.
+        the ``REASONS`` code, the time safe mode began or -1); ``torque_route``: an
+        ``InputPortIndex``, ``ROUTE_COMMAND`` in normal mode and ``ROUTE_SAFE`` in safe mode
+        (the selector of :func:`add_supervisor`'s switch); ``safe_torque``: the damped
+        safe-mode torques. The
+        status is discrete state updated every ``check_period_s``; the outputs are
+        memoryless maps of it.
         """
 
         def _construct(self, config: SupervisorConfig = None, geometry: Geometry = None,
@@ -217,6 +236,15 @@ def SafetySupervisor_(T):
                 prerequisites_of_calc=status | {self.torque_port.ticket(),
                                                 self.joints_port.ticket()})
             self.DeclareStateOutputPort("status", self.status_state)
+            # Computed when the status changes, not every tick: the switch's selector.
+            self.DeclareAbstractOutputPort(
+                "torque_route", lambda: AbstractValue.Make(InputPortIndex(ROUTE_COMMAND)),
+                self._calc_route, prerequisites_of_calc=status)
+            self.DeclareVectorOutputPort(
+                "safe_torque", ACTUATORS.size,
+                lambda context, output: output.SetFromVector(
+                    as_array(self.safe_torque(self.joints_port.Eval(context)))),
+                prerequisites_of_calc={self.joints_port.ticket()})
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other.config, other.geometry, converter=converter)
@@ -234,11 +262,16 @@ def SafetySupervisor_(T):
                 out.append(clamp(-c * rate, -cfg.safe_torque_nm, cfg.safe_torque_nm))
             return out
 
-        def _calc_torque(self, context, output):
-            safe = value_of(context.get_discrete_state(self.status_state).GetAtIndex(_SAFE))
-            command = self.torque_port.Eval(context)
-            if safe == 0.0 and _finite(command):
-                output.SetFromVector(command)
+        def _route(self, context) -> int:
+            safe = context.get_discrete_state(self.status_state).GetAtIndex(_SAFE)
+            return ROUTE_SAFE if value_of(safe) == 1.0 else ROUTE_COMMAND
+
+        def _calc_route(self, context, output):
+            output.set_value(InputPortIndex(self._route(context)))
+
+        def _calc_torque(self, context, output):  # the switch's map, for the leaf alone
+            if self._route(context) == ROUTE_COMMAND:
+                output.SetFromVector(self.torque_port.Eval(context))
                 return
             output.SetFromVector(as_array(self.safe_torque(self.joints_port.Eval(context))))
 
@@ -288,3 +321,24 @@ def SafetySupervisor_(T):
 
 
 SafetySupervisor = SafetySupervisor_[None]
+
+
+def add_supervisor(builder, config: SupervisorConfig, geometry: Geometry,
+                   name: str = "supervisor"):
+    """Add a :class:`SafetySupervisor` and the C++ ``PortSwitch`` that routes the motors'
+    torque by its ``torque_route``: the controller's command (switch input ``command``) or
+    the safe torque (``safe``). The caller connects the supervisor's inputs and the switch's
+    ``command`` input. Returns ``(supervisor, switch)``; the torque out is
+    ``switch.get_output_port()``. The same map as the supervisor's own ``torque_command``
+    output, without a Python call per tick: the safe torque is evaluated only in safe mode.
+    """
+    supervisor = builder.AddNamedSystem(name, SafetySupervisor(config, geometry))
+    switch = builder.AddNamedSystem(f"{name}_switch", PortSwitch(ACTUATORS.size))
+    inputs = {}
+    for route, port in ((ROUTE_COMMAND, "command"), (ROUTE_SAFE, "safe")):
+        inputs[route] = switch.DeclareInputPort(port)
+        assert int(inputs[route].get_index()) == route
+    builder.Connect(supervisor.GetOutputPort("safe_torque"), inputs[ROUTE_SAFE])
+    builder.Connect(supervisor.GetOutputPort("torque_route"),
+                    switch.get_port_selector_input_port())
+    return supervisor, switch
