@@ -209,11 +209,62 @@ def _time_per_call(fn, invalidate, iterations: int) -> float:
     return 1e6 * max(total - harness, 0.0) / iterations
 
 
+class CallCounter:
+    """Python callbacks by (system, function name), through ``sys.setprofile``: which
+    function an output's Eval calls, and how often the running loop calls each."""
+
+    def __init__(self, systems):
+        self.ids = {id(system): name for name, system in systems}
+        self.calls = {}
+
+    def _hook(self, frame, event, arg):
+        if event == "call":
+            owner = frame.f_locals.get("self")
+            name = self.ids.get(id(owner)) if owner is not None else None
+            if name is not None:
+                key = (name, frame.f_code.co_name)
+                self.calls[key] = self.calls.get(key, 0) + 1
+
+    def __enter__(self):
+        self.calls = {}
+        sys.setprofile(self._hook)
+        return self
+
+    def __exit__(self, *exc):
+        sys.setprofile(None)
+
+
+def _output_calls_per_tick(built, simulator, root, python_systems, ticks: int = 200):
+    """How many times a balancing tick evaluates each Python output port: the function its
+    Eval calls (found on an isolated context), counted over ``ticks`` ticks of the loop. An
+    output behind a switch that does not select it (the supervisor's safe torque, the
+    command shaper and the mode torque in balance) counts 0."""
+    counter = CallCounter(python_systems)
+    entry = {}
+    for name, system in python_systems:
+        iso = Isolated(system, root)
+        for i in range(system.num_output_ports()):
+            port = system.get_output_port(i)
+            iso.invalidate()
+            with counter:
+                port.EvalAbstract(iso.context)
+            first = [key for key in counter.calls if key[0] == name]
+            entry[(name, port.get_name())] = first[0] if first else None
+    with counter:
+        simulator.AdvanceTo(root.get_time() + ticks * built.config.dt_s)
+    return {port: (counter.calls.get(key, 0) / ticks if key else 1.0)
+            for port, key in entry.items()}
+
+
 def bench_per_tick(repeat: int, iterations: int) -> dict:
     """Every leaf system of the balance diagram (noise on) but the plant and the scene graph,
     from its state after 0.5 s of balance: µs per periodic discrete update and per output
-    calculation. A tick runs each update once and evaluates each output about once."""
-    built, _, root = _balance_after(0.5)
+    calculation. A tick runs each 1 kHz update once; a Python output counts as often as the
+    running loop evaluates it (:func:`_output_calls_per_tick`), a C++ one once."""
+    built, simulator, root = _balance_after(0.5)
+    python_systems = [(name, system) for name, system in _leaf_systems(built.diagram)
+                      if type(system).__module__.startswith("diablo_drake")]
+    calls = _output_calls_per_tick(built, simulator, root, python_systems)
     rows = {}
     for name, system in _leaf_systems(built.diagram):
         if system is built.plant or system is built.scene_graph:
@@ -227,9 +278,12 @@ def bench_per_tick(repeat: int, iterations: int) -> dict:
             entry["update_us"] = median([_time_per_call(
                 lambda s=system, c=iso.context: s.EvalUniquePeriodicDiscreteUpdate(c),
                 iso.invalidate, iterations) for _ in range(repeat)])
+        entry["output_calls_per_tick"] = {}
         for i in range(system.num_output_ports()):
             port = system.get_output_port(i)
-            entry["outputs_us"][port.get_name()] = median([_time_per_call(
+            per_tick = calls.get((name, port.get_name()), 1.0)
+            entry["output_calls_per_tick"][port.get_name()] = per_tick
+            entry["outputs_us"][port.get_name()] = per_tick * median([_time_per_call(
                 lambda p=port, c=iso.context: p.EvalAbstract(c), iso.invalidate, iterations)
                 for _ in range(repeat)])
         # an update at a slower period than the 1 kHz tick (the supervisor's checks) counts

@@ -303,6 +303,8 @@ def ModeManager_(T):
                 if value_of(s[M["air_ticks"]]) * dt >= cfg.airborne_s:
                     s[M["airborne"]], s[M["air_ticks"]] = 1.0, 0.0
             self._transition(t, s, estimate, command, status)
+            if T is float:  # already floats (1 us a tick saved on the copy)
+                return s
             return [v if not isinstance(v, float) else T(v) for v in s]
 
         def _edge(self, t, s, estimate, command):
