@@ -25,6 +25,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from diablo_drake.config import REQUESTABLE_MODES, ScenarioWarning, command_limit_warnings
+from diablo_drake.control.modes import MODE
 from diablo_drake.signals import COMMAND, ESTIMATE
 
 #: Key bindings: key -> (what it does, Meshcat keycode).
@@ -70,6 +71,10 @@ class TeleopTargets:
 _STATE = ("speed", "yaw_rate", "leg_length", "pitch", "roll", "split", "speed_accel",
           "leg_rate")
 _S = {name: k for k, name in enumerate(_STATE)}
+_SPEED, _YAW_RATE, _LEG, _PITCH, _ROLL, _SPLIT, _SPEED_ACCEL, _LEG_RATE = range(len(_STATE))
+_COMMAND_FROM_STATE = tuple((COMMAND[name], _S[name]) for name in (
+    "speed", "yaw_rate", "leg_length", "pitch", "roll", "split", "leg_rate", "speed_accel"))
+_C_REQUEST, _C_MODE = COMMAND["mode_request"], COMMAND["mode"]
 
 
 class TeleopSource(LeafSystem):
@@ -95,35 +100,31 @@ class TeleopSource(LeafSystem):
                                                             self.all_state_ticket()})
 
     def _update(self, context, discrete_state):
-        s = context.get_discrete_state(self._state).CopyToVector()
+        # On a list of Python floats: the same operations as on the array, a third the cost
+        # (it runs every tick of a live session).
+        s = context.get_discrete_state(self._state).CopyToVector().tolist()
         tg, lim, dt = self.targets, self.limits, self.dt_s
 
         def toward(value, target, rate):
             step = max(-rate * dt, min(rate * dt, target - value))
             return value + step, step / dt
 
-        s[_S["speed"]], s[_S["speed_accel"]] = toward(s[_S["speed"]], tg.speed_mps,
-                                                       lim.speed_accel_mps2)
-        s[_S["yaw_rate"]], _ = toward(s[_S["yaw_rate"]], tg.yaw_rate_radps, lim.yaw_accel_radps2)
-        s[_S["leg_length"]], s[_S["leg_rate"]] = toward(s[_S["leg_length"]], tg.leg_length_m,
-                                                         lim.leg_rate_mps)
-        for name, target in (("pitch", tg.pitch_rad), ("roll", tg.roll_rad),
-                             ("split", tg.split_rad)):
-            s[_S[name]], _ = toward(s[_S[name]], target, lim.angle_rate_radps)
-        discrete_state.set_value(self._state, s)
+        s[_SPEED], s[_SPEED_ACCEL] = toward(s[_SPEED], tg.speed_mps, lim.speed_accel_mps2)
+        s[_YAW_RATE] = toward(s[_YAW_RATE], tg.yaw_rate_radps, lim.yaw_accel_radps2)[0]
+        s[_LEG], s[_LEG_RATE] = toward(s[_LEG], tg.leg_length_m, lim.leg_rate_mps)
+        for k, target in ((_PITCH, tg.pitch_rad), (_ROLL, tg.roll_rad), (_SPLIT, tg.split_rad)):
+            s[k] = toward(s[k], target, lim.angle_rate_radps)[0]
+        discrete_state.set_value(self._state, np.array(s))
 
     def _calc(self, context, output):
-        from diablo_drake.control.modes import MODE
-
-        s = context.get_discrete_state(self._state).CopyToVector()
-        c = np.zeros(COMMAND.size)
-        for name in ("speed", "yaw_rate", "leg_length", "pitch", "roll", "split", "leg_rate",
-                     "speed_accel"):
-            c[COMMAND[name]] = s[_S[name]]
+        s = context.get_discrete_state(self._state).CopyToVector().tolist()
+        c = [0.0] * COMMAND.size
+        for i_command, i_state in _COMMAND_FROM_STATE:
+            c[i_command] = s[i_state]
         tg = self.targets
         asked = tg.mode is not None and context.get_time() < tg.mode_until_s
-        c[COMMAND["mode_request"]] = float(MODE[tg.mode]) if asked else -1.0
-        c[COMMAND["mode"]] = -1.0
+        c[_C_REQUEST] = float(MODE[tg.mode]) if asked else -1.0
+        c[_C_MODE] = -1.0
         output.SetFromVector(c)
 
 
