@@ -15,7 +15,8 @@ per-tick sum of each tree's Python systems (``run.py``'s isolation measurement).
 
 **Logs.** Every closed-loop sample hashes its logs (times and data of each 200 Hz logger);
 ``balance`` and ``straight-2ms`` are compared sample for sample, and (unless ``--no-logs``)
-``jump`` and ``recovery`` are run once per tree over their own durations and compared too.
+``jump`` and ``recovery`` are run once per tree over their own durations and compared too, and
+so is a scripted teleop session (3 s, the operator's targets changed twice).
 A difference is reported as ``DIFFERENT`` with the largest absolute difference per log.
 
 ``--env-after K=V`` sets an environment variable in the "after" tree's processes only, and
@@ -66,6 +67,23 @@ if what == "closed_loop":
         np.savez(sys.argv[4], **{{n: l.data for n, l in result.logs.items()}})
     print(json.dumps({{"wall_s": wall, "cpu_s": cpu, "fell": bool(result.metrics["fell"]),
                       "logs": logs}}))
+elif what == "teleop":  # a scripted session: the operator's targets change twice
+    from diablo_drake.teleop import Teleop
+    teleop = Teleop("balance")
+    teleop.run(0.5, realtime_rate=0.0)
+    tg = teleop.targets
+    tg.speed_mps, tg.yaw_rate_radps, tg.leg_length_m, tg.pitch_rad = 0.7, -0.4, 0.15, 0.1
+    teleop.run(1.5, realtime_rate=0.0)
+    tg.speed_mps, tg.split_rad = 0.0, 0.2
+    teleop.run(1.0, realtime_rate=0.0)
+    result = teleop.sim.result(3.0, 1.0)
+    logs = {{}}
+    for name, log in sorted(result.logs.items()):
+        data = np.ascontiguousarray(log.data, dtype=float)
+        times = np.ascontiguousarray(log.times, dtype=float)
+        logs[name] = [hashlib.sha256(times.tobytes() + data.tobytes()).hexdigest(),
+                      list(data.shape)]
+    print(json.dumps({{"logs": logs}}))
 elif what == "plant":
     c0 = time.process_time()
     wall = run.plant_only_wall(float(arg))
@@ -118,7 +136,7 @@ def main(argv=None) -> int:
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--duration", type=float, default=10.0)
     parser.add_argument("--no-logs", action="store_true",
-                        help="skip the jump and recovery log comparison")
+                        help="skip the jump, recovery and teleop log comparison")
     parser.add_argument("--no-per-tick", action="store_true",
                         help="skip the isolated per-system measurement")
     parser.add_argument("--env-after", action="append", default=[], metavar="K=V")
@@ -181,9 +199,10 @@ def main(argv=None) -> int:
             if same_run else _compare(scenario, logs_b[0], logs_a[0], trees["before"],
                                       trees["after"], envs["after"]))
     if not args.no_logs:
-        for scenario in ("jump", "recovery"):
-            a = _child(trees["before"], "closed_loop", scenario, args.duration, "own")
-            b = _child(trees["after"], "closed_loop", scenario, args.duration, "own",
+        for scenario in ("jump", "recovery", "teleop"):
+            what = "teleop" if scenario == "teleop" else "closed_loop"
+            a = _child(trees["before"], what, scenario, args.duration, "own")
+            b = _child(trees["after"], what, scenario, args.duration, "own",
                        env_extra=envs["after"])
             if a["logs"] == b["logs"]:
                 result["logs"].append(f"{scenario}: logs bit-identical")

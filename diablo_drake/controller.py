@@ -315,6 +315,11 @@ def MakeDiabloController(config: DiabloConfig, controllers: dict | None = None):
     """The controller diagram: inputs ``imu``, ``joints``, ``command``, ``torque``; outputs
     ``torque_command``, ``estimate``, ``mode``, ``status``, ``shaped_command``.
 
+    ``torque_command`` passes the stack's command as it is between the supervisor's checks
+    (every ``supervisor.check_period_s``): a command that is not finite goes out until the
+    next check latches safe mode. The station's drives refuse it (zero torque); a plant of
+    one's own should do the same (:func:`diablo_drake.hardware.motor.available_torque`).
+
     ``controllers``: the registered controllers (default :func:`default_controllers`)."""
     return build_controller(config, controllers)[0]
 

@@ -170,6 +170,44 @@ def test_nan_imu_enters_safe_mode_with_finite_torques(tmp_path):
     assert 0.8 <= m["safe_mode_time_s"] <= 0.8 + period + 2 * DT + 1e-9
 
 
+def test_a_nan_frame_leaves_the_controller_only_until_the_trip(tmp_path):
+    """The controller's own torque command (before the station's drives) is non-finite only
+    from the NaN frame to the supervisor's trip, and finite from the trip on; the torque the
+    motors apply is finite throughout, zero on a motor whose command is not."""
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import LogVectorOutput
+
+    from diablo_drake.diagram import build_diablo_diagram
+    from diablo_drake.scenarios.run import to_diagram_config
+
+    path = tmp_path / "fault.yaml"
+    path.write_text("duration_s: 0.5\ninitial: {pendulum_rad: 0.0}\n"
+                    "faults: [{t: 0.3, duration_s: 0.002, kind: imu_nan}]\n")
+    config = to_diagram_config(load_scenario(path), 0.5)
+    builder = DiagramBuilder()
+    built = build_diablo_diagram(config, builder=builder)
+    logs = {name: LogVectorOutput(port, builder, DT) for name, port in (
+        ("command", built.controller.GetOutputPort("torque_command")),
+        ("applied", built.station.GetOutputPort("torque")),
+        ("status", built.controller.GetOutputPort("status")))}
+    simulator = Simulator(builder.Build())
+    simulator.AdvanceTo(0.5)
+    ctx = simulator.get_context()
+    t = logs["command"].FindLog(ctx).sample_times()
+    command = logs["command"].FindLog(ctx).data()
+    applied = logs["applied"].FindLog(ctx).data()
+    safe = logs["status"].FindLog(ctx).data()[0]
+    tripped = t[np.argmax(safe > 0.5)]
+    assert safe[-1] == 1.0 and 0.3 < tripped <= 0.3 + SupervisorConfig().check_period_s + DT
+    bad = ~np.isfinite(command)
+    assert bad.any()  # the NaN frame does reach the controller's output...
+    bad_times = t[bad.any(axis=0)]
+    assert bad_times.min() >= 0.3 and bad_times.max() < tripped  # ...only until the trip
+    assert np.all(np.isfinite(applied))
+    np.testing.assert_array_equal(applied[bad], 0.0)  # the drives refuse it
+
+
 def test_short_dropout_rides_through(tmp_path):
     m = _run(tmp_path, "{t: 0.8, duration_s: 0.005, kind: imu_dropout}")
     assert not m["safe_mode_entered"] and not m["fell"]

@@ -19,12 +19,15 @@ encoders' rates, so the robot sits down on its rollers instead of driving or kic
 non-finite rate gives zero torque.
 
 The torque path is chosen by the ``torque_route`` output (the controller's command or the
-safe torque), which changes only when the status does. In the controller diagram a C++
-``PortSwitch`` reads it (:func:`add_supervisor`), so a balancing tick makes no Python call
-for the supervisor: its checks run every ``check_period_s`` on the values it already has.
+safe torque), recomputed at each check (its only prerequisite is the status), not every
+tick. In the controller diagram a C++ ``PortSwitch`` reads it (:func:`add_supervisor`), so
+a balancing tick makes no Python call for the supervisor: its checks run every
+``check_period_s`` on the values it already has.
 A command that is not finite trips the supervisor at its next check ("torque command not
 finite"); until then the motors' drives refuse it (:func:`diablo_drake.hardware.motor.
-available_torque`: zero torque), so no NaN ever reaches the plant.
+available_torque`: zero torque), so no NaN reaches the station's plant. The controller's
+own ``torque_command`` output can therefore be non-finite for up to ``check_period_s``: a
+plant of one's own must refuse it as the station's drives do.
 """
 
 # No `from __future__ import annotations`: Drake's YAML loader reads this module's
@@ -200,9 +203,8 @@ def SafetySupervisor_(T):
         the ``REASONS`` code, the time safe mode began or -1); ``torque_route``: an
         ``InputPortIndex``, ``ROUTE_COMMAND`` in normal mode and ``ROUTE_SAFE`` in safe mode
         (the selector of :func:`add_supervisor`'s switch); ``safe_torque``: the damped
-        safe-mode torques. The
-        status is discrete state updated every ``check_period_s``; the outputs are
-        memoryless maps of it.
+        safe-mode torques, from the joints' rates. The status is discrete state updated
+        every ``check_period_s``; the outputs are memoryless maps of it and of the inputs.
         """
 
         def _construct(self, config: SupervisorConfig = None, geometry: Geometry = None,
@@ -210,7 +212,7 @@ def SafetySupervisor_(T):
             LeafSystem_[T].__init__(self, converter)
             self.config = config or SupervisorConfig()
             self.geometry = geometry or Geometry()
-            # Lists of Python floats in the update: this runs every tick, and elementwise list
+            # Lists of Python floats in the update: this runs at every check, and elementwise list
             # work is several times cheaper than small numpy arrays (same values, same
             # tests). The state is stored back as constants: the mode is a decision, it
             # carries no derivative.
@@ -236,7 +238,7 @@ def SafetySupervisor_(T):
                 prerequisites_of_calc=status | {self.torque_port.ticket(),
                                                 self.joints_port.ticket()})
             self.DeclareStateOutputPort("status", self.status_state)
-            # Computed when the status changes, not every tick: the switch's selector.
+            # Recomputed at each check (after the status update), not every tick.
             self.DeclareAbstractOutputPort(
                 "torque_route", lambda: AbstractValue.Make(InputPortIndex(ROUTE_COMMAND)),
                 self._calc_route, prerequisites_of_calc=status)

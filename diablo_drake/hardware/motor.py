@@ -89,8 +89,8 @@ class TorqueEnvelope:
 def available_torque(torque, speed, envelope: TorqueEnvelope):
     """Clamp ``torque`` to the envelope at joint ``speed`` (rad/s): the driving limit when
     torque and speed have one sign, the ceiling when braking. A command that is not a
-    number gives no torque: the drive refuses it (the supervisor trips on it at its next
-    check)."""
+    number gives no torque: the drive refuses it (a supervisor, where there is one, trips on
+    it at its next check)."""
     tau = value_of(torque)
     if not math.isfinite(tau):
         return 0.0 if isinstance(torque, float) else type(torque)(0.0)
