@@ -1,17 +1,19 @@
 """The safety supervisor: pass-through in normal mode, fall detection from the estimate,
-the watchdog, the damped safe mode, and never a non-finite torque out. Oracles: the inputs
+the watchdog, the damped safe mode, and the torque switch (a non-finite command: the
+drives refuse it until the next check trips). Oracles: the inputs
 themselves, the damping law computed here, and the plant's own geometry (roller clearance)."""
 
 import math
 
 import numpy as np
 import pytest
+from pydrake.systems.framework import DiagramBuilder
 
 from diablo_drake.control.supervisor import (
     REASONS,
     STATUS,
-    SafetySupervisor,
     SupervisorConfig,
+    add_supervisor,
     estimated_clearance,
 )
 from diablo_drake.params import Geometry
@@ -32,11 +34,26 @@ def _standing_estimate(**values):
     return e
 
 
+def supervised(config=CFG):
+    """``add_supervisor``'s supervisor and switch in a diagram of their own: the
+    supervisor's inputs exported (``torque_command`` also feeds the switch), outputs
+    ``torque_command`` (the switch's) and ``status``. Returns ``(diagram, supervisor)``."""
+    builder = DiagramBuilder()
+    supervisor, switch = add_supervisor(builder, config, Geometry())
+    for name in ("torque_command", "estimate", "command", "joints", "imu"):
+        builder.ExportInput(supervisor.GetInputPort(name), name)
+    builder.ConnectInput("torque_command", switch.GetInputPort("command"))
+    builder.ExportOutput(switch.get_output_port(), "torque_command")
+    builder.ExportOutput(supervisor.GetOutputPort("status"), "status")
+    return builder.Build(), supervisor
+
+
 class Harness:
-    """A supervisor driven tick by tick with fixed inputs."""
+    """A supervisor and its switch driven tick by tick (one check per tick) with fixed
+    inputs."""
 
     def __init__(self, config=CFG):
-        self.sys = SafetySupervisor(config, Geometry())
+        self.sys, self.supervisor = supervised(config)
         self.ctx = self.sys.CreateDefaultContext()
         self.set(torque=RNG.normal(0, 3, 6), estimate=_standing_estimate(),
                  command=np.zeros(COMMAND.size), joints=RNG.normal(0, 1, JOINTS.size),
@@ -53,7 +70,8 @@ class Harness:
             if fresh:  # a live sensor: every frame differs
                 self.set(imu=self.imu + RNG.normal(0, 1e-3, IMU.size),
                          estimate=self.estimate + 1e-9)
-            self.ctx.SetDiscreteState(self.sys.EvalUniquePeriodicDiscreteUpdate(self.ctx))
+            sub = self.supervisor.GetMyMutableContextFromRoot(self.ctx)
+            sub.SetDiscreteState(self.supervisor.EvalUniquePeriodicDiscreteUpdate(sub))
             self.ctx.SetTime(self.ctx.get_time() + CFG.dt_s)
 
     def torque_out(self):
@@ -145,32 +163,17 @@ def test_nan_torque_command_trips_and_the_drives_refuse_it():
 
 def test_the_switch_routes_as_the_status_says():
     """add_supervisor's C++ PortSwitch: the command in normal mode, the damped torque (the
-    law computed here) in safe mode, and the safe torque evaluated only then."""
-    from pydrake.systems.framework import DiagramBuilder
+    law computed here) in safe mode, as the supervisor's torque_route says."""
+    from diablo_drake.control.supervisor import ROUTE_COMMAND, ROUTE_SAFE
 
-    from diablo_drake.control.supervisor import ROUTE_COMMAND, ROUTE_SAFE, add_supervisor
-
-    builder = DiagramBuilder()
-    supervisor, switch = add_supervisor(builder, CFG, Geometry())
-    for name in ("torque_command", "estimate", "command", "joints", "imu"):
-        builder.ExportInput(supervisor.GetInputPort(name), name)
-    builder.ConnectInput("torque_command", switch.GetInputPort("command"))
-    builder.ExportOutput(switch.get_output_port(), "torque")
-    diagram = builder.Build()
-    ctx = diagram.CreateDefaultContext()
-    tau, joints = RNG.normal(0, 3, 6), RNG.normal(0, 1, JOINTS.size)
-    for name, value in (("torque_command", tau), ("estimate", _standing_estimate()),
-                        ("command", np.zeros(COMMAND.size)), ("joints", joints),
-                        ("imu", np.zeros(IMU.size))):
-        diagram.GetInputPort(name).FixValue(ctx, value)
-    sub = supervisor.GetMyContextFromRoot(ctx)
-    assert supervisor.GetOutputPort("torque_route").Eval(sub) == ROUTE_COMMAND
-    np.testing.assert_array_equal(diagram.GetOutputPort("torque").Eval(ctx), tau)
-    sub.SetDiscreteState(0, np.array([1.0, 1.0, 0.0]))  # latched (a fall)
-    assert supervisor.GetOutputPort("torque_route").Eval(sub) == ROUTE_SAFE
     h = Harness()
-    h.joints = joints
-    np.testing.assert_allclose(diagram.GetOutputPort("torque").Eval(ctx), h.damped())
+    route = h.supervisor.GetOutputPort("torque_route")
+    sub = h.supervisor.GetMyMutableContextFromRoot(h.ctx)
+    assert route.Eval(sub) == ROUTE_COMMAND
+    np.testing.assert_array_equal(h.torque_out(), h.torque)
+    sub.SetDiscreteState(0, np.array([1.0, 1.0, 0.0]))  # latched (a fall)
+    assert route.Eval(sub) == ROUTE_SAFE
+    np.testing.assert_allclose(h.torque_out(), h.damped())
 
 
 @pytest.mark.parametrize("port, reason", [("imu", "imu stale"), ("estimate", "estimate stale")])
@@ -237,7 +240,7 @@ def _built():
 def test_supervisor_converts_and_passes_derivatives():
     from pydrake.autodiffutils import AutoDiffXd, ExtractGradient
 
-    ad = SafetySupervisor(CFG, Geometry()).ToAutoDiffXd()
+    ad = supervised()[0].ToAutoDiffXd()
     ctx = ad.CreateDefaultContext()
     tau = [AutoDiffXd(float(k), np.eye(6)[k]) for k in range(6)]
     ad.GetInputPort("torque_command").FixValue(ctx, tau)

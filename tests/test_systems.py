@@ -122,8 +122,10 @@ def test_encoders_quantise_and_select():
 @pytest.mark.parametrize("sensor", ["encoders", "imu"])
 def test_sensor_own_noise_stream_is_the_white_noise_source(sensor):
     """A sensor drawing its own stream (what the station builds) reads, at every tick and
-    for a reseeded context, exactly what a WhiteNoiseSource of that seed and stream would
-    feed its noise port."""
+    for a reseeded context, exactly what the same sensor reads from a WhiteNoiseSource of
+    that seed and stream on its noise port; and that source gives the samples of the
+    documented generator, computed here: ``default_rng([seed, stream, k // 1000])``'s
+    standard normals, row ``k % 1000``, for the sample ``k`` held at ``t``."""
     dt, seed, stream = 1e-3, 7, 2
     noise = SensorNoise()
     if sensor == "encoders":
@@ -146,8 +148,12 @@ def test_sensor_own_noise_stream_is_the_white_noise_source(sensor):
         for t in (0.0, 0.0005, 0.001, 0.0123, 1.7):
             for c in (c_own, c_ported, c_source):
                 c.SetTime(t)
-            ported.get_input_port(len(ideal)).FixValue(
-                c_ported, source.get_output_port().Eval(c_source))
+            k = int(np.floor(t / dt + 1e-9))
+            expected = np.random.default_rng([new_seed, stream, k // 1000]).standard_normal(
+                (1000, 6))[k % 1000]
+            samples = source.get_output_port().Eval(c_source)
+            np.testing.assert_array_equal(samples, expected)
+            ported.get_input_port(len(ideal)).FixValue(c_ported, samples)
             np.testing.assert_array_equal(own.get_output_port().Eval(c_own),
                                           ported.get_output_port().Eval(c_ported))
     assert own.num_input_ports() == len(ideal)  # no noise port: the stream is its own

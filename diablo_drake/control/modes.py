@@ -89,7 +89,6 @@ _M, _E, _I, _C = MODE_STATE.i, ESTIMATE.i, IMU.i, COMMAND.i
 # The shaper's and the mode torque's checks of most ticks (indices looked up once).
 _MODE, _BALANCE = MODE_STATE["mode"], float(MODE["balance"])
 _C_MODE, _C_HOLD = COMMAND["mode"], COMMAND["hold"]
-_PASS_MODES = frozenset(float(m) for m in (*STACK_MODES, MODE["safe"]))  # any phase
 # The mode manager's route output: which input of the controller's two mode switches passes
 # (add_mode_switches; a PortSwitch's port 0 is its selector). In balance: the command with
 # its mode and hold written in, and the balance stack's torques, both through C++, so a
@@ -525,16 +524,9 @@ def CommandShaper_(T):
             Impl._construct(self, other.config, converter=converter)
 
         def _calc(self, context, output):
-            mode_state = self.mode_port.Eval(context)
-            if T is float and mode_state[_MODE] == _BALANCE:
-                # most ticks: the command as is, with mode (balance) and hold (0) written
-                # in; shaped_command's values, without its list and array round trip
-                output.SetFromVector(self.command_port.Eval(context))
-                output.SetAtIndex(_C_MODE, _BALANCE)
-                output.SetAtIndex(_C_HOLD, 0.0)
-                return
-            c, ramp = shaped_command(self.command_port.Eval(context), mode_state,
-                                     self.config)
+            # (in the controller a balancing tick does not evaluate this: add_mode_switches)
+            c, ramp = shaped_command(self.command_port.Eval(context),
+                                     self.mode_port.Eval(context), self.config)
             if ramp is not None:
                 c = _ramp(c, value_of(context.get_time()), ramp)
             output.SetFromVector(as_array(c))
@@ -548,9 +540,7 @@ CommandShaper = CommandShaper_[None]
 def passes_stack_torque(mode_state) -> bool:
     """Whether the balance stack's torques go to the motors unchanged in this mode (in
     safe mode the supervisor's safe torques take over downstream)."""
-    if value_of(mode_state[_MODE]) in _PASS_MODES:  # the balance tick's answer, at once
-        return True
-    mode = int(value_of(mode_state[MODE_STATE["mode"]]))
+    mode = int(value_of(mode_state[_MODE]))
     if mode in STACK_MODES or mode == MODE["safe"]:
         return True
     return mode == MODE["jump"] and int(value_of(mode_state[MODE_STATE["phase"]])) \
@@ -653,7 +643,7 @@ def ModeTorque_(T):
 
         def _calc(self, context, output):
             mode_state = self.mode_port.Eval(context)
-            if passes_stack_torque(mode_state):  # most ticks: read no other input
+            if passes_stack_torque(mode_state):  # read no other input
                 output.SetFromVector(self.stack_port.Eval(context))
                 return
             out = joint_space_torque(

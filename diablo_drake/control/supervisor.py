@@ -191,14 +191,13 @@ def SafetySupervisor_(T):
             - joints
             - imu
             output_ports:
-            - torque_command
             - status
             - torque_route
             - safe_torque
 
-        ``torque_command``: ``ACTUATORS`` (N m), in from the controller and out to the
-        motors (the controller's command in normal mode, the safe torque in safe mode);
-        ``estimate``, ``command``, ``joints``, ``imu``: what the controller reads
+        ``torque_command``: ``ACTUATORS`` (N m), the controller's command, checked (the
+        motors' torque is the output of :func:`add_supervisor`'s switch, which this
+        routes); ``estimate``, ``command``, ``joints``, ``imu``: what the controller reads
         (``ESTIMATE``, ``COMMAND``, ``JOINTS``, ``IMU``); ``status``: ``STATUS`` (safe 0/1,
         the ``REASONS`` code, the time safe mode began or -1); ``torque_route``: an
         ``InputPortIndex``, ``ROUTE_COMMAND`` in normal mode and ``ROUTE_SAFE`` in safe mode
@@ -212,8 +211,8 @@ def SafetySupervisor_(T):
             LeafSystem_[T].__init__(self, converter)
             self.config = config or SupervisorConfig()
             self.geometry = geometry or Geometry()
-            # Lists of Python floats in the update: this runs at every check, and elementwise list
-            # work is several times cheaper than small numpy arrays (same values, same
+            # Lists of Python floats in the update: this runs at every check, and elementwise
+            # list work is several times cheaper than small numpy arrays (same values, same
             # tests). The state is stored back as constants: the mode is a decision, it
             # carries no derivative.
             self._values = np.ndarray.tolist if T is float else \
@@ -233,10 +232,6 @@ def SafetySupervisor_(T):
             self.DeclarePeriodicDiscreteUpdateEvent(self.config.check_period, 0.0,
                                                     self._update)
             status = {self.discrete_state_ticket(self.status_state)}
-            self.DeclareVectorOutputPort(
-                "torque_command", ACTUATORS.size, self._calc_torque,
-                prerequisites_of_calc=status | {self.torque_port.ticket(),
-                                                self.joints_port.ticket()})
             self.DeclareStateOutputPort("status", self.status_state)
             # Recomputed at each check (after the status update), not every tick.
             self.DeclareAbstractOutputPort(
@@ -264,18 +259,10 @@ def SafetySupervisor_(T):
                 out.append(clamp(-c * rate, -cfg.safe_torque_nm, cfg.safe_torque_nm))
             return out
 
-        def _route(self, context) -> int:
-            safe = context.get_discrete_state(self.status_state).GetAtIndex(_SAFE)
-            return ROUTE_SAFE if value_of(safe) == 1.0 else ROUTE_COMMAND
-
         def _calc_route(self, context, output):
-            output.set_value(InputPortIndex(self._route(context)))
-
-        def _calc_torque(self, context, output):  # the switch's map, for the leaf alone
-            if self._route(context) == ROUTE_COMMAND:
-                output.SetFromVector(self.torque_port.Eval(context))
-                return
-            output.SetFromVector(as_array(self.safe_torque(self.joints_port.Eval(context))))
+            safe = context.get_discrete_state(self.status_state).GetAtIndex(_SAFE)
+            output.set_value(InputPortIndex(ROUTE_SAFE if value_of(safe) == 1.0
+                                            else ROUTE_COMMAND))
 
         def _update(self, context, discrete_state):
             cfg = self.config
@@ -331,8 +318,8 @@ def add_supervisor(builder, config: SupervisorConfig, geometry: Geometry,
     torque by its ``torque_route``: the controller's command (switch input ``command``) or
     the safe torque (``safe``). The caller connects the supervisor's inputs and the switch's
     ``command`` input. Returns ``(supervisor, switch)``; the torque out is
-    ``switch.get_output_port()``. The same map as the supervisor's own ``torque_command``
-    output, without a Python call per tick: the safe torque is evaluated only in safe mode.
+    ``switch.get_output_port()``. No Python call per tick: the safe torque is evaluated only
+    in safe mode.
     """
     supervisor = builder.AddNamedSystem(name, SafetySupervisor(config, geometry))
     switch = builder.AddNamedSystem(f"{name}_switch", PortSwitch(ACTUATORS.size))
