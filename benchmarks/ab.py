@@ -44,6 +44,18 @@ import run
 run.quiet()
 exec(os.environ.get("AB_SETUP", ""))  # --setup-after: an option switched on in this process
 what, arg = sys.argv[1], sys.argv[2]
+
+
+def log_hashes(result):  # each log's sha256 (its times and data) and shape
+    logs = {{}}
+    for name, log in sorted(result.logs.items()):
+        data = np.ascontiguousarray(log.data, dtype=float)
+        times = np.ascontiguousarray(log.times, dtype=float)
+        logs[name] = [hashlib.sha256(times.tobytes() + data.tobytes()).hexdigest(),
+                      list(data.shape)]
+    return logs
+
+
 if what == "closed_loop":
     from diablo_drake.scenarios.config import load_scenario
     from diablo_drake.scenarios.run import to_diagram_config
@@ -57,12 +69,7 @@ if what == "closed_loop":
     sim.simulator.AdvanceTo(start + end)
     cpu, wall = time.process_time() - c0, time.perf_counter() - w0
     result = sim.result(end, wall)
-    logs = {{}}
-    for name, log in sorted(result.logs.items()):
-        data = np.ascontiguousarray(log.data, dtype=float)
-        times = np.ascontiguousarray(log.times, dtype=float)
-        logs[name] = [hashlib.sha256(times.tobytes() + data.tobytes()).hexdigest(),
-                      list(data.shape)]
+    logs = log_hashes(result)
     if sys.argv[4]:
         np.savez(sys.argv[4], **{{n: l.data for n, l in result.logs.items()}})
     print(json.dumps({{"wall_s": wall, "cpu_s": cpu, "fell": bool(result.metrics["fell"]),
@@ -77,12 +84,7 @@ elif what == "teleop":  # a scripted session: the operator's targets change twic
     tg.speed_mps, tg.split_rad = 0.0, 0.2
     teleop.run(1.0, realtime_rate=0.0)
     result = teleop.sim.result(3.0, 1.0)
-    logs = {{}}
-    for name, log in sorted(result.logs.items()):
-        data = np.ascontiguousarray(log.data, dtype=float)
-        times = np.ascontiguousarray(log.times, dtype=float)
-        logs[name] = [hashlib.sha256(times.tobytes() + data.tobytes()).hexdigest(),
-                      list(data.shape)]
+    logs = log_hashes(result)
     print(json.dumps({{"logs": logs}}))
 elif what == "plant":
     c0 = time.process_time()
