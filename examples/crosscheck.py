@@ -14,7 +14,7 @@ import argparse
 from pathlib import Path
 
 from diablo_drake import load_config
-from diablo_drake.mujoco import MujocoLoop, crosscheck
+from diablo_drake.mujoco import MujocoLoop, crosscheck, format_report
 
 
 def main(argv=None) -> int:
@@ -30,11 +30,7 @@ def main(argv=None) -> int:
 
     # Both engines, every metric with its difference and the tolerance it is held to.
     report = crosscheck(scenario, duration=duration, plot=args.out / "crosscheck.png")
-    for row in report["metrics"]:
-        verdict = "reported" if row["within"] is None else ("ok" if row["within"] else
-                                                            "OUTSIDE")
-        print(f"  {row['metric']:32s} Drake {row['drake']:+.4f}  MuJoCo {row['mujoco']:+.4f}"
-              f"  {verdict}")
+    print(format_report(report))
     rtf = report["realtime_factor"]
     print(f"{scenario}: within tolerance: {report['within_tolerance']}; real-time factor "
           f"Drake {rtf['drake']:.2f}, MuJoCo {rtf['mujoco']:.2f}; plot: {report['plot']}")

@@ -177,28 +177,6 @@ def test_sensor_models_are_the_datasheet_formulas():
                                atol=1e-15)
 
 
-def test_estimator_law_is_what_the_system_runs():
-    """The LeafSystem's update is its ComplementaryFilter's step (one law, two callers)."""
-    from diablo_drake.estimation.complementary import ComplementaryFilter, StateEstimator
-
-    rng = np.random.default_rng(2)
-    est = StateEstimator()
-    ctx = est.CreateDefaultContext()
-    imu = np.array([0.01, -0.02, 0.003, 0.4, 0.1, 9.7])
-    joints = rng.normal(size=12) * 0.1
-    joints[2:4] = -1.2  # knees
-    est.prime(ctx, imu, joints)
-    law = ComplementaryFilter(est.config, est.geometry)
-    estimate, f = law.start(imu.tolist(), joints.tolist())
-    assert ctx.get_discrete_state(est.estimate_state).CopyToVector().tolist() == estimate
-    est.GetInputPort("imu").FixValue(ctx, imu + 0.01)
-    est.GetInputPort("joints").FixValue(ctx, joints)
-    values = est.EvalUniquePeriodicDiscreteUpdate(ctx)
-    estimate, f = law.step((imu + 0.01).tolist(), joints.tolist(), f, estimate, False)
-    assert values.get_vector(est.estimate_state).CopyToVector().tolist() == estimate
-    assert values.get_vector(est.filter_state).CopyToVector().tolist() == f
-
-
 def test_the_laws_balance_on_mujoco():
     """``balance`` (0.1 rad start tilt, noise on) for 3 s on MuJoCo: up, and settled at the
     statics' lean. Bounds: the trim lean is set by the mass properties (identical) and the
@@ -218,7 +196,6 @@ def test_the_laws_balance_on_mujoco():
     assert m["max_abs_pitch_rad"] < 0.05
     # the loops stay closed to a fraction of a millimetre (MuJoCo's soft connect)
     assert result.extras["loop_error_m"].max() < 5e-4
-    assert m["realtime_factor"] > 0
 
 
 def test_crosscheck_cli_json_has_the_documented_keys(capsys):

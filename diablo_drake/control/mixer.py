@@ -48,6 +48,12 @@ def mix(balance, leg_force, leg_force_delta, wheel_delta, rod_delta, estimate,
     return as_array(out)
 
 
+#: The mixer's law inputs and their sizes, in ``mix``'s order (the Mixer's ports, and what
+#: a loop outside Drake feeds ``mix``: diablo_drake.mujoco).
+MIXER_INPUTS = (("balance_torque", 2), ("leg_force", 2), ("leg_force_delta", 2),
+                ("wheel_torque_delta", 1), ("rod_torque_delta", 1))
+
+
 @TemplateSystem.define("Mixer_", T_list=SCALARS)
 def Mixer_(T):
     class Impl(LeafSystem_[T]):
@@ -72,11 +78,8 @@ def Mixer_(T):
         def _construct(self, geometry: Geometry = None, converter=None):
             LeafSystem_[T].__init__(self, converter)
             self.geometry = geometry or Geometry()
-            self.balance_port = self.DeclareVectorInputPort("balance_torque", 2)
-            self.force_port = self.DeclareVectorInputPort("leg_force", 2)
-            self.roll_port = self.DeclareVectorInputPort("leg_force_delta", 2)
-            self.yaw_port = self.DeclareVectorInputPort("wheel_torque_delta", 1)
-            self.split_port = self.DeclareVectorInputPort("rod_torque_delta", 1)
+            self.law_ports = [self.DeclareVectorInputPort(name, size)
+                              for name, size in MIXER_INPUTS]
             self.estimate_port = self.DeclareVectorInputPort("estimate", ESTIMATE.size)
             self.DeclareVectorOutputPort("torque_command", ACTUATORS.size, self._calc)
 
@@ -86,9 +89,7 @@ def Mixer_(T):
         def _calc(self, context, output):
             # Lists of Python floats (or AutoDiffXd): cheaper scalar work than numpy scalars.
             output.SetFromVector(mix(
-                self.balance_port.Eval(context).tolist(), self.force_port.Eval(context).tolist(),
-                self.roll_port.Eval(context).tolist(), self.yaw_port.Eval(context).tolist(),
-                self.split_port.Eval(context).tolist(),
+                *(port.Eval(context).tolist() for port in self.law_ports),
                 self.estimate_port.Eval(context).tolist(), self.geometry.thigh_length_m,
             ))
 

@@ -31,9 +31,15 @@ def require_mujoco():
 
 require_mujoco()
 
-from diablo_drake.mujoco.crosscheck import SCENARIOS, TOLERANCES, crosscheck  # noqa: E402
+from diablo_drake.mujoco.crosscheck import (  # noqa: E402
+    SCENARIOS,
+    TOLERANCES,
+    crosscheck,
+    format_report,
+)
 from diablo_drake.mujoco.loop import MujocoLoop, MujocoResult, simulate  # noqa: E402
 from diablo_drake.mujoco.model import MujocoContact, StateMap, mjcf  # noqa: E402
 
 __all__ = ["INSTALL_HINT", "SCENARIOS", "TOLERANCES", "MujocoContact", "MujocoLoop",
-           "MujocoResult", "StateMap", "crosscheck", "mjcf", "require_mujoco", "simulate"]
+           "MujocoResult", "StateMap", "crosscheck", "format_report", "mjcf", "require_mujoco",
+           "simulate"]

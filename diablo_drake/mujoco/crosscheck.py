@@ -20,6 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
+from diablo_drake.scenarios.run import _finite
+
 #: The cross-checked scenarios: the built-ins of the same names, and ``pushes``.
 SCENARIOS = ("balance", "straight-2ms", "yaw-turn", "slope-single-leg", "height-change",
              "pushes")
@@ -117,6 +119,12 @@ def resolve(scenario: str, duration: float | None = None):
     return to_diagram_config(config, end)
 
 
+def path_length(truth) -> np.ndarray:
+    """The distance covered along the run, at each sample (m; 0 at the start)."""
+    return np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(truth["x"]),
+                                                     np.diff(truth["y"])))])
+
+
 def extra_metrics(times, truth, command) -> dict:
     """Two metrics of the traces that ``compute_metrics`` has not: the mean leg length's
     RMS error against the command (m) and the distance covered along the run (m)."""
@@ -124,9 +132,8 @@ def extra_metrics(times, truth, command) -> dict:
 
     leg = 0.5 * (truth["leg_length_left"] + truth["leg_length_right"])
     err = leg - command[COMMAND["leg_length"]]
-    path = np.hypot(np.diff(truth["x"]), np.diff(truth["y"]))
     return {"leg_length_rmse_m": float(np.sqrt(np.mean(err**2))) if len(err) else None,
-            "distance_m": float(np.sum(path))}
+            "distance_m": float(path_length(truth)[-1])}
 
 
 def crosscheck(scenario: str = "balance", *, duration: float | None = None,
@@ -162,6 +169,9 @@ def crosscheck(scenario: str = "balance", *, duration: float | None = None,
                      "reason": "reported, not compared"})
     fell_agree = engines["drake"]["fell"] == engines["mujoco"]["fell"]
     left_balance = _left_balance_s(drake)  # the MuJoCo loop has no mode manager
+    outside = ([r["metric"] for r in rows if r["within"] is False]
+               + ([] if fell_agree else ["fell"])
+               + ([] if left_balance is None else ["drake_left_balance_mode"]))
     report = {
         "scenario": config.name,
         "duration_s": float(end),
@@ -171,11 +181,8 @@ def crosscheck(scenario: str = "balance", *, duration: float | None = None,
         "realtime_factor": {"drake": engines["drake"]["realtime_factor"],
                             "mujoco": engines["mujoco"]["realtime_factor"]},
         "metrics": rows,
-        "within_tolerance": bool(fell_agree and left_balance is None
-                                 and all(r["within"] for r in rows if r["within"] is not None)),
-        "outside_tolerance": [r["metric"] for r in rows if r["within"] is False]
-        + ([] if fell_agree else ["fell"])
-        + ([] if left_balance is None else ["drake_left_balance_mode"]),
+        "within_tolerance": not outside,
+        "outside_tolerance": outside,
         "drake_left_balance_s": left_balance,
         "mujoco": {
             "mean_wheel_penetration_m": float(np.mean(mj.extras["wheel_penetration_m"])),
@@ -210,23 +217,10 @@ def _mujoco_version() -> str:
     return str(mujoco.__version__)
 
 
-def _finite(value):
-    if isinstance(value, dict):
-        return {k: _finite(v) for k, v in value.items()}
-    if isinstance(value, list):
-        return [_finite(v) for v in value]
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
-
-
 def plot_traces(drake, mj, path, title: str = "") -> None:
     """Both engines' traces, one panel per quantity (speed, rods, pitch, roll, yaw rate,
     split, leg length, wheel and knee torques, distance), the command dashed."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    from matplotlib.figure import Figure
+    from matplotlib.figure import Figure  # no pyplot: the caller's backend stays as it is
 
     from diablo_drake.signals import ACTUATORS, COMMAND
 
@@ -246,12 +240,11 @@ def plot_traces(drake, mj, path, title: str = "") -> None:
          None),
         ("left knee torque (N m)", lambda r: r.logs["torque"].data[ACTUATORS["left_knee"]],
          None),
-        ("distance covered (m)", lambda r: np.concatenate(
-            [[0.0], np.cumsum(np.hypot(np.diff(r.truth["x"]), np.diff(r.truth["y"])))]), None),
+        ("distance covered (m)", lambda r: path_length(r.truth), None),
     )
     for ax, (label, value, command) in zip(axes, panels, strict=True):
-        for r, name, style in ((drake, "Drake", "-"), (mj, "MuJoCo", "-")):
-            ax.plot(r.times, value(r), style, lw=1.0, label=name)
+        for r, name in ((drake, "Drake"), (mj, "MuJoCo")):
+            ax.plot(r.times, value(r), lw=1.0, label=name)
         if command is not None:
             ax.plot(drake.times, drake.logs["command"].data[command], "k--", lw=0.8,
                     label="command")

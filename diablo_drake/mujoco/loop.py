@@ -33,15 +33,11 @@ import time
 
 import numpy as np
 
-from diablo_drake.control.mixer import mix
+from diablo_drake.control.mixer import MIXER_INPUTS, mix
 from diablo_drake.control.modes import shaped_command
 from diablo_drake.hardware.motor import available_torque
 from diablo_drake.hardware.sensors import encoder_reading, imu_reading
 from diablo_drake.signals import ACTUATORS
-
-#: The mixer's inputs and their sizes (control/mixer.py: Mixer's ports, in mix's order).
-MIXER_INPUTS = (("balance_torque", 2), ("leg_force", 2), ("leg_force_delta", 2),
-                ("wheel_torque_delta", 1), ("rod_torque_delta", 1))
 
 
 class UnsupportedConfigError(ValueError):
@@ -218,6 +214,10 @@ class MujocoLoop:
         for name, spec in specs.items():
             self.laws[name] = HeldLaw(spec.make_law(config))
             if spec.mixer_input is not None:
+                if spec.mixer_input not in dict(MIXER_INPUTS):
+                    raise ValueError(f"controllers[{name!r}].mixer_input="
+                                     f"{spec.mixer_input!r}: the mixer's inputs are "
+                                     f"{[n for n, _ in MIXER_INPUTS]}")
                 if spec.mixer_input in self.wiring.values():
                     raise ValueError(f"controllers[{name!r}].mixer_input="
                                      f"{spec.mixer_input!r}: another controller feeds it")
@@ -328,6 +328,9 @@ class MujocoLoop:
         from diablo_drake.scenarios import metrics as mx
         from diablo_drake.simulation import Log
 
+        diverged = [int(getattr(mujoco.mjtWarning, w))
+                    for w in ("mjWARN_BADQPOS", "mjWARN_BADQVEL", "mjWARN_BADQACC")]
+
         end = self.config.duration_s if duration_s is None else float(duration_s)
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
@@ -352,10 +355,10 @@ class MujocoLoop:
                 self.estimate, self.filter_state = self.filter.start(imu, joints)
                 if self.shaper is not None:
                     self.shaper.start(self.profile.evaluate(0.0))
-                command = self._command(0.0)
+            command = self._command(t)
+            if k == 0:
                 for law in self.laws.values():
                     law.start(self.estimate, command)
-            command = self._command(t)
             torque = self._torque()
             if k % every == 0:
                 t_truth = time.perf_counter()
@@ -387,8 +390,10 @@ class MujocoLoop:
                 self._push(t)
             d.ctrl[:] = torque
             mujoco.mj_step2(m, d)
-            if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
-                failure = (t, "MuJoCo's state is not finite (diverged)")
+            # MuJoCo resets a state that goes bad and counts a warning (the state itself
+            # stays finite): a diverged run ends here, as a failure
+            if any(d.warning[w].number for w in diverged):
+                failure = (t, "MuJoCo's state diverged (reset by MuJoCo)")
                 break
         wall = time.perf_counter() - wall0 - truth_time
         times = np.array(log["times"])
