@@ -46,7 +46,9 @@ exec(os.environ.get("AB_SETUP", ""))  # --setup-after: an option switched on in 
 what, arg = sys.argv[1], sys.argv[2]
 
 
-def log_hashes(result):  # each log's sha256 (its times and data) and shape
+def log_hashes(result, save=""):  # each log's sha256 (times, data) and shape; to npz
+    if save:
+        np.savez(save, **{{n: l.data for n, l in result.logs.items()}})
     logs = {{}}
     for name, log in sorted(result.logs.items()):
         data = np.ascontiguousarray(log.data, dtype=float)
@@ -69,9 +71,7 @@ if what == "closed_loop":
     sim.simulator.AdvanceTo(start + end)
     cpu, wall = time.process_time() - c0, time.perf_counter() - w0
     result = sim.result(end, wall)
-    logs = log_hashes(result)
-    if sys.argv[4]:
-        np.savez(sys.argv[4], **{{n: l.data for n, l in result.logs.items()}})
+    logs = log_hashes(result, sys.argv[4])
     print(json.dumps({{"wall_s": wall, "cpu_s": cpu, "fell": bool(result.metrics["fell"]),
                       "logs": logs}}))
 elif what == "teleop":  # a scripted session: the operator's targets change twice
@@ -84,12 +84,18 @@ elif what == "teleop":  # a scripted session: the operator's targets change twic
     tg.speed_mps, tg.split_rad = 0.0, 0.2
     teleop.run(1.0, realtime_rate=0.0)
     result = teleop.sim.result(3.0, 1.0)
-    logs = log_hashes(result)
-    print(json.dumps({{"logs": logs}}))
-elif what == "plant":
-    c0 = time.process_time()
-    wall = run.plant_only_wall(float(arg))
-    print(json.dumps({{"wall_s": wall, "cpu_s": time.process_time() - c0}}))
+    print(json.dumps({{"logs": log_hashes(result, sys.argv[4])}}))
+elif what == "plant":  # AdvanceTo only, as the closed loop's samples (no build, no imports)
+    import inspect
+    if "clock" in inspect.signature(run.plant_only_wall).parameters:
+        cpu = run.plant_only_wall(float(arg), time.process_time)
+        wall = float("nan")
+    else:  # an older tree's harness: wall only; CPU over the whole call, imports out
+        run.plant_only_wall(0.01)
+        c0 = time.process_time()
+        wall = run.plant_only_wall(float(arg))
+        cpu = time.process_time() - c0
+    print(json.dumps({{"wall_s": wall, "cpu_s": cpu}}))
 else:
     print(json.dumps(run.bench_per_tick(3, int(arg))["python_systems_us_per_tick"]))
 """
@@ -97,19 +103,23 @@ else:
 
 def _child(tree: Path, what: str, arg: str, duration: float, *extra, env_extra=None):
     env = dict(os.environ, PYTHONPATH=str(tree.resolve()), **(env_extra or {}))
-    # each tree's own harness (how a diagram is built and started changes with the API)
+    # each tree's own harness (how a diagram is built and started changes with the API),
+    # but this one's per-tick count for both trees (one method on both sides)
     own = tree.resolve() / "benchmarks"
-    code = _CHILD.format(bench=str(own if (own / "run.py").is_file() else HERE),
-                         duration=duration)
+    bench = own if (own / "run.py").is_file() and what != "per_tick" else HERE
+    code = _CHILD.format(bench=str(bench), duration=duration)
     args = [sys.executable, "-c", code, what, arg, *extra]
-    if what == "closed_loop" and len(extra) < 2:
+    if what in ("closed_loop", "teleop") and len(extra) < 2:
         args += [""] * (2 - len(extra))
     out = subprocess.run(args, env=env, check=True, capture_output=True, text=True,
                          cwd=tree).stdout
     return json.loads(out.strip().splitlines()[-1])
 
 
-def _compare(name: str, a: dict, b: dict, tree_a: Path, tree_b: Path, env_b) -> str:
+def _compare(name: str, a: dict, b: dict, tree_a: Path, tree_b: Path, env_b,
+             what: str = "closed_loop", mode: str = "own", duration: float = 0.0) -> str:
+    """The largest difference per log, from re-runs of the same runs (``what``, ``mode``:
+    ``bench`` over ``duration`` or the scenario's ``own``) saved to npz."""
     if a == b:
         return f"{name}: logs bit-identical ({', '.join(sorted(a))})"
     import tempfile
@@ -118,8 +128,8 @@ def _compare(name: str, a: dict, b: dict, tree_a: Path, tree_b: Path, env_b) -> 
 
     with tempfile.TemporaryDirectory() as tmp:
         pa, pb = Path(tmp, "a.npz"), Path(tmp, "b.npz")
-        _child(tree_a, "closed_loop", name, 0.0, "own", str(pa))
-        _child(tree_b, "closed_loop", name, 0.0, "own", str(pb), env_extra=env_b)
+        _child(tree_a, what, name, duration, mode, str(pa))
+        _child(tree_b, what, name, duration, mode, str(pb), env_extra=env_b)
         la, lb = np.load(pa), np.load(pb)
         diffs = []
         for key in sorted(set(la) | set(lb)):
@@ -199,7 +209,8 @@ def main(argv=None) -> int:
         result["logs"].append(
             f"{scenario}: logs bit-identical over {len(logs_b) + len(logs_a)} samples"
             if same_run else _compare(scenario, logs_b[0], logs_a[0], trees["before"],
-                                      trees["after"], envs["after"]))
+                                      trees["after"], envs["after"], "closed_loop", "bench",
+                                      args.duration))
     if not args.no_logs:
         for scenario in ("jump", "recovery", "teleop"):
             what = "teleop" if scenario == "teleop" else "closed_loop"
@@ -210,7 +221,8 @@ def main(argv=None) -> int:
                 result["logs"].append(f"{scenario}: logs bit-identical")
             else:
                 result["logs"].append(_compare(scenario, a["logs"], b["logs"],
-                                               trees["before"], trees["after"], envs["after"]))
+                                               trees["before"], trees["after"], envs["after"],
+                                               what))
     result["load_1min"].append(os.getloadavg()[0])
     args.out.write_text(json.dumps(result, indent=2) + "\n")
     for t in trees:

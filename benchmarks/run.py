@@ -258,9 +258,10 @@ def _output_calls_per_tick(built, simulator, root, python_systems, ticks: int = 
 
 def bench_per_tick(repeat: int, iterations: int) -> dict:
     """Every leaf system of the balance diagram (noise on) but the plant and the scene graph,
-    from its state after 0.5 s of balance: µs per periodic discrete update and per output
-    calculation. A tick runs each 1 kHz update once; a Python output counts as often as the
-    running loop evaluates it (:func:`_output_calls_per_tick`), a C++ one once."""
+    from its state after 0.7 s of balance (0.5 s, then the 200 ticks in which the calls are
+    counted): µs per periodic discrete update and per output calculation. A tick runs each
+    1 kHz update once; a Python output counts as often as the running loop evaluates it
+    (:func:`_output_calls_per_tick`), a C++ one once."""
     built, simulator, root = _balance_after(0.5)
     python_systems = [(name, system) for name, system in _leaf_systems(built.diagram)
                       if type(system).__module__.startswith("diablo_drake")]
@@ -466,7 +467,8 @@ def markdown(r: dict, baseline: dict | None) -> str:
             lines.append(f"| {name} | {_fmt(v)} | {unit} |")
     pt = r.get("per_tick")
     if pt:
-        lines += ["", "Per system (µs per call): " + "; ".join(
+        lines += ["", "Per system (µs per tick: an update per call, an output per call times "
+                  "the calls a balancing tick makes): " + "; ".join(
             f"`{name}` " + ", ".join(
                 ([f"update {e['update_us']:.1f}"
                   + (f" every {e['update_every_ticks']} ticks"
