@@ -63,7 +63,6 @@ Writes ``benchmarks/inplace_floor.json``.
 from __future__ import annotations
 
 import argparse
-import dataclasses as dc
 import json
 import os
 import statistics
@@ -188,26 +187,23 @@ def _held(builder, record, name, dt):
         PiecewisePolynomial.ZeroOrderHold(breaks, samples)))
 
 
-def floor_diagram(config, record, mode_manager: bool, check: bool = False):
+def floor_diagram(config, record, mode_manager: bool, check: bool = False,
+                  required: bool = True):
     """The floor: the plant replaying the loop's torques and new required systems reading
-    what the loop's read. (Simulator, initialised at START ticks; loggers by name: with
-    ``check``, on the required systems' outputs and on the plant's state)."""
-    from pydrake.systems.analysis import Simulator
-    from pydrake.systems.primitives import LogVectorOutput, MatrixGain
+    what the loop's read (``required=False``: the plant replaying alone). (Simulator,
+    initialised at START ticks; loggers by name: with ``check``, on the required systems'
+    outputs and on the plant's state)."""
+    from pydrake.systems.primitives import MatrixGain
 
-    from diablo_drake.control.modes import ModeManager
     from diablo_drake.controller import (
-        MODE_MANAGER_PERIOD_S,
         LawController,
-        _lumped,
         default_controllers,
-        nominal_mass_kg,
+        make_estimator,
+        make_mode_manager,
     )
-    from diablo_drake.estimation.complementary import StateEstimator
     from diablo_drake.model import robot
     from diablo_drake.params import Geometry
     from diablo_drake.station import initial_positions
-    from diablo_drake.systems import skip_witness_lookup
 
     dt = config.dt_s
     # (a) the plant, as required_floor.replay: the step at t_k applies the torque the drivers
@@ -225,12 +221,14 @@ def floor_diagram(config, record, mode_manager: bool, check: bool = False):
             for name in ("imu", "joints", "command")
             + (("torque", "status") if mode_manager else ())}
     geometry = Geometry()
-    estimator = builder.AddNamedSystem(
-        "estimator", StateEstimator(dc.replace(config.estimator, dt_s=dt), geometry))
+    systems = {}
+    if not required:  # the replay alone: what the plant costs in this diagram
+        return _started(builder, plant, systems, check, dt)
+    estimator = builder.AddNamedSystem("estimator", make_estimator(config, geometry))
     builder.Connect(held["imu"], estimator.GetInputPort("imu"))
     builder.Connect(held["joints"], estimator.GetInputPort("joints"))
     estimate = estimator.GetOutputPort("estimate")
-    systems = {"estimate": estimator}
+    systems["estimate"] = estimator
     specs = default_controllers()
     for name in CONTROLLERS:
         spec = specs[name]
@@ -241,20 +239,24 @@ def floor_diagram(config, record, mode_manager: bool, check: bool = False):
         systems[name] = system
     # (c) the mode manager, as build_controller makes it
     if mode_manager:
-        modes = dc.replace(config.modes, dt_s=MODE_MANAGER_PERIOD_S or dt,
-                           initial_mode="crawl" if config.initial.pose == "crawl"
-                           else config.modes.initial_mode)
-        lumped = _lumped()
-        manager = builder.AddNamedSystem("mode_manager", ModeManager(
-            modes, geometry.thigh_length_m, 0.5 * lumped.m_wheel,
-            (nominal_mass_kg() + config.payload_kg) * lumped.g))
+        manager = builder.AddNamedSystem("mode_manager",
+                                         make_mode_manager(config, geometry)[0])
         builder.Connect(estimate, manager.GetInputPort("estimate"))
         for port, name in (("command", "command"), ("torque", "torque"),
                            ("supervisor_status", "status"), ("imu", "imu")):
             builder.Connect(held[name], manager.GetInputPort(port))
         systems["mode"] = manager
-    for system in systems.values():
-        skip_witness_lookup(system)
+    return _started(builder, plant, systems, check, dt)
+
+
+def _started(builder, plant, systems, check, dt):
+    """The floor diagram built, with loggers on ``systems`` if ``check``; its simulator
+    started at ``START * dt``."""
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.primitives import LogVectorOutput
+
+    from diablo_drake.systems import skip_witness_lookup
+
     loggers = {}
     if check:
         loggers = {name: LogVectorOutput(_output_port(name, s), builder, dt)
@@ -268,9 +270,9 @@ def floor_diagram(config, record, mode_manager: bool, check: bool = False):
     return simulator, loggers
 
 
-def timed_floor(config, record, mode_manager: bool) -> float:
+def timed_floor(config, record, mode_manager: bool, required: bool = True) -> float:
     """CPU s of the floor's AdvanceTo over the recorded ticks."""
-    simulator, _ = floor_diagram(config, record, mode_manager)
+    simulator, _ = floor_diagram(config, record, mode_manager, required=required)
     c0 = time.process_time()
     simulator.AdvanceTo(record["t"][-1])
     return time.process_time() - c0
@@ -311,7 +313,7 @@ def main(argv=None) -> int:
     run.quiet()
     w0 = time.perf_counter()
     ticks = args.duration / 1e-3
-    samples = {"closed_loop": [], "floor": [], "floor_with_mode_manager": [],
+    samples = {"closed_loop": [], "replay": [], "floor": [], "floor_with_mode_manager": [],
                "plant_alone": []}
     _, config, warm = closed_loop(0.05)  # first-use costs out of the samples
     timed_floor(config, warm, True)
@@ -319,6 +321,7 @@ def main(argv=None) -> int:
     for _ in range(args.repeat):
         cpu, config, record = closed_loop(args.duration)
         samples["closed_loop"].append(cpu)
+        samples["replay"].append(timed_floor(config, record, False, required=False))
         samples["floor"].append(timed_floor(config, record, False))
         samples["floor_with_mode_manager"].append(timed_floor(config, record, True))
         samples["plant_alone"].append(run.plant_only_wall(args.duration, time.process_time))
@@ -340,6 +343,8 @@ def main(argv=None) -> int:
         "load": os.getloadavg(), "us_per_tick": us,
         "plant_alone_over": {k: us["plant_alone"] / us[k]
                              for k in ("closed_loop", "floor", "floor_with_mode_manager")},
+        # the six required systems in place: the floor less the plant replaying in it
+        "required_in_place_us_per_tick": us["floor"] - us["replay"],
         "equivalence_max_abs_difference": same,
         "monitor_vs_loggers_max_abs_difference": monitor_vs_loggers,
         "samples_s": samples, "wall_s": time.perf_counter() - w0,
@@ -348,7 +353,8 @@ def main(argv=None) -> int:
     r = result["plant_alone_over"]
     print(f"µs/tick: closed loop {us['closed_loop']:.0f}; in-place floor (plant + the 6 "
           f"required systems) {us['floor']:.0f}, with the mode manager "
-          f"{us['floor_with_mode_manager']:.0f}; plant alone {us['plant_alone']:.0f} "
+          f"{us['floor_with_mode_manager']:.0f}; the plant replaying alone "
+          f"{us['replay']:.0f}; plant alone {us['plant_alone']:.0f} "
           f"(floor = loop at every tick: max |diff| {worst:.1e})")
     print(f"plant alone / closed loop {r['closed_loop']:.3f}; / floor {r['floor']:.3f}; "
           f"/ floor with the mode manager {r['floor_with_mode_manager']:.3f}")

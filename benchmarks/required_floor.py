@@ -60,7 +60,6 @@ def closed_loop(duration_s: float):
     built = build_diablo_diagram(config, builder=builder)
     station = built.systems["station"]
     torque_log = LogVectorOutput(station.GetOutputPort("measured_torque"), builder, config.dt_s)
-    state_log = LogVectorOutput(station.GetOutputPort("plant_state"), builder, config.dt_s)
     diagram = builder.Build()
     simulator = Simulator(diagram)
     simulator.Initialize()
@@ -69,9 +68,9 @@ def closed_loop(duration_s: float):
     cpu = time.process_time() - c0
     context = simulator.get_context()
     torques = torque_log.FindLog(context)
-    states = state_log.FindLog(context)
-    return cpu, config, torques.sample_times().copy(), torques.data().copy(), \
-        states.data()[:, -1].copy()
+    plant = built.plant
+    x_end = plant.GetPositionsAndVelocities(plant.GetMyContextFromRoot(context))
+    return cpu, config, torques.sample_times().copy(), torques.data().copy(), x_end
 
 
 def replay(config, times, torques):

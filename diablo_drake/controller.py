@@ -173,6 +173,24 @@ def default_controllers() -> dict[str, ControllerSpec]:
 # --------------------------------------------------------------------------------------------
 # The diagram
 # --------------------------------------------------------------------------------------------
+def make_estimator(config: DiabloConfig, geometry: Geometry):
+    """The estimator as the controller runs it (at the controller period)."""
+    return StateEstimator(dc.replace(config.estimator, dt_s=config.dt_s), geometry)
+
+
+def make_mode_manager(config: DiabloConfig, geometry: Geometry):
+    """``(mode manager, its ModeConfig)`` as the controller runs them: at the controller
+    period (or ``MODE_MANAGER_PERIOD_S``), and starting in crawl when the robot starts
+    seated on its rollers."""
+    modes = dc.replace(config.modes, dt_s=MODE_MANAGER_PERIOD_S or config.dt_s,
+                       initial_mode="crawl" if config.initial.pose == "crawl"
+                       else config.modes.initial_mode)
+    lumped = _lumped()
+    manager = ModeManager(modes, geometry.thigh_length_m, 0.5 * lumped.m_wheel,
+                          (nominal_mass_kg() + config.payload_kg) * lumped.g)
+    return manager, modes
+
+
 def build_controller(config: DiabloConfig, controllers: dict | None = None):
     """The controller diagram and its systems by name (see the module docstring)."""
     specs = default_controllers() if controllers is None else dict(controllers)
@@ -180,8 +198,7 @@ def build_controller(config: DiabloConfig, controllers: dict | None = None):
     geometry = Geometry()
     builder = DiagramBuilder()
     systems = {}
-    estimator = builder.AddNamedSystem(
-        "estimator", StateEstimator(dc.replace(config.estimator, dt_s=dt), geometry))
+    estimator = builder.AddNamedSystem("estimator", make_estimator(config, geometry))
     builder.ExportInput(estimator.GetInputPort("imu"), "imu")
     builder.ExportInput(estimator.GetInputPort("joints"), "joints")
     estimate = estimator.GetOutputPort("estimate")
@@ -201,14 +218,8 @@ def build_controller(config: DiabloConfig, controllers: dict | None = None):
         builder.ExportInput(speed_shaper.get_input_port(), "command")
         systems["speed_shaper"] = speed_shaper
     if modes is not None:
-        # A robot that starts seated on its rollers starts in crawl mode.
-        modes = dc.replace(modes, dt_s=MODE_MANAGER_PERIOD_S or dt,
-                           initial_mode="crawl" if config.initial.pose == "crawl"
-                           else modes.initial_mode)
-        lumped = _lumped()
-        manager = builder.AddNamedSystem("mode_manager", ModeManager(
-            modes, geometry.thigh_length_m, 0.5 * lumped.m_wheel,
-            (nominal_mass_kg() + config.payload_kg) * lumped.g))
+        manager, modes = make_mode_manager(config, geometry)
+        manager = builder.AddNamedSystem("mode_manager", manager)
         shaper = builder.AddNamedSystem("command_shaper", CommandShaper(modes))
         if speed_shaper is not None:
             command = speed_shaper.get_output_port()
