@@ -18,7 +18,6 @@ engines' contact models differ (docs/crosscheck.md says how and what it does).
 from __future__ import annotations
 
 import dataclasses as dc
-import math
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -65,13 +64,10 @@ def _floats(text: str | None, default="0 0 0") -> np.ndarray:
 
 
 def _rpy_matrix(rpy) -> np.ndarray:
-    """URDF's fixed-axis roll-pitch-yaw: R = Rz(yaw) Ry(pitch) Rx(roll)."""
-    r, p, y = rpy
-    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), \
-        math.cos(y), math.sin(y)
-    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                     [-sp, cp * sr, cp * cr]])
+    """URDF's fixed-axis roll-pitch-yaw, R = Rz(yaw) Ry(pitch) Rx(roll): Drake's RollPitchYaw."""
+    from pydrake.math import RollPitchYaw
+
+    return RollPitchYaw(np.asarray(rpy, dtype=float)).ToRotationMatrix().matrix()
 
 
 def _quat(R: np.ndarray) -> np.ndarray:
