@@ -58,7 +58,10 @@ class SpeedShaper(LeafSystem):
         output_ports:
         - command
 
-    State: the shaped speed and its acceleration, updated at ``dt_s``.
+    State: the shaped speed and its acceleration, updated at ``dt_s``. The law is also
+    callable on its own (what a loop outside Drake runs, :mod:`diablo_drake.mujoco`):
+    :meth:`start`, :meth:`step` and :meth:`shaped` on a command list and a ``[speed,
+    accel]`` state.
     """
 
     def __init__(self, config: SpeedShaping, schedule, dt_s: float):
@@ -90,21 +93,17 @@ class SpeedShaper(LeafSystem):
         self._limits_at = (leg_length_m, (a_min, a_max, cfg.lean_rate_radps / k))
         return self._limits_at[1]
 
-    def _initialize(self, context, discrete_state):
-        from pydrake.systems.framework import EventStatus
+    @staticmethod
+    def start(command) -> list:
+        """The state at start: on the command's speed, still."""
+        return [float(command[_SPEED]), 0.0]
 
-        c = self._in.Eval(context)
-        discrete_state.set_value(self._state, [c[_SPEED], 0.0])
-        return EventStatus.Succeeded()
-
-    def _update(self, context, discrete_state):
-        # Python floats, not numpy scalars: the same IEEE arithmetic, cheaper at 1 kHz
-        c = self._in.Eval(context).tolist()
-        v, a = context.get_discrete_state(self._state).CopyToVector().tolist()
+    def step(self, c, state) -> list:
+        """The next ``[speed, accel]`` from the command ``c`` (a list of floats); ``state``
+        itself at the fixed point (on the command and still: the update is the identity)."""
+        v, a = state
         if v == c[_SPEED] and a == 0.0 and c[_ACCEL] == 0.0:
-            # on the command and still (most balance ticks): the update below is then the
-            # identity, exactly, and discrete_state already holds the state
-            return
+            return state
         a_min, a_max, j_max = self.limits(c[_LEG])
         # The command's own acceleration, plus a pull on the speed error: linear (gain w)
         # near zero, and for large errors the acceleration from which the jerk limit can
@@ -115,7 +114,27 @@ class SpeedShaper(LeafSystem):
         a_des = min(a_max, max(a_min, c[_ACCEL] + pull))
         jerk = min(j_max, max(-j_max, (a_des - a) / self.dt_s))
         a_new = a + self.dt_s * jerk
-        discrete_state.set_value(self._state, [v + self.dt_s * a_new, a_new])
+        return [v + self.dt_s * a_new, a_new]
+
+    @staticmethod
+    def shaped(c, state) -> list:
+        """The command ``c`` with the shaped speed and acceleration written in."""
+        c = list(c)
+        c[_SPEED], c[_ACCEL] = state
+        return c
+
+    def _initialize(self, context, discrete_state):
+        from pydrake.systems.framework import EventStatus
+
+        discrete_state.set_value(self._state, self.start(self._in.Eval(context)))
+        return EventStatus.Succeeded()
+
+    def _update(self, context, discrete_state):
+        # Python floats, not numpy scalars: the same IEEE arithmetic, cheaper at 1 kHz
+        state = context.get_discrete_state(self._state).CopyToVector().tolist()
+        new = self.step(self._in.Eval(context).tolist(), state)
+        if new is not state:  # (discrete_state already holds the state at the fixed point)
+            discrete_state.set_value(self._state, new)
 
     def _calc(self, context, output):
         # in the diagram only when enabled (controller.py): the shaped speed, always

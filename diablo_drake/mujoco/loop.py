@@ -99,29 +99,6 @@ def _floats(values) -> list:
     return np.asarray(values, dtype=float).tolist()
 
 
-class SystemStepper:
-    """A Drake LeafSystem with one vector input and one periodic discrete update, stepped by
-    hand on its own context (its initialization events, then ``EvalUniquePeriodicDiscrete
-    Update`` per tick): the speed shaper runs as it is, no copy of its logic."""
-
-    def __init__(self, system):
-        self.system = system
-        self.context = system.CreateDefaultContext()
-        self.port = system.get_input_port(0)
-
-    def start(self, value) -> None:
-        self.port.FixValue(self.context, value)
-        self.system.ExecuteInitializationEvents(self.context)
-
-    def output(self, value) -> np.ndarray:
-        self.port.FixValue(self.context, value)
-        return self.system.get_output_port(0).Eval(self.context)
-
-    def update(self) -> None:
-        self.context.SetDiscreteState(
-            self.system.EvalUniquePeriodicDiscreteUpdate(self.context).value())
-
-
 # --------------------------------------------------------------------------------------------
 # The run
 # --------------------------------------------------------------------------------------------
@@ -229,8 +206,8 @@ class MujocoLoop:
             from diablo_drake.control.balance import BalanceSchedule
             from diablo_drake.control.speed_shaper import SpeedShaper
 
-            self.shaper = SystemStepper(SpeedShaper(
-                shaping, BalanceSchedule.from_params(config.params), dt))
+            self.shaper = SpeedShaper(shaping, BalanceSchedule.from_params(config.params), dt)
+        self.shaper_state = None  # [speed, accel]: the speed shaper's law, on floats
         nominal = TorqueEnvelope.from_motor(config.robot.motor)
         self.envelopes = [nominal.scaled(float(s)) for s in config.robot.motor_torque_scale]
         self.noise = config.noise
@@ -290,8 +267,8 @@ class MujocoLoop:
         return imu, joints
 
     def _command(self, t: float) -> list:
-        raw = self.profile.evaluate(t)
-        shaped = raw if self.shaper is None else np.array(self.shaper.output(raw))
+        raw = self._raw = self.profile.evaluate(t).tolist()
+        shaped = raw if self.shaper is None else self.shaper.shaped(raw, self.shaper_state)
         # the command shaper's balance mode (the loop runs no other): mode and hold written in
         shaped, _ = shaped_command(shaped, self._balance_state, self._modes)
         return [float(v) for v in shaped]
@@ -354,7 +331,7 @@ class MujocoLoop:
             if k == 0:  # the systems' initialization events
                 self.estimate, self.filter_state = self.filter.start(imu, joints)
                 if self.shaper is not None:
-                    self.shaper.start(self.profile.evaluate(0.0))
+                    self.shaper_state = self.shaper.start(self.profile.evaluate(0.0))
             command = self._command(t)
             if k == 0:
                 for law in self.laws.values():
@@ -383,8 +360,8 @@ class MujocoLoop:
                 imu, joints, self.filter_state, self.estimate, False)
             for law in self.laws.values():
                 law.update(self.estimate, command)
-            if self.shaper is not None:
-                self.shaper.update()
+            if self.shaper is not None:  # on the command read at this tick
+                self.shaper_state = self.shaper.step(self._raw, self.shaper_state)
             self.estimate = estimate
             if self.pushes:
                 self._push(t)
@@ -436,5 +413,5 @@ def simulate(config, duration_s: float | None = None, contact=None, controllers=
     return MujocoLoop(config, contact, controllers).run(duration_s, progress=progress)
 
 
-__all__ = ["HeldLaw", "MujocoLoop", "MujocoResult", "SystemStepper", "UnsupportedConfigError",
+__all__ = ["HeldLaw", "MujocoLoop", "MujocoResult", "UnsupportedConfigError",
            "check_supported", "simulate"]
