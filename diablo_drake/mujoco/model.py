@@ -22,7 +22,6 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 
-from diablo_drake.params import Geometry
 from diablo_drake.signals import ACTUATORS
 
 _DRAKE_NS = "{http://drake.mit.edu}"
@@ -137,6 +136,7 @@ def mjcf(config=None, contact: MujocoContact | None = None) -> str:
     _add_terrain(world, config.terrain, terrain_mu)
 
     sites = {}  # link name -> list of (site name, position)
+    loops = []  # (site A, site B) per ball constraint
     for c in urdf.findall(f"{_DRAKE_NS}ball_constraint"):
         a = c.find(f"{_DRAKE_NS}ball_constraint_body_A").get("name")
         b = c.find(f"{_DRAKE_NS}ball_constraint_body_B").get("name")
@@ -144,9 +144,7 @@ def mjcf(config=None, contact: MujocoContact | None = None) -> str:
         p_b = _floats(c.find(f"{_DRAKE_NS}ball_constraint_p_BQ").get("value"))
         sites.setdefault(a, []).append((f"{a}_loop_pin", p_a))
         sites.setdefault(b, []).append((f"{b}_loop_pin", p_b))
-    loops = [(f"{c.find(f'{_DRAKE_NS}ball_constraint_body_A').get('name')}_loop_pin",
-              f"{c.find(f'{_DRAKE_NS}ball_constraint_body_B').get('name')}_loop_pin")
-             for c in urdf.findall(f"{_DRAKE_NS}ball_constraint")]
+        loops.append((f"{a}_loop_pin", f"{b}_loop_pin"))
     frames = {f.get("link"): f for f in urdf.findall("frame")}
 
     def add_body(parent_el, name, joint):
@@ -235,15 +233,14 @@ def _add_collision(body, col, terrain_mu, wheel_mu):
     ET.SubElement(body, "geom", **attrs)
 
 
-def _add_terrain(world, terrain, terrain_mu, geometry: Geometry | None = None):
+def _add_terrain(world, terrain, terrain_mu):
     """:func:`diablo_drake.model.robot.add_terrain`'s shapes, as world geoms."""
     from diablo_drake.model import robot
 
-    geometry = geometry or Geometry()
     common = dict(friction=f"{terrain_mu!r} 0 0", contype=str(_TERRAIN_BITS),
                   conaffinity=str(_ROBOT_BITS), rgba="0.55 0.55 0.52 1")
     ET.SubElement(world, "geom", name="ground", type="plane", size="0 0 1", **common)
-    for name, X, size in robot.terrain_boxes(terrain, geometry):
+    for name, X, size in robot.terrain_boxes(terrain):
         ET.SubElement(world, "geom", name=name, type="box", pos=_fmt(X.translation()),
                       quat=_fmt(_quat(X.rotation().matrix())),
                       size=_fmt(np.asarray(size) / 2), **common)
