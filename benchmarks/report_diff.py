@@ -27,6 +27,9 @@ def main(argv=None) -> int:
             changed += 1
             print(f"{key:28s} {a['scenario']:20s} {a['measured']:.6g} -> {b['measured']:.6g} "
                   f"{a['unit']}; pass {a['pass']} -> {b['pass']}; fell {a['fell']} -> {b['fell']}")
+    for key in after.keys() - before.keys():
+        print(f"{key:28s} only in {after_path}")
+        changed += 1
     passed = (sum(r["pass"] for r in before.values()), sum(r["pass"] for r in after.values()))
     print(f"{changed} of {len(before)} rows differ; passing {passed[0]} -> {passed[1]}")
     return 0

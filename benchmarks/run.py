@@ -78,13 +78,13 @@ def plant_only_wall(duration_s: float, clock=time.perf_counter) -> float:
 
 
 def _balance_after(t_s: float):
-    """The balance diagram (noise on), started and simulated to ``t_s``: (built, context)."""
+    """The balance diagram (noise on), started and simulated to ``t_s``: (built, simulator,
+    root context)."""
     from diablo_drake.simulation import DiabloSimulation
 
     sim = DiabloSimulation("balance")
     sim.simulator.AdvanceTo(t_s)
-    built, simulator, root = sim.built, sim.simulator, sim.context
-    return built, simulator, root
+    return sim.built, sim.simulator, sim.context
 
 
 def plant_standing_us_per_tick(bursts: int) -> float:
@@ -273,8 +273,8 @@ def bench_per_tick(repeat: int, iterations: int) -> dict:
         iso = Isolated(system, root)
         python = type(system).__module__.startswith("diablo_drake")
         entry = {"python": python, "update_us": None, "outputs_us": {}}
-        has_update = system.GetUniquePeriodicDiscreteUpdateAttribute() is not None \
-            and iso.context.num_discrete_state_groups() > 0
+        attribute = system.GetUniquePeriodicDiscreteUpdateAttribute()
+        has_update = attribute is not None and iso.context.num_discrete_state_groups() > 0
         if has_update:
             entry["update_us"] = median([_time_per_call(
                 lambda s=system, c=iso.context: s.EvalUniquePeriodicDiscreteUpdate(c),
@@ -289,8 +289,7 @@ def bench_per_tick(repeat: int, iterations: int) -> dict:
                 for _ in range(repeat)])
         # an update at a slower period than the 1 kHz tick (the supervisor's checks) counts
         # per tick by its share of the ticks
-        attribute = system.GetUniquePeriodicDiscreteUpdateAttribute() if has_update else None
-        entry["update_every_ticks"] = 1 if attribute is None else \
+        entry["update_every_ticks"] = 1 if not has_update else \
             max(1, round(attribute.period_sec() / built.config.dt_s))
         entry["total_us"] = (entry["update_us"] or 0.0) / entry["update_every_ticks"] \
             + sum(entry["outputs_us"].values())
