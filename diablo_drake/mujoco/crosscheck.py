@@ -268,24 +268,41 @@ def _fmt(value, kind: str) -> str:
     return f"{value:.4f}" if abs(value) < 100 else f"{value:.1f}"
 
 
+def _cells(report: dict, rel: str, marks: tuple) -> list:
+    """Per metric: (name, Drake, MuJoCo, difference, tolerance, mark) as text; ``rel`` the
+    relative tolerance's unit, ``marks`` the (within, outside) words."""
+    out = []
+    for r in report["metrics"]:
+        tol = ("reported" if r["tolerance_abs"] is None
+               else f"{r['tolerance_abs']:g} + {r['tolerance_rel']:g} {rel}")
+        mark = "" if r["within"] is None else marks[0 if r["within"] else 1]
+        out.append((r["metric"], *(_fmt(r[k], r["metric"]) for k in ("drake", "mujoco",
+                                                                      "difference")),
+                    tol, mark))
+    return out
+
+
+def _fell_line(report: dict) -> str:
+    return (f"fell Drake {_fmt(report['fell']['drake'], '')}, MuJoCo "
+            f"{_fmt(report['fell']['mujoco'], '')}; ")
+
+
+def _mujoco_line(report: dict) -> str:
+    mj = report["mujoco"]
+    return (f"MuJoCo: mean tyre penetration {mj['mean_wheel_penetration_m'] * 1e3:.2f} mm, "
+            f"largest loop pin gap {mj['max_loop_pin_gap_m'] * 1e3:.3f} mm")
+
+
 def format_report(report: dict) -> str:
     """A human table: metric, Drake, MuJoCo, difference, tolerance, within."""
-    lines = [f"crosscheck {report['scenario']} ({report['duration_s']:.1f} s): fell "
-             f"Drake {_fmt(report['fell']['drake'], '')}, MuJoCo "
-             f"{_fmt(report['fell']['mujoco'], '')}; "
+    lines = [f"crosscheck {report['scenario']} ({report['duration_s']:.1f} s): "
+             + _fell_line(report)
              + ("all metrics within tolerance" if report["within_tolerance"] else
                 "outside tolerance: " + ", ".join(report["outside_tolerance"])),
              f"  {'metric':34s} {'Drake':>10s} {'MuJoCo':>10s} {'diff':>10s}  tolerance"]
-    for r in report["metrics"]:
-        tol = ("reported" if r["tolerance_abs"] is None
-               else f"{r['tolerance_abs']:g} + {r['tolerance_rel']:g} |Drake|")
-        mark = "" if r["within"] is None else ("ok" if r["within"] else "OUTSIDE")
-        lines.append(f"  {r['metric']:34s} {_fmt(r['drake'], r['metric']):>10s} "
-                     f"{_fmt(r['mujoco'], r['metric']):>10s} "
-                     f"{_fmt(r['difference'], r['metric']):>10s}  {tol} {mark}")
-    mj = report["mujoco"]
-    lines.append(f"  MuJoCo: mean tyre penetration {mj['mean_wheel_penetration_m'] * 1e3:.2f} "
-                 f"mm, largest loop pin gap {mj['max_loop_pin_gap_m'] * 1e3:.3f} mm")
+    for name, drake, mujoco, diff, tol, mark in _cells(report, "|Drake|", ("ok", "OUTSIDE")):
+        lines.append(f"  {name:34s} {drake:>10s} {mujoco:>10s} {diff:>10s}  {tol} {mark}")
+    lines.append("  " + _mujoco_line(report))
     if report.get("plot"):
         lines.append(f"  plot: {report['plot']}")
     return "\n".join(lines)
@@ -293,25 +310,15 @@ def format_report(report: dict) -> str:
 
 def format_markdown(report: dict) -> str:
     """The report as Markdown table rows (docs/crosscheck.md)."""
-    lines = [f"**{report['scenario']}** ({report['duration_s']:.0f} s): fell Drake "
-             f"{_fmt(report['fell']['drake'], '')}, MuJoCo "
-             f"{_fmt(report['fell']['mujoco'], '')}; "
+    lines = [f"**{report['scenario']}** ({report['duration_s']:.0f} s): " + _fell_line(report)
              + ("all within tolerance." if report["within_tolerance"] else
                 "outside tolerance: " + ", ".join(f"`{m}`" for m in
                                                   report["outside_tolerance"]) + "."),
              "", "| metric | Drake | MuJoCo | MuJoCo - Drake | tolerance | within |",
              "|---|---:|---:|---:|---|---|"]
-    for r in report["metrics"]:
-        tol = ("reported" if r["tolerance_abs"] is None
-               else f"{r['tolerance_abs']:g} + {r['tolerance_rel']:g} x Drake")
-        mark = "" if r["within"] is None else ("yes" if r["within"] else "**no**")
-        lines.append(f"| `{r['metric']}` | {_fmt(r['drake'], r['metric'])} | "
-                     f"{_fmt(r['mujoco'], r['metric'])} | "
-                     f"{_fmt(r['difference'], r['metric'])} | {tol} | {mark} |")
-    mj = report["mujoco"]
-    lines.append("")
-    lines.append(f"MuJoCo: mean tyre penetration {mj['mean_wheel_penetration_m'] * 1e3:.2f} mm, "
-                 f"largest loop pin gap {mj['max_loop_pin_gap_m'] * 1e3:.3f} mm.")
+    for name, drake, mujoco, diff, tol, mark in _cells(report, "x Drake", ("yes", "**no**")):
+        lines.append(f"| `{name}` | {drake} | {mujoco} | {diff} | {tol} | {mark} |")
+    lines += ["", _mujoco_line(report) + "."]
     return "\n".join(lines)
 
 
