@@ -187,8 +187,7 @@ def build_station(config: DiabloConfig) -> StationParts:
         plant_config.use_sampled_output_ports = False
     _, plant, scene_graph, handles = robot.build_plant(
         builder=builder, config=plant_config, finalize=False,
-        terrain=config.terrain, head_mass_scale=float(r.head_mass_scale),
-        head_com_offset_m=tuple(float(v) for v in r.head_com_offset_m))
+        terrain=config.terrain, **robot.head_options(r))
     plant.set_name("plant")
     if config.payload_kg > 0:
         _add_payload(plant, handles, config.payload_kg)

@@ -303,10 +303,10 @@ def add_diablo(
         parser = Parser(plant)
     parser.package_map().AddPackageXml(str(PACKAGE_XML))
     ids_before = set(plant.GetConstraintIds())
-    if head_mass_scale == 1.0 and not any(head_com_offset_m):
+    text = varied_model_text(head_mass_scale, head_com_offset_m)
+    if text is None:
         (model,) = parser.AddModelsFromUrl(MODEL_URL)
     else:  # a variation of the robot is a variation of its model file
-        text = head_variation_urdf(head_mass_scale, head_com_offset_m)
         (model,) = parser.AddModelsFromString(text, "urdf")
     new_ids = [i for i in plant.GetConstraintIds() if i not in ids_before]
     if len(new_ids) != len(SIDES):
@@ -424,6 +424,30 @@ def head_variation_urdf(mass_scale: float, com_offset_m) -> str:
                                                 strict=True)]
     new = new.replace(origin.group(0), '<origin xyz="{} {} {}"'.format(*map(repr, xyz)), 1)
     return text[:start] + new + text[end:]
+
+
+def varied_model_text(head_mass_scale: float = 1.0, head_com_offset_m=(0.0, 0.0, 0.0)):
+    """The model file's text for a varied head, or ``None`` for the nominal head.
+
+    The one "nominal file or varied head" decision: :func:`add_diablo` loads the nominal
+    file by its package URL (``None``), and :func:`diablo_drake.mujoco.model.urdf_text`
+    reads the same file, so the two never disagree on which model a head gives.
+    """
+    if head_mass_scale == 1.0 and not any(head_com_offset_m):
+        return None
+    return head_variation_urdf(head_mass_scale, head_com_offset_m)
+
+
+def head_options(robot_config) -> dict:
+    """:func:`add_diablo`'s head keywords of a ``RobotConfig`` (``config.robot``).
+
+    Plain floats and a tuple, so every plant built from one config (the station's, the
+    MuJoCo mirror's) gets the same head from the same conversion.
+    """
+    return {
+        "head_mass_scale": float(robot_config.head_mass_scale),
+        "head_com_offset_m": tuple(float(v) for v in robot_config.head_com_offset_m),
+    }
 
 
 def build_plant(

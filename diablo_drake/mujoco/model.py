@@ -93,11 +93,11 @@ def urdf_text(config) -> str:
     """The model file's text for ``config`` (its head variation, as the station reads it)."""
     from diablo_drake.model import robot
 
-    r = config.robot
-    offset = tuple(float(v) for v in r.head_com_offset_m)
-    if float(r.head_mass_scale) == 1.0 and not any(offset):
+    # The same head keywords and the same nominal-or-varied choice as the station's plant.
+    text = robot.varied_model_text(**robot.head_options(config.robot))
+    if text is None:
         return (robot.MODELS_DIR / "diablo.urdf").read_text()
-    return robot.head_variation_urdf(float(r.head_mass_scale), offset)
+    return text
 
 
 def mjcf(config=None, contact: MujocoContact | None = None) -> str:
@@ -319,10 +319,8 @@ def drake_plant(config):
     MJCF mirrors: ``(plant, scene_graph, handles)``, finalised."""
     from diablo_drake.model import robot
 
-    r = config.robot
     _, plant, scene_graph, handles = robot.build_plant(
-        terrain=config.terrain, head_mass_scale=float(r.head_mass_scale),
-        head_com_offset_m=tuple(float(v) for v in r.head_com_offset_m))
+        terrain=config.terrain, **robot.head_options(config.robot))
     return plant, scene_graph, handles
 
 
