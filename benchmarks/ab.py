@@ -16,7 +16,9 @@ per-tick sum of each tree's Python systems (``run.py``'s isolation measurement).
 **Logs.** Every closed-loop sample hashes its logs (times and data of each 200 Hz logger);
 ``balance`` and ``straight-2ms`` are compared sample for sample, and (unless ``--no-logs``)
 ``jump`` and ``recovery`` are run once per tree over their own durations and compared too, and
-so is a scripted teleop session (3 s, the operator's targets changed twice).
+so is a scripted teleop session (3 s, the operator's targets changed twice, then a jump
+asked for). The hashes
+take the sign of zero aside (-0.0 and +0.0 are equal numbers); every other bit counts.
 A difference is reported as ``DIFFERENT`` with the largest absolute difference per log.
 
 ``--env-after K=V`` sets an environment variable in the "after" tree's processes only, and
@@ -51,7 +53,9 @@ def log_hashes(result, save=""):  # each log's sha256 (times, data) and shape; t
         np.savez(save, **{{n: l.data for n, l in result.logs.items()}})
     logs = {{}}
     for name, log in sorted(result.logs.items()):
-        data = np.ascontiguousarray(log.data, dtype=float)
+        # + 0.0: -0.0 and +0.0 hash alike (equal numbers; a C++ table of the commands
+        # reads a -0.0 rate back as +0.0), every other bit counts
+        data = np.ascontiguousarray(log.data, dtype=float) + 0.0
         times = np.ascontiguousarray(log.times, dtype=float)
         logs[name] = [hashlib.sha256(times.tobytes() + data.tobytes()).hexdigest(),
                       list(data.shape)]
@@ -82,6 +86,7 @@ elif what == "teleop":  # a scripted session: the operator's targets change twic
     tg.speed_mps, tg.yaw_rate_radps, tg.leg_length_m, tg.pitch_rad = 0.7, -0.4, 0.15, 0.1
     teleop.run(1.5, realtime_rate=0.0)
     tg.speed_mps, tg.split_rad = 0.0, 0.2
+    teleop.request("jump")  # a mode request's pulse, from the next tick
     teleop.run(1.0, realtime_rate=0.0)
     result = teleop.sim.result(3.0, 1.0)
     print(json.dumps({{"logs": log_hashes(result, sys.argv[4])}}))

@@ -55,10 +55,10 @@ def quiet():
 # --------------------------------------------------------------------------------------------
 # Real-time factor: the closed loop and the plant alone
 # --------------------------------------------------------------------------------------------
-def plant_only_wall(duration_s: float, clock=time.perf_counter) -> float:
+def plant_only_simulator():
     """The plant of the diagram (same config: SAP, 1 ms, flat terrain) with zero torques and
-    the robot resting in its crawl pose: the floor every closed-loop run stands on. Seconds
-    of ``clock`` (wall by default; ``time.process_time`` for CPU)."""
+    the robot resting in its crawl pose, started: the floor every closed-loop run stands
+    on."""
     from pydrake.systems.analysis import Simulator
     from pydrake.systems.primitives import ConstantVectorSource
 
@@ -72,6 +72,13 @@ def plant_only_wall(duration_s: float, clock=time.perf_counter) -> float:
     context = simulator.get_mutable_context()
     robot.crawling_state(plant, plant.GetMyMutableContextFromRoot(context), handles)
     simulator.Initialize()
+    return simulator
+
+
+def plant_only_wall(duration_s: float, clock=time.perf_counter) -> float:
+    """:func:`plant_only_simulator` run for ``duration_s``: seconds of ``clock`` (wall by
+    default; ``time.process_time`` for CPU)."""
+    simulator = plant_only_simulator()
     t0 = clock()
     simulator.AdvanceTo(duration_s)
     return clock() - t0

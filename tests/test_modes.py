@@ -288,7 +288,7 @@ def test_the_mode_switches_pass_what_the_shaper_and_mode_torque_give(mode, phase
         supervisor_in.Eval(built.systems["supervisor"].GetMyContextFromRoot(ctx)),
         mode_torque.GetOutputPort("torque_command").Eval(mode_torque.GetMyContextFromRoot(ctx)))
     if mode == "balance":  # the command as is, with mode and hold written in
-        command = built.systems["speed_shaper"].get_output_port().Eval(
+        command = built.systems["speed_shaper"].GetOutputPort("command").Eval(
             built.systems["speed_shaper"].GetMyContextFromRoot(ctx)).copy()
         command[COMMAND["mode"]], command[COMMAND["hold"]] = MODE["balance"], 0.0
         np.testing.assert_array_equal(

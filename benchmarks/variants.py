@@ -1,0 +1,168 @@
+"""What each part of the closed-loop tick costs, measured in one process, paired.
+
+Every variant is built once in this process; then, round after round, each is advanced
+``--chunk`` s of simulated time in turn (its CPU time per 1 ms tick recorded). A variant's
+figure is the median of its per-round ratios to the full diagram in the same round: both
+ran within a second of each other, on the same machine state, so the load of a shared
+host cancels far better than between processes (``benchmarks/ab.py``, which compares two
+trees, has to run them apart).
+
+Variants (of ``--scenario``, noise on, each with one change):
+
+* ``full``: as shipped.
+* ``manager_idle``: the mode manager's update does nothing (its state held: its 1 kHz
+  Python call, the routing and the idle mode systems remain).
+* ``manager_event_off``: no per-tick mode-manager event (its period set to 1000 s): the
+  mode systems and the routing in the graph, idle, and no Python call for them.
+* ``no_modes``: ``modes: null``.
+* ``no_supervisor``: ``supervisor: null``.
+* ``teleop``: the ``diablo-drake teleop`` loop's diagram (a ``TeleopSource`` instead of the
+  scenario's commands, unpaced, no Meshcat).
+* ``plant_alone``: the plant with zero torques in its crawl pose (``run.py``'s floor; the
+  ratio "closed / plant" of ``make bench``).
+
+The first three change behaviour (no mode transitions, the contact estimate frozen):
+figures of cost only, on a scenario that stays in balance. Outside the test suite; no
+timing is asserted.
+
+    .venv/bin/python benchmarks/variants.py [--scenario balance] [--rounds 24]
+
+Writes ``benchmarks/variants.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import sys
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+TICK_S = 0.001
+
+
+def _simulation(scenario: str, edit=None, manager_update=None, manager_period_s=None,
+                teleop: bool = False):
+    """A started ``DiabloSimulation`` (or teleop's) of ``scenario`` with one change."""
+    import diablo_drake.controller as controller
+    from diablo_drake.config import load_config
+    from diablo_drake.control import modes
+    from diablo_drake.simulation import DiabloSimulation
+
+    config = load_config(scenario)
+    if edit is not None:
+        edit(config)
+    manager = modes.ModeManager_[float]
+    own_update = manager._update
+    try:  # the event handler is bound at construction: patch, build, restore
+        if manager_update is not None:
+            manager._update = manager_update
+        controller.MODE_MANAGER_PERIOD_S = manager_period_s
+        if teleop:
+            from diablo_drake.teleop import Teleop
+
+            sim = Teleop(config).sim
+        else:
+            sim = DiabloSimulation(config)
+    finally:
+        manager._update = own_update
+        controller.MODE_MANAGER_PERIOD_S = None
+    return sim.simulator
+
+
+def _idle_update(self, context, discrete_state):
+    from pydrake.systems.framework import EventStatus
+
+    return EventStatus.DidNothing()
+
+
+def build_variants(scenario: str) -> dict:
+    import run
+
+    def set_none(field):
+        return lambda config: setattr(config, field, None)
+
+    return {
+        "full": _simulation(scenario),
+        "manager_idle": _simulation(scenario, manager_update=_idle_update),
+        "manager_event_off": _simulation(scenario, manager_period_s=1000.0),
+        "no_modes": _simulation(scenario, set_none("modes")),
+        "no_supervisor": _simulation(scenario, set_none("supervisor")),
+        "teleop": _simulation(scenario, teleop=True),
+        "plant_alone": run.plant_only_simulator(),
+    }
+
+
+def measure(simulators: dict, rounds: int, chunk_s: float, warmup_s: float) -> dict:
+    """CPU µs per tick of each variant, round by round (variants in turn, the order
+    rotated each round)."""
+    for simulator in simulators.values():
+        simulator.AdvanceTo(simulator.get_context().get_time() + warmup_s)
+    names = list(simulators)
+    samples = {name: [] for name in names}
+    for k in range(rounds):
+        order = names[k % len(names):] + names[:k % len(names)]
+        for name in order:
+            simulator = simulators[name]
+            t = simulator.get_context().get_time()
+            c0 = time.process_time()
+            simulator.AdvanceTo(t + chunk_s)
+            samples[name].append(1e6 * (time.process_time() - c0) / (chunk_s / TICK_S))
+    return samples
+
+
+def summarize(samples: dict) -> dict:
+    full = samples["full"]
+    out = {}
+    for name, values in samples.items():
+        ratios = [f / v for f, v in zip(full, values, strict=True)]  # full / variant
+        out[name] = {
+            "us_per_tick": statistics.median(values),
+            "full_over_it": statistics.median(ratios),
+            # the share of the full tick that the variant leaves out (per-round ratios)
+            "share_of_full_tick": statistics.median([1.0 - v / f for f, v in
+                                                     zip(full, values, strict=True)]),
+            "share_range": [min(1.0 - v / f for f, v in zip(full, values, strict=True)),
+                            max(1.0 - v / f for f, v in zip(full, values, strict=True))],
+        }
+    return out
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scenario", default="balance")
+    parser.add_argument("--rounds", type=int, default=24)
+    parser.add_argument("--chunk", type=float, default=0.25, help="simulated s per turn")
+    parser.add_argument("--warmup", type=float, default=0.5)
+    parser.add_argument("--out", type=Path, default=HERE / "variants.json")
+    args = parser.parse_args(argv)
+    sys.path.insert(0, str(HERE))
+    import run
+
+    run.quiet()
+    load_start = os.getloadavg()
+    simulators = build_variants(args.scenario)
+    samples = measure(simulators, args.rounds, args.chunk, args.warmup)
+    summary = summarize(samples)
+    result = {"scenario": args.scenario, "rounds": args.rounds, "chunk_s": args.chunk,
+              "load": [load_start, os.getloadavg()], "variants": summary,
+              "samples_us": samples, "machine": run.machine()}
+    args.out.write_text(json.dumps(result, indent=2) + "\n")
+    full = summary["full"]["us_per_tick"]
+    print(f"{args.scenario}: {args.rounds} rounds of {args.chunk} s, load "
+          f"{load_start[0]:.2f} .. {os.getloadavg()[0]:.2f}; full tick {full:.0f} CPU µs")
+    for name, s in summary.items():
+        lo, hi = s["share_range"]
+        print(f"  {name:18s} {s['us_per_tick']:6.0f} µs/tick  leaves out "
+              f"{100 * s['share_of_full_tick']:5.1f} % of the full tick "
+              f"(rounds {100 * lo:.1f} .. {100 * hi:.1f} %)")
+    print(f"  closed / plant alone: {summary['plant_alone']['us_per_tick'] / full:.3f} "
+          "(the medians)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
