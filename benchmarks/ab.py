@@ -17,8 +17,7 @@ per-tick sum of each tree's Python systems (``run.py``'s isolation measurement).
 ``balance`` and ``straight-2ms`` are compared sample for sample, and (unless ``--no-logs``)
 ``jump`` and ``recovery`` are run once per tree over their own durations and compared too, and
 so is a scripted teleop session (3 s, the operator's targets changed twice, then a jump
-asked for). The hashes
-take the sign of zero aside (-0.0 and +0.0 are equal numbers); every other bit counts.
+asked for).
 A difference is reported as ``DIFFERENT`` with the largest absolute difference per log.
 
 ``--env-after K=V`` sets an environment variable in the "after" tree's processes only, and
@@ -53,9 +52,7 @@ def log_hashes(result, save=""):  # each log's sha256 (times, data) and shape; t
         np.savez(save, **{{n: l.data for n, l in result.logs.items()}})
     logs = {{}}
     for name, log in sorted(result.logs.items()):
-        # + 0.0: -0.0 and +0.0 hash alike (equal numbers; a C++ table of the commands
-        # reads a -0.0 rate back as +0.0), every other bit counts
-        data = np.ascontiguousarray(log.data, dtype=float) + 0.0
+        data = np.ascontiguousarray(log.data, dtype=float)
         times = np.ascontiguousarray(log.times, dtype=float)
         logs[name] = [hashlib.sha256(times.tobytes() + data.tobytes()).hexdigest(),
                       list(data.shape)]

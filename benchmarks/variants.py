@@ -1,11 +1,13 @@
 """What each part of the closed-loop tick costs, measured in one process, paired.
 
-Every variant is built once in this process; then, round after round, each is advanced
+Every variant is built twice in this process (it and its twin); then, round after round,
+each is advanced
 ``--chunk`` s of simulated time in turn (its CPU time per 1 ms tick recorded). A variant's
 figure is the median of its per-round ratios to the full diagram in the same round: both
 ran within a second of each other, on the same machine state, so the load of a shared
 host cancels far better than between processes (``benchmarks/ab.py``, which compares two
-trees, has to run them apart).
+trees, has to run them apart). How far a variant and its twin fall apart is the harness's
+own noise: a difference smaller than that is none.
 
 Variants (of ``--scenario``, noise on, each with one change):
 
@@ -42,6 +44,7 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 TICK_S = 0.001
+TWIN = "~"  # a variant's twin: the same diagram built again
 
 
 def _simulation(scenario: str, edit=None, manager_update=None, manager_period_s=None,
@@ -79,21 +82,29 @@ def _idle_update(self, context, discrete_state):
     return EventStatus.DidNothing()
 
 
-def build_variants(scenario: str) -> dict:
+def build_variants(scenario: str, twins: bool = True) -> dict:
+    """The variants by name; with ``twins``, each built twice (``name`` and ``name~``),
+    so that the spread between a variant and its twin shows the harness's own noise."""
     import run
 
     def set_none(field):
         return lambda config: setattr(config, field, None)
 
-    return {
-        "full": _simulation(scenario),
-        "manager_idle": _simulation(scenario, manager_update=_idle_update),
-        "manager_event_off": _simulation(scenario, manager_period_s=1000.0),
-        "no_modes": _simulation(scenario, set_none("modes")),
-        "no_supervisor": _simulation(scenario, set_none("supervisor")),
-        "teleop": _simulation(scenario, teleop=True),
-        "plant_alone": run.plant_only_simulator(),
+    makers = {
+        "full": lambda: _simulation(scenario),
+        "manager_idle": lambda: _simulation(scenario, manager_update=_idle_update),
+        "manager_event_off": lambda: _simulation(scenario, manager_period_s=1000.0),
+        "no_modes": lambda: _simulation(scenario, set_none("modes")),
+        "no_supervisor": lambda: _simulation(scenario, set_none("supervisor")),
+        "teleop": lambda: _simulation(scenario, teleop=True),
+        "plant_alone": run.plant_only_simulator,
     }
+    out = {}
+    for name, make in makers.items():
+        out[name] = make()
+        if twins:
+            out[name + TWIN] = make()
+    return out
 
 
 def measure(simulators: dict, rounds: int, chunk_s: float, warmup_s: float) -> dict:
@@ -115,7 +126,12 @@ def measure(simulators: dict, rounds: int, chunk_s: float, warmup_s: float) -> d
 
 
 def summarize(samples: dict) -> dict:
-    full = samples["full"]
+    """Per variant: its median, the median of the per-round ratios full / it, and the share
+    of the full tick it leaves out; ``full`` is the mean of the full diagram and its twin
+    in each round (the twin's own share is then the harness's noise)."""
+    full = [0.5 * (a + b) for a, b in zip(samples["full"], samples.get("full" + TWIN,
+                                                                       samples["full"]),
+                                          strict=True)]
     out = {}
     for name, values in samples.items():
         ratios = [f / v for f, v in zip(full, values, strict=True)]  # full / variant
@@ -128,6 +144,22 @@ def summarize(samples: dict) -> dict:
             "share_range": [min(1.0 - v / f for f, v in zip(full, values, strict=True)),
                             max(1.0 - v / f for f, v in zip(full, values, strict=True))],
         }
+    return out
+
+
+def merged(summary: dict) -> dict:
+    """A variant and its twin as one: the mean of their shares, and the twins' difference
+    (how far the harness's noise moves a share)."""
+    out = {}
+    for name, s in summary.items():
+        if name.endswith(TWIN):
+            continue
+        twin = summary.get(name + TWIN, s)
+        out[name] = {"us_per_tick": 0.5 * (s["us_per_tick"] + twin["us_per_tick"]),
+                     "share_of_full_tick": 0.5 * (s["share_of_full_tick"]
+                                                  + twin["share_of_full_tick"]),
+                     "twin_difference": abs(s["share_of_full_tick"]
+                                            - twin["share_of_full_tick"])}
     return out
 
 
@@ -147,19 +179,20 @@ def main(argv=None) -> int:
     simulators = build_variants(args.scenario)
     samples = measure(simulators, args.rounds, args.chunk, args.warmup)
     summary = summarize(samples)
+    both = merged(summary)
     result = {"scenario": args.scenario, "rounds": args.rounds, "chunk_s": args.chunk,
-              "load": [load_start, os.getloadavg()], "variants": summary,
+              "load": [load_start, os.getloadavg()], "variants": both, "each": summary,
               "samples_us": samples, "machine": run.machine()}
     args.out.write_text(json.dumps(result, indent=2) + "\n")
-    full = summary["full"]["us_per_tick"]
-    print(f"{args.scenario}: {args.rounds} rounds of {args.chunk} s, load "
-          f"{load_start[0]:.2f} .. {os.getloadavg()[0]:.2f}; full tick {full:.0f} CPU µs")
-    for name, s in summary.items():
-        lo, hi = s["share_range"]
+    full = both["full"]["us_per_tick"]
+    print(f"{args.scenario}: {args.rounds} rounds of {args.chunk} s, each variant and its "
+          f"twin, load {load_start[0]:.2f} .. {os.getloadavg()[0]:.2f}; full tick {full:.0f} "
+          "CPU µs")
+    for name, s in both.items():
         print(f"  {name:18s} {s['us_per_tick']:6.0f} µs/tick  leaves out "
-              f"{100 * s['share_of_full_tick']:5.1f} % of the full tick "
-              f"(rounds {100 * lo:.1f} .. {100 * hi:.1f} %)")
-    print(f"  closed / plant alone: {summary['plant_alone']['us_per_tick'] / full:.3f} "
+              f"{100 * s['share_of_full_tick']:5.1f} % of the full tick (the twins "
+              f"{100 * s['twin_difference']:.1f} points apart)")
+    print(f"  closed / plant alone: {both['plant_alone']['us_per_tick'] / full:.3f} "
           "(the medians)")
     return 0
 

@@ -48,7 +48,7 @@ from diablo_drake.control.modes import (
     add_mode_switches,
 )
 from diablo_drake.control.roll import RollController, RollLaw
-from diablo_drake.control.speed_shaper import SpeedShaper, add_speed_shaper
+from diablo_drake.control.speed_shaper import SpeedShaper
 from diablo_drake.control.split import SplitAngleController, SplitLaw
 from diablo_drake.control.supervisor import STATUS, add_supervisor
 from diablo_drake.control.yaw import YawController, YawLaw
@@ -213,18 +213,16 @@ def build_controller(config: DiabloConfig, controllers: dict | None = None):
     shaping = config.controllers.speed_shaping
     speed_shaper = None
     if shaping.enabled and not config.linearization:  # linearised: a constant command
-        # its command through a C++ Selector: no Python output call per tick
-        speed_shaper, shaped_speed = add_speed_shaper(builder, SpeedShaper(
+        speed_shaper = builder.AddNamedSystem("speed_shaper", SpeedShaper(
             shaping, BalanceSchedule.from_params(config.params), dt))
         builder.ExportInput(speed_shaper.get_input_port(), "command")
-        builder.ConnectInput("command", shaped_speed.GetInputPort("command"))
         systems["speed_shaper"] = speed_shaper
     if modes is not None:
         manager, modes = make_mode_manager(config, geometry)
         manager = builder.AddNamedSystem("mode_manager", manager)
         shaper = builder.AddNamedSystem("command_shaper", CommandShaper(modes))
         if speed_shaper is not None:
-            command = shaped_speed.GetOutputPort("command")
+            command = speed_shaper.get_output_port()
         else:  # a pass-through for the exported command: the mode switch reads an output
             command = builder.AddNamedSystem("command_in", PassThrough(COMMAND.size))
             builder.ExportInput(command.get_input_port(), "command")
@@ -245,7 +243,7 @@ def build_controller(config: DiabloConfig, controllers: dict | None = None):
         systems.update(mode_manager=manager, command_shaper=shaper, mode_torque=mode_torque)
     else:  # the same ports without the modes: the command as is, the torque unread
         if speed_shaper is not None:
-            shaped = shaped_speed.GetOutputPort("command")
+            shaped = speed_shaper.get_output_port()
         else:
             passthrough = builder.AddNamedSystem("command_passthrough",
                                                  PassThrough(COMMAND.size))

@@ -22,7 +22,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
 from diablo_drake.config import DiabloConfig, load_config
-from diablo_drake.control.commands import CommandSource, make_command_source
+from diablo_drake.control.commands import CommandSource
 from diablo_drake.controller import build_controller
 from diablo_drake.model import robot
 from diablo_drake.signals import COMMAND
@@ -118,12 +118,7 @@ def build_diablo_diagram(config: DiabloConfig | str | None = None, *, meshcat=No
     elif export_command:
         builder.ExportInput(controller.GetInputPort("command"), "command")
     else:
-        # a C++ table of the ticks' commands where it is exact (the simulation; the
-        # linearisation's graph keeps the Python source, which converts to AutoDiffXd)
-        profile = config.command_profile()
-        commands = builder.AddNamedSystem(
-            "commands", CommandSource(profile) if lin else
-            make_command_source(profile, config.dt_s))
+        commands = builder.AddNamedSystem("commands", CommandSource(config.command_profile()))
         builder.Connect(commands.GetOutputPort("command"), controller.GetInputPort("command"))
         systems["commands"] = commands
 

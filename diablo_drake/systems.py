@@ -68,25 +68,6 @@ def skip_witness_lookup(system) -> None:
         cls.DoGetWitnessFunctions = cpp_function
 
 
-def add_field_writer(builder, name: str, size: int, fields, port_name: str = "vector"):
-    """A C++ ``Selector`` named ``name``: its input 0 (``port_name``, ``size`` entries)
-    passes to its output (``port_name``) as it is but for the entries ``fields`` (indices),
-    which it takes, in that order, from input 1 (``fields``). The caller connects both
-    inputs. A copy, bit for bit, with no Python call per tick, where a Python output would
-    only write fields into a vector at 1 kHz (the speed shaper's command, the modes'
-    balance command)."""
-    from pydrake.systems.primitives import Selector
-    from pydrake.systems.primitives import SelectorParams as P
-
-    selections = [P.OutputSelection(input_port_index=0, input_offset=k) for k in range(size)]
-    for offset, index in enumerate(fields):
-        selections[index] = P.OutputSelection(input_port_index=1, input_offset=offset)
-    return builder.AddNamedSystem(name, Selector(P(
-        inputs=[P.InputPortParams(name=port_name, size=size),
-                P.InputPortParams(name="fields", size=len(fields))],
-        outputs=[P.OutputPortParams(name=port_name, selections=selections)])))
-
-
 def as_array(values) -> np.ndarray:
     """An array of the values' own scalar type (object for AutoDiffXd)."""
     if isinstance(values, np.ndarray):  # a copy as it is: no round trip through a list

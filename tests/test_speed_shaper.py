@@ -42,27 +42,3 @@ def test_without_the_shaper_the_same_stop_from_1_5_mps_is_a_close_call():
     peak, overshoot, _ = _stop(1.5, shaped=False)
     assert peak > 0.6  # scripts/measure_results.py: 0.715 rad, 89 % of the 0.8 rad trip
     assert overshoot > 0.3
-
-
-def test_the_cpp_command_is_the_shapers_own_bit_for_bit():
-    """The controller reads the shaped command from a C++ Selector (no Python output per
-    tick): at every sampled tick of a stop (the shaper limiting, then on the command) it
-    equals the shaper's own Python ``command`` output, and it holds the ``speed`` state."""
-    import numpy as np
-
-    from diablo_drake.control.speed_shaper import stop_scenario
-    from diablo_drake.signals import COMMAND
-
-    sim = dd.DiabloSimulation(stop_scenario(1.0, True))
-    shaper = sim.built.systems["speed_shaper"]
-    writer = sim.built.controller.GetSubsystemByName("shaped_speed")
-    moving = 0
-    for t in np.arange(0.05, 6.5, 0.137):
-        sim.simulator.AdvanceTo(float(t))
-        own = shaper.GetOutputPort("command").Eval(shaper.GetMyContextFromRoot(sim.context))
-        cpp = writer.GetOutputPort("command").Eval(writer.GetMyContextFromRoot(sim.context))
-        np.testing.assert_array_equal(cpp, own)
-        state = shaper.GetOutputPort("speed").Eval(shaper.GetMyContextFromRoot(sim.context))
-        assert [cpp[COMMAND["speed"]], cpp[COMMAND["speed_accel"]]] == state.tolist()
-        moving += abs(state[1]) > 0.0
-    assert moving > 5  # the shaper was limiting, not only passing a constant

@@ -20,7 +20,7 @@ import dataclasses as dc
 import math
 
 import numpy as np
-from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem_
+from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from diablo_drake.signals import COMMAND
@@ -127,62 +127,3 @@ def CommandSource_(T):
 
 
 CommandSource = CommandSource_[None]
-
-
-def command_table(profile: CommandProfile, dt_s: float):
-    """The profile at every controller tick, as a zero-order hold (breaks, samples): what
-    :class:`CommandSource` outputs at the ticks ``k dt_s``, from the first tick to the one
-    where the command has settled (the last breakpoint and mode request), then held. Only
-    the ticks where the command changes are kept. Bit for bit but for the sign of zero: a
-    polynomial's value is a sum, so a rate of -0.0 (a falling field at its breakpoint) reads
-    back as +0.0, an equal number. None for a split wave, which runs for ever."""
-    if profile.split_amplitude_rad:
-        return None
-    settled_s = max([profile.times[-1], *(t for t, _ in profile.mode_requests)])
-    last_tick = math.ceil(settled_s / dt_s - 1e-9) + 1
-    breaks, samples, previous = [], [], None
-    for k in range(last_tick + 1):
-        t = k * dt_s  # the Simulator's k-th tick: (k) x (the period), as here
-        row = profile.evaluate(t) + 0.0  # -0.0 + 0.0 is +0.0: what the table reads back
-        key = row.tobytes()
-        if key != previous:
-            breaks.append(t)
-            samples.append(row)
-            previous = key
-    # a zero-order hold's last sample is not held: hold the settled command a second more,
-    # after which the trajectory clamps to it
-    breaks.append(max(breaks[-1], last_tick * dt_s) + 1.0)
-    samples.append(samples[-1])
-    return np.array(breaks), np.column_stack(samples)
-
-
-class CommandTable(Diagram):
-    """The scenario's commands as a C++ ``TrajectorySource`` of :func:`command_table` (no
-    Python call per tick), in a diagram whose output port is ``command``.
-
-    .. pydrake_system::
-
-        name: CommandTable
-        output_ports:
-        - command
-    """
-
-    def __init__(self, profile: CommandProfile, table):
-        from pydrake.systems.primitives import TrajectorySource
-        from pydrake.trajectories import PiecewisePolynomial
-
-        super().__init__()
-        self.profile = profile
-        builder = DiagramBuilder()
-        source = builder.AddNamedSystem("command_table", TrajectorySource(
-            PiecewisePolynomial.ZeroOrderHold(*table)))
-        builder.ExportOutput(source.get_output_port(), "command")
-        builder.BuildInto(self)
-
-
-def make_command_source(profile: CommandProfile, dt_s: float):
-    """The scenario's command source: a :class:`CommandTable` (about 3 % of a closed-loop
-    tick saved, benchmarks/variants.py), or :class:`CommandSource` for a split wave. Either
-    way ``command`` outputs the same values at every tick (``==``: signed zeros aside)."""
-    table = command_table(profile, dt_s)
-    return CommandSource(profile) if table is None else CommandTable(profile, table)

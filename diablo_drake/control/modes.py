@@ -40,22 +40,19 @@ import math
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import InputPortIndex, LeafSystem_
-from pydrake.systems.primitives import ConstantVectorSource, PortSwitch
+from pydrake.systems.primitives import (
+    ConstantVectorSource,
+    PortSwitch,
+    Selector,
+    SelectorParams,
+)
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from diablo_drake.control.antisymmetric import measured_leg_length
 from diablo_drake.control.step_reflex import StepReflexConfig, edge_detected, speed_loss
 from diablo_drake.params import GRAVITY, Geometry, Motor
 from diablo_drake.signals import ACTUATORS, COMMAND, ESTIMATE, IMU, JOINTS, SIDES, Layout
-from diablo_drake.systems import (
-    SCALARS,
-    StateGroup,
-    add_field_writer,
-    as_array,
-    clamp,
-    smoothstep,
-    value_of,
-)
+from diablo_drake.systems import SCALARS, StateGroup, as_array, clamp, smoothstep, value_of
 
 MODES = ("balance", "crawl", "stand_up", "sit_down", "jump", "recovery", "safe")
 MODE = {name: k for k, name in enumerate(MODES)}
@@ -418,10 +415,17 @@ def add_mode_switches(builder, manager, command_shaper, mode_torque, command, st
     modes the command shaper's and the mode torque's outputs pass. ``command`` and
     ``stack_torque`` are output ports; the caller connects the three systems' other inputs.
     Returns the command and the torque output ports."""
+    P = SelectorParams
     fields = builder.AddNamedSystem("balance_fields", ConstantVectorSource(
         np.array([_BALANCE, 0.0])))
-    balance_command = add_field_writer(builder, "balance_command", COMMAND.size,
-                                       (_C_MODE, _C_HOLD), "command")
+    selections = [P.OutputSelection(input_port_index=0, input_offset=k)
+                  for k in range(COMMAND.size)]
+    selections[_C_MODE] = P.OutputSelection(input_port_index=1, input_offset=0)
+    selections[_C_HOLD] = P.OutputSelection(input_port_index=1, input_offset=1)
+    balance_command = builder.AddNamedSystem("balance_command", Selector(P(
+        inputs=[P.InputPortParams(name="command", size=COMMAND.size),
+                P.InputPortParams(name="fields", size=2)],
+        outputs=[P.OutputPortParams(name="command", selections=selections)])))
     builder.Connect(command, balance_command.get_input_port(0))
     builder.Connect(fields.get_output_port(), balance_command.get_input_port(1))
     outputs = []

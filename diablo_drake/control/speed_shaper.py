@@ -57,11 +57,8 @@ class SpeedShaper(LeafSystem):
         - command
         output_ports:
         - command
-        - speed
 
-    State: the shaped speed and its acceleration, updated at ``dt_s``; ``speed`` is that
-    state (``[speed, accel]``), ``command`` the input with them written in
-    (:func:`add_speed_shaper` builds the same command in C++). The law is also
+    State: the shaped speed and its acceleration, updated at ``dt_s``. The law is also
     callable on its own (what a loop outside Drake runs, :mod:`diablo_drake.mujoco`):
     :meth:`start`, :meth:`step` and :meth:`shaped` on a command list and a ``[speed,
     accel]`` state.
@@ -76,7 +73,6 @@ class SpeedShaper(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(self.dt_s, 0.0, self._update)
         self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
         self.DeclareVectorOutputPort("command", COMMAND.size, self._calc)
-        self.DeclareStateOutputPort("speed", self._state)
         from diablo_drake.systems import StateGroup
 
         self.state_groups = {self._state: StateGroup("speed", ("speed", "accel"))}
@@ -146,21 +142,6 @@ class SpeedShaper(LeafSystem):
         v, a = context.get_discrete_state(self._state).CopyToVector().tolist()
         output.SetAtIndex(_SPEED, v)
         output.SetAtIndex(_ACCEL, a)
-
-
-def add_speed_shaper(builder, shaper: SpeedShaper, name: str = "speed_shaper"):
-    """Add ``shaper`` and a C++ ``Selector`` (``shaped_speed``) writing its ``speed`` state
-    into the command it reads: the shaper's ``command`` output, bit for bit, without its
-    Python call every tick. Returns (the shaper, the Selector); the caller connects the
-    command to both (the shaper's input and the Selector's ``command`` input) and reads the
-    Selector's ``command`` output."""
-    from diablo_drake.systems import add_field_writer
-
-    shaper = builder.AddNamedSystem(name, shaper)
-    writer = add_field_writer(builder, "shaped_speed", COMMAND.size, (_SPEED, _ACCEL),
-                              "command")
-    builder.Connect(shaper.GetOutputPort("speed"), writer.GetInputPort("fields"))
-    return shaper, writer
 
 
 def stop_scenario(speed_mps: float, shaped: bool = True):
