@@ -3,9 +3,9 @@
 Every variant is built twice in this process (it and its twin); then, round after round,
 each is advanced
 ``--chunk`` s of simulated time in turn (its CPU time per 1 ms tick recorded). A variant's
-figure is the median of its per-round ratios to the full diagram in the same round: both
-ran within a second of each other, on the same machine state, so the load of a shared
-host cancels far better than between processes (``benchmarks/ab.py``, which compares two
+figure is the lower quartile of its samples, against the full diagram's: they ran in the
+same rounds, interleaved, so the load of a shared host spreads over all of them far more
+evenly than between processes (``benchmarks/ab.py``, which compares two
 trees, has to run them apart). How far a variant and its twin fall apart is the harness's
 own noise: a difference smaller than that is none.
 
@@ -22,6 +22,8 @@ Variants (of ``--scenario``, noise on, each with one change):
   scenario's commands, unpaced, no Meshcat).
 * ``plant_alone``: the plant with zero torques in its crawl pose (``run.py``'s floor; the
   ratio "closed / plant" of ``make bench``).
+* ``full_built_last`` (``--order-check``): the full diagram again, built after all the
+  others: how much faster a later build runs (the drift the A B ... B~ A~ order cancels).
 
 The first three change behaviour (no mode transitions, the contact estimate frozen):
 figures of cost only, on a scenario that stays in balance. Outside the test suite; no
@@ -82,9 +84,10 @@ def _idle_update(self, context, discrete_state):
     return EventStatus.DidNothing()
 
 
-def build_variants(scenario: str, twins: bool = True) -> dict:
+def build_variants(scenario: str, twins: bool = True, order_check: bool = False) -> dict:
     """The variants by name; with ``twins``, each built twice (``name`` and ``name~``),
-    so that the spread between a variant and its twin shows the harness's own noise."""
+    so that the spread between a variant and its twin shows the harness's own noise, and
+    the build order's drift cancels in their mean."""
     import run
 
     def set_none(field):
@@ -99,11 +102,16 @@ def build_variants(scenario: str, twins: bool = True) -> dict:
         "teleop": lambda: _simulation(scenario, teleop=True),
         "plant_alone": run.plant_only_simulator,
     }
-    out = {}
-    for name, make in makers.items():
-        out[name] = make()
-        if twins:
-            out[name + TWIN] = make()
+    # Built in the order A B C ... C~ B~ A~: a diagram built later in a process runs a
+    # little faster (about 2 % after a dozen builds), and a variant's pair of builds then
+    # sits, on average, where every other pair sits.
+    out = {name: make() for name, make in makers.items()}
+    if twins:
+        for name in reversed(list(makers)):
+            out[name + TWIN] = makers[name]()
+    if order_check:  # the full diagram once more, built after all the others (and twice)
+        out["full_built_last"] = makers["full"]()
+        out["full_built_last" + TWIN] = makers["full"]()
     return out
 
 
@@ -125,25 +133,23 @@ def measure(simulators: dict, rounds: int, chunk_s: float, warmup_s: float) -> d
     return samples
 
 
+def lower_quartile(values) -> float:
+    return statistics.quantiles(values, n=4)[0]
+
+
 def summarize(samples: dict) -> dict:
-    """Per variant: its median, the median of the per-round ratios full / it, and the share
-    of the full tick it leaves out; ``full`` is the mean of the full diagram and its twin
-    in each round (the twin's own share is then the harness's noise)."""
-    full = [0.5 * (a + b) for a, b in zip(samples["full"], samples.get("full" + TWIN,
-                                                                       samples["full"]),
-                                          strict=True)]
+    """Per variant: the lower quartile of its samples (CPU µs per tick) and the share of
+    the full tick it leaves out, ``1 - q(variant) / q(full)``, with ``q(full)`` the mean of
+    the full diagram's and its twin's quartiles. The lower quartile, not the median: on a
+    shared host a sample is now and then two times too long (another tenant), never too
+    short, and the interleaving already spreads the slow drifts over every variant."""
+    full = 0.5 * (lower_quartile(samples["full"])
+                  + lower_quartile(samples.get("full" + TWIN, samples["full"])))
     out = {}
     for name, values in samples.items():
-        ratios = [f / v for f, v in zip(full, values, strict=True)]  # full / variant
-        out[name] = {
-            "us_per_tick": statistics.median(values),
-            "full_over_it": statistics.median(ratios),
-            # the share of the full tick that the variant leaves out (per-round ratios)
-            "share_of_full_tick": statistics.median([1.0 - v / f for f, v in
-                                                     zip(full, values, strict=True)]),
-            "share_range": [min(1.0 - v / f for f, v in zip(full, values, strict=True)),
-                            max(1.0 - v / f for f, v in zip(full, values, strict=True))],
-        }
+        q = lower_quartile(values)
+        out[name] = {"us_per_tick": q, "median_us_per_tick": statistics.median(values),
+                     "share_of_full_tick": 1.0 - q / full}
     return out
 
 
@@ -169,6 +175,8 @@ def main(argv=None) -> int:
     parser.add_argument("--rounds", type=int, default=24)
     parser.add_argument("--chunk", type=float, default=0.25, help="simulated s per turn")
     parser.add_argument("--warmup", type=float, default=0.5)
+    parser.add_argument("--order-check", action="store_true",
+                        help="also the full diagram built last: the build order's drift")
     parser.add_argument("--out", type=Path, default=HERE / "variants.json")
     args = parser.parse_args(argv)
     sys.path.insert(0, str(HERE))
@@ -176,7 +184,7 @@ def main(argv=None) -> int:
 
     run.quiet()
     load_start = os.getloadavg()
-    simulators = build_variants(args.scenario)
+    simulators = build_variants(args.scenario, order_check=args.order_check)
     samples = measure(simulators, args.rounds, args.chunk, args.warmup)
     summary = summarize(samples)
     both = merged(summary)
@@ -193,7 +201,7 @@ def main(argv=None) -> int:
               f"{100 * s['share_of_full_tick']:5.1f} % of the full tick (the twins "
               f"{100 * s['twin_difference']:.1f} points apart)")
     print(f"  closed / plant alone: {both['plant_alone']['us_per_tick'] / full:.3f} "
-          "(the medians)")
+          "(lower quartiles)")
     return 0
 
 

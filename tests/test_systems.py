@@ -357,3 +357,44 @@ def test_layouts_are_consistent():
     assert IMU.size == 6 and JOINTS.size == 12 and ACTUATORS.size == 6
     assert ESTIMATE.names[:6] == ["pitch", "pendulum", "x", "pitch_rate", "pendulum_rate",
                                   "speed"]
+
+
+def test_an_update_that_did_nothing_is_not_applied():
+    """What benchmarks/variants.py's idle mode manager relies on: Drake does not apply a
+    discrete update whose handler returns DidNothing, so the state stays as it was and an
+    output computed from it stays cached (it is not recomputed after such a tick)."""
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import EventStatus, LeafSystem
+
+    class EveryTenth(LeafSystem):
+        def __init__(self):
+            super().__init__()
+            self.updates = self.outputs = 0
+            self.state = self.DeclareDiscreteState(1)
+            self.DeclarePeriodicDiscreteUpdateEvent(0.001, 0.0, self._update)
+            self.DeclareVectorOutputPort(
+                "y", 1, self._calc, prerequisites_of_calc={self.discrete_state_ticket(self.state)})
+
+        def _update(self, context, discrete_state):
+            self.updates += 1
+            if self.updates % 10:
+                return EventStatus.DidNothing()
+            discrete_state.get_mutable_vector(self.state).SetAtIndex(0, self.updates)
+            return EventStatus.Succeeded()
+
+        def _calc(self, context, output):
+            self.outputs += 1
+            output.SetAtIndex(0, context.get_discrete_state(self.state).GetAtIndex(0))
+
+    system = EveryTenth()
+    simulator = Simulator(system)
+    context = simulator.get_mutable_context()
+    for _ in range(100):  # read the output after every tick
+        simulator.AdvanceTo(context.get_time() + 0.001)
+        system.get_output_port().Eval(context)
+    n = system.updates
+    assert n >= 100
+    # the state changed at every tenth update only, and the output was recomputed once per
+    # change (and once for the initial state), not after each of the n ticks
+    assert system.get_output_port().Eval(context)[0] == 10 * (n // 10)
+    assert system.outputs == n // 10 + 1

@@ -1,0 +1,112 @@
+"""Would a C++ system be cheaper than our Python one? The mixer's law, both ways.
+
+The same map (``control/mixer.py: mix``: six motor torques from the controllers' eight
+outputs and the two knee angles) as our Python ``Mixer`` and as a C++
+``SymbolicVectorSystem`` built by that function itself on symbolic variables, each fed by
+C++ sources and evaluated once per 1 ms tick (a logger at 1 kHz), in one process,
+interleaved round by round (as ``variants.py``). Also an empty diagram (the sources and the
+logger alone), so that the figures are each system's own cost per tick.
+
+    .venv/bin/python benchmarks/symbolic_cost.py [--rounds 12]
+
+Writes ``benchmarks/symbolic_cost.json``. Outside the test suite; no timing is asserted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+TICK_S = 0.001
+CHUNK_S = 0.5
+
+
+def _diagram(kind: str):
+    from pydrake.symbolic import MakeVectorVariable
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import (
+        ConstantVectorSource,
+        LogVectorOutput,
+        SymbolicVectorSystem,
+    )
+
+    from diablo_drake.control import mixer
+    from diablo_drake.params import Geometry
+    from diablo_drake.signals import ESTIMATE
+
+    builder = DiagramBuilder()
+    sizes = [size for _, size in mixer.MIXER_INPUTS]
+    rng = np.random.default_rng(0)
+    laws = [builder.AddSystem(ConstantVectorSource(rng.normal(size=n))) for n in sizes]
+    estimate = np.zeros(ESTIMATE.size)
+    estimate[ESTIMATE["knee_left"]] = estimate[ESTIMATE["knee_right"]] = 1.2
+    knees = builder.AddSystem(ConstantVectorSource(estimate))
+    link = Geometry().thigh_length_m
+    if kind == "python":
+        system = builder.AddSystem(mixer.Mixer(Geometry()))
+        for source, port in zip(laws, range(len(sizes)), strict=True):
+            builder.Connect(source.get_output_port(), system.get_input_port(port))
+        builder.Connect(knees.get_output_port(), system.GetInputPort("estimate"))
+        out = system.get_output_port()
+    elif kind == "symbolic":
+        from pydrake.systems.primitives import Multiplexer
+
+        u = MakeVectorVariable(sum(sizes) + ESTIMATE.size, "u")
+        parts, k = [], 0
+        for n in sizes:
+            parts.append(list(u[k:k + n]))
+            k += n
+        # mix itself on symbolic variables (numpy's sin of an Expression is Drake's)
+        expressions = mixer.mix(*parts, list(u[k:]), link)
+        system = builder.AddSystem(SymbolicVectorSystem(input=u, output=expressions))
+        mux = builder.AddSystem(Multiplexer([*sizes, ESTIMATE.size]))
+        for port, source in enumerate([*laws, knees]):
+            builder.Connect(source.get_output_port(), mux.get_input_port(port))
+        builder.Connect(mux.get_output_port(), system.get_input_port())
+        out = system.get_output_port()
+    else:  # the sources and a logger alone
+        out = laws[0].get_output_port()
+    LogVectorOutput(out, builder, TICK_S)
+    simulator = Simulator(builder.Build())
+    simulator.Initialize()
+    return simulator
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--rounds", type=int, default=12)
+    parser.add_argument("--out", type=Path, default=HERE / "symbolic_cost.json")
+    args = parser.parse_args(argv)
+    sys.path.insert(0, str(HERE))
+    import run
+
+    run.quiet()
+    simulators = {kind: _diagram(kind) for kind in ("empty", "python", "symbolic")}
+    samples = {kind: [] for kind in simulators}
+    for _ in range(args.rounds):
+        for kind, simulator in simulators.items():
+            t, c0 = simulator.get_context().get_time(), time.process_time()
+            simulator.AdvanceTo(t + CHUNK_S)
+            samples[kind].append(1e6 * (time.process_time() - c0) / (CHUNK_S / TICK_S))
+    empty = statistics.median(samples["empty"])
+    own = {kind: statistics.median(v) - empty for kind, v in samples.items() if kind != "empty"}
+    result = {"rounds": args.rounds, "load": os.getloadavg(), "samples_us": samples,
+              "own_us_per_tick": own, "machine": run.machine()}
+    args.out.write_text(json.dumps(result, indent=2) + "\n")
+    print(f"the mixer's law, its own cost per tick: Python Mixer {own['python']:.1f} µs, "
+          f"C++ SymbolicVectorSystem {own['symbolic']:.1f} µs (the sources and the logger "
+          f"alone: {empty:.1f} µs)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
