@@ -1,4 +1,4 @@
-"""What each part of the closed-loop tick costs, measured in one process, paired.
+"""What each part of the closed-loop tick costs, measured in one process, interleaved.
 
 Every variant is built twice in this process (it and its twin); then, round after round,
 each is advanced
@@ -12,14 +12,18 @@ own noise: a difference smaller than that is none.
 Variants (of ``--scenario``, noise on, each with one change):
 
 * ``full``: as shipped.
-* ``manager_idle``: the mode manager's update does nothing (its state held: its 1 kHz
-  Python call, the routing and the idle mode systems remain).
+* ``manager_idle``: the mode manager's update does nothing (it returns ``DidNothing``): its
+  work is left out. Its 1 kHz Python call remains, and so do the route's recomputation and
+  what its state's invalidation costs downstream: in a diagram where other systems update
+  at the same tick Drake applies the whole update, this state included
+  (``tests/test_systems.py: test_an_update_that_did_nothing_is_applied_beside_a_busy_one``).
 * ``manager_event_off``: no per-tick mode-manager event (its period set to 1000 s): the
   mode systems and the routing in the graph, idle, and no Python call for them.
 * ``no_modes``: ``modes: null``.
 * ``no_supervisor``: ``supervisor: null``.
 * ``teleop``: the ``diablo-drake teleop`` loop's diagram (a ``TeleopSource`` instead of the
-  scenario's commands, unpaced, no Meshcat).
+  scenario's commands, unpaced, no Meshcat). Only for ``balance``: the operator asks for
+  nothing, so it stands, which only ``balance`` does too.
 * ``plant_alone``: the plant with zero torques in its crawl pose (``run.py``'s floor; the
   ratio "closed / plant" of ``make bench``).
 * ``full_built_last`` (``--order-check``): the full diagram again, built after all the
@@ -29,7 +33,7 @@ The first three change behaviour (no mode transitions, the contact estimate froz
 figures of cost only, on a scenario that stays in balance. Outside the test suite; no
 timing is asserted.
 
-    .venv/bin/python benchmarks/variants.py [--scenario balance] [--rounds 24]
+    .venv/bin/python benchmarks/variants.py [--scenario balance] [--rounds 40] [--chunk 0.2]
 
 Writes ``benchmarks/variants.json``.
 """
@@ -61,11 +65,12 @@ def _simulation(scenario: str, edit=None, manager_update=None, manager_period_s=
     if edit is not None:
         edit(config)
     manager = modes.ModeManager_[float]
-    own_update = manager._update
+    own_update, own_period = manager._update, controller.MODE_MANAGER_PERIOD_S
     try:  # the event handler is bound at construction: patch, build, restore
         if manager_update is not None:
             manager._update = manager_update
-        controller.MODE_MANAGER_PERIOD_S = manager_period_s
+        if manager_period_s is not None:
+            controller.MODE_MANAGER_PERIOD_S = manager_period_s
         if teleop:
             from diablo_drake.teleop import Teleop
 
@@ -74,7 +79,7 @@ def _simulation(scenario: str, edit=None, manager_update=None, manager_period_s=
             sim = DiabloSimulation(config)
     finally:
         manager._update = own_update
-        controller.MODE_MANAGER_PERIOD_S = None
+        controller.MODE_MANAGER_PERIOD_S = own_period
     return sim.simulator
 
 
@@ -99,12 +104,13 @@ def build_variants(scenario: str, twins: bool = True, order_check: bool = False)
         "manager_event_off": lambda: _simulation(scenario, manager_period_s=1000.0),
         "no_modes": lambda: _simulation(scenario, set_none("modes")),
         "no_supervisor": lambda: _simulation(scenario, set_none("supervisor")),
-        "teleop": lambda: _simulation(scenario, teleop=True),
+        **({"teleop": lambda: _simulation(scenario, teleop=True)}
+           if scenario == "balance" else {}),
         "plant_alone": run.plant_only_simulator,
     }
-    # Built in the order A B C ... C~ B~ A~: a diagram built later in a process runs a
-    # little faster (about 2 % after a dozen builds), and a variant's pair of builds then
-    # sits, on average, where every other pair sits.
+    # Built in the order A B C ... C~ B~ A~: a diagram built later in a process may run a
+    # little faster (--order-check measures it), and a variant's pair of builds then sits,
+    # on average, where every other pair sits.
     out = {name: make() for name, make in makers.items()}
     if twins:
         for name in reversed(list(makers)):
@@ -172,8 +178,8 @@ def merged(summary: dict) -> dict:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", default="balance")
-    parser.add_argument("--rounds", type=int, default=24)
-    parser.add_argument("--chunk", type=float, default=0.25, help="simulated s per turn")
+    parser.add_argument("--rounds", type=int, default=40)
+    parser.add_argument("--chunk", type=float, default=0.2, help="simulated s per turn")
     parser.add_argument("--warmup", type=float, default=0.5)
     parser.add_argument("--order-check", action="store_true",
                         help="also the full diagram built last: the build order's drift")

@@ -68,11 +68,12 @@ class TeleopTargets:
     mode_until_s: float = -1.0
 
 
-# The source's state is the command itself (COMMAND layout), exported by a state output
-# port: no Python call for the output, one (the update) per tick.
-_SPEED, _YAW_RATE, _LEG, _PITCH, _ROLL, _SPLIT, _SPEED_ACCEL, _LEG_RATE = (
-    COMMAND[name] for name in ("speed", "yaw_rate", "leg_length", "pitch", "roll", "split",
-                               "speed_accel", "leg_rate"))
+_STATE = ("speed", "yaw_rate", "leg_length", "pitch", "roll", "split", "speed_accel",
+          "leg_rate")
+_S = {name: k for k, name in enumerate(_STATE)}
+_SPEED, _YAW_RATE, _LEG, _PITCH, _ROLL, _SPLIT, _SPEED_ACCEL, _LEG_RATE = range(len(_STATE))
+_COMMAND_FROM_STATE = tuple((COMMAND[name], _S[name]) for name in (
+    "speed", "yaw_rate", "leg_length", "pitch", "roll", "split", "leg_rate", "speed_accel"))
 _C_REQUEST, _C_MODE = COMMAND["mode_request"], COMMAND["mode"]
 
 
@@ -84,27 +85,19 @@ class TeleopSource(LeafSystem):
         name: TeleopSource
         output_ports:
         - command
-
-    The state is the command. The update at tick ``k`` writes the command of tick ``k + 1``,
-    the mode request included: a request asked for until ``mode_until_s`` is in the
-    commands of the ticks before it.
     """
 
     def __init__(self, targets: TeleopTargets, dt_s: float, limits: RateLimits | None = None):
         super().__init__()
         self.targets, self.dt_s = targets, float(dt_s)
         self.limits = limits or RateLimits()
-        initial = np.zeros(COMMAND.size)
-        initial[_LEG] = targets.leg_length_m
-        initial[_C_REQUEST] = self._request(0.0)
-        initial[_C_MODE] = -1.0
+        initial = np.zeros(len(_STATE))
+        initial[_S["leg_length"]] = targets.leg_length_m
         self._state = self.DeclareDiscreteState(BasicVector(initial))
         self.DeclarePeriodicDiscreteUpdateEvent(self.dt_s, 0.0, self._update)
-        self.DeclareStateOutputPort("command", self._state)
-
-    def _request(self, t: float) -> float:
-        tg = self.targets
-        return float(MODE[tg.mode]) if tg.mode is not None and t < tg.mode_until_s else -1.0
+        self.DeclareVectorOutputPort("command", COMMAND.size, self._calc,
+                                     prerequisites_of_calc={self.time_ticket(),
+                                                            self.all_state_ticket()})
 
     def _update(self, context, discrete_state):
         # On a list of Python floats: the same operations as on the array, a third the cost
@@ -121,9 +114,18 @@ class TeleopSource(LeafSystem):
         s[_LEG], s[_LEG_RATE] = toward(s[_LEG], tg.leg_length_m, lim.leg_rate_mps)
         for k, target in ((_PITCH, tg.pitch_rad), (_ROLL, tg.roll_rad), (_SPLIT, tg.split_rad)):
             s[k] = toward(s[k], target, lim.angle_rate_radps)[0]
-        # the next tick's time as the Simulator computes it: (k + 1) x the period
-        s[_C_REQUEST] = self._request((round(context.get_time() / dt) + 1) * dt)
         discrete_state.set_value(self._state, np.array(s))
+
+    def _calc(self, context, output):
+        s = context.get_discrete_state(self._state).CopyToVector().tolist()
+        c = [0.0] * COMMAND.size
+        for i_command, i_state in _COMMAND_FROM_STATE:
+            c[i_command] = s[i_state]
+        tg = self.targets
+        asked = tg.mode is not None and context.get_time() < tg.mode_until_s
+        c[_C_REQUEST] = float(MODE[tg.mode]) if asked else -1.0
+        c[_C_MODE] = -1.0
+        output.SetFromVector(c)
 
 
 class Teleop:

@@ -359,11 +359,9 @@ def test_layouts_are_consistent():
                                   "speed"]
 
 
-def test_an_update_that_did_nothing_is_not_applied():
-    """What benchmarks/variants.py's idle mode manager relies on: Drake does not apply a
-    discrete update whose handler returns DidNothing, so the state stays as it was and an
-    output computed from it stays cached (it is not recomputed after such a tick)."""
-    from pydrake.systems.analysis import Simulator
+def _every_tenth():
+    """A system whose update changes its state at every tenth tick and does nothing (returns
+    DidNothing) at the others; it counts its updates and its output's computations."""
     from pydrake.systems.framework import EventStatus, LeafSystem
 
     class EveryTenth(LeafSystem):
@@ -386,15 +384,45 @@ def test_an_update_that_did_nothing_is_not_applied():
             self.outputs += 1
             output.SetAtIndex(0, context.get_discrete_state(self.state).GetAtIndex(0))
 
-    system = EveryTenth()
-    simulator = Simulator(system)
+    return EveryTenth()
+
+
+def _read_after_every_tick(diagram, system, ticks=100):
+    from pydrake.systems.analysis import Simulator
+
+    simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
-    for _ in range(100):  # read the output after every tick
+    system_context = system.GetMyContextFromRoot(context) if diagram is not system else context
+    for _ in range(ticks):
         simulator.AdvanceTo(context.get_time() + 0.001)
-        system.get_output_port().Eval(context)
+        system.get_output_port().Eval(system_context)
+    return system.get_output_port().Eval(system_context)[0]
+
+
+def test_an_update_that_did_nothing_is_not_applied_alone():
+    """Drake does not apply a discrete update whose handler returns DidNothing when nothing
+    else updates at that tick: the output computed from the state stays cached."""
+    system = _every_tenth()
+    value = _read_after_every_tick(system, system)
     n = system.updates
     assert n >= 100
-    # the state changed at every tenth update only, and the output was recomputed once per
-    # change (and once for the initial state), not after each of the n ticks
-    assert system.get_output_port().Eval(context)[0] == 10 * (n // 10)
-    assert system.outputs == n // 10 + 1
+    assert value == 10 * (n // 10)
+    assert system.outputs == n // 10 + 1  # once per change, and once for the initial state
+
+
+def test_an_update_that_did_nothing_is_applied_beside_a_busy_one():
+    """In a diagram where another system updates at the same tick, the diagram's update is
+    applied whole, the idle system's unchanged state included: its output is recomputed
+    after every tick. So DidNothing spares a system of ours its work, not the recomputation
+    downstream of its state (what benchmarks/variants.py's ``manager_idle`` leaves in)."""
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import DiscreteTimeDelay
+
+    builder = DiagramBuilder()
+    system = builder.AddSystem(_every_tenth())
+    busy = builder.AddSystem(DiscreteTimeDelay(0.001, 1, 1))  # updates every tick
+    builder.Connect(system.get_output_port(), busy.get_input_port())
+    value = _read_after_every_tick(builder.Build(), system)
+    n = system.updates
+    assert value == 10 * (n // 10)  # the state itself is still only changed every tenth
+    assert system.outputs >= n  # but the output is recomputed after every tick
