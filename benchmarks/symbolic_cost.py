@@ -7,7 +7,7 @@ outputs and the two knee angles) as our Python ``Mixer`` and as a C++
 sources and evaluated once per 1 ms tick (a logger of its six torques at 1 kHz), in one
 process, after a warm-up, in turn round by round with the order rotated. Also an empty
 diagram (the sources and a logger of six values alone), so that the figures are each
-system's own cost per tick (lower quartiles, as ``variants.py``). It also says whether the
+system's own cost per tick (``variants.measure`` and its lower quartiles). It also says whether the
 two give the same torques bit for bit, on 1000 random inputs.
 
     .venv/bin/python benchmarks/symbolic_cost.py [--rounds 12]
@@ -20,15 +20,13 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import statistics
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
-TICK_S = 0.001
+TICK_S = 0.001  # the loggers' period: one evaluation per tick
 CHUNK_S = 0.5
 
 
@@ -127,20 +125,12 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     sys.path.insert(0, str(HERE))
     import run
+    import variants
 
     run.quiet()
     simulators = {kind: _diagram(kind) for kind in ("empty", "python", "symbolic")}
-    for simulator in simulators.values():  # warm-up
-        simulator.AdvanceTo(CHUNK_S)
-    names = list(simulators)
-    samples = {kind: [] for kind in simulators}
-    for k in range(args.rounds):
-        for kind in names[k % len(names):] + names[:k % len(names)]:
-            simulator = simulators[kind]
-            t, c0 = simulator.get_context().get_time(), time.process_time()
-            simulator.AdvanceTo(t + CHUNK_S)
-            samples[kind].append(1e6 * (time.process_time() - c0) / (CHUNK_S / TICK_S))
-    quartile = {kind: statistics.quantiles(v, n=4)[0] for kind, v in samples.items()}
+    samples = variants.measure(simulators, args.rounds, CHUNK_S, warmup_s=CHUNK_S)
+    quartile = {kind: variants.lower_quartile(v) for kind, v in samples.items()}
     empty = quartile["empty"]
     own = {kind: q - empty for kind, q in quartile.items() if kind != "empty"}
     same, largest = compare_torques(1000)

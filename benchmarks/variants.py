@@ -34,6 +34,7 @@ figures of cost only, on a scenario that stays in balance. Outside the test suit
 timing is asserted.
 
     .venv/bin/python benchmarks/variants.py [--scenario balance] [--rounds 40] [--chunk 0.2]
+    .venv/bin/python benchmarks/variants.py --from benchmarks/variants_balance.json
 
 Writes ``benchmarks/variants.json``.
 """
@@ -143,36 +144,66 @@ def lower_quartile(values) -> float:
     return statistics.quantiles(values, n=4)[0]
 
 
+SPIKE = 1.4  # a sample over this many times its variant's median counts as a spike
+
+
 def summarize(samples: dict) -> dict:
     """Per variant: the lower quartile of its samples (CPU µs per tick) and the share of
     the full tick it leaves out, ``1 - q(variant) / q(full)``, with ``q(full)`` the mean of
     the full diagram's and its twin's quartiles. The lower quartile, not the median: on a
     shared host a sample is now and then two times too long (another tenant), never too
-    short, and the interleaving already spreads the slow drifts over every variant."""
-    full = 0.5 * (lower_quartile(samples["full"])
-                  + lower_quartile(samples.get("full" + TWIN, samples["full"])))
+    short, and the interleaving already spreads the slow drifts over every variant.
+    Beside it, the other statistic: the median over rounds of ``1 - v / f``, ``f`` the mean
+    of the full diagram's and its twin's samples in that round."""
+    twin = samples.get("full" + TWIN, samples["full"])
+    full = 0.5 * (lower_quartile(samples["full"]) + lower_quartile(twin))
+    full_rounds = [0.5 * (a + b) for a, b in zip(samples["full"], twin, strict=True)]
     out = {}
     for name, values in samples.items():
         q = lower_quartile(values)
         out[name] = {"us_per_tick": q, "median_us_per_tick": statistics.median(values),
-                     "share_of_full_tick": 1.0 - q / full}
+                     "share_of_full_tick": 1.0 - q / full,
+                     "share_by_median_of_ratios": statistics.median(
+                         [1.0 - v / f for f, v in zip(full_rounds, values, strict=True)])}
     return out
 
 
+def spiked_share(samples: dict) -> float:
+    """The share of all samples over ``SPIKE`` times their variant's median."""
+    spikes = sum(v > SPIKE * statistics.median(values)
+                 for values in samples.values() for v in values)
+    return spikes / sum(len(values) for values in samples.values())
+
+
 def merged(summary: dict) -> dict:
-    """A variant and its twin as one: the mean of their shares, and the twins' difference
-    (how far the harness's noise moves a share)."""
+    """A variant and its twin as one: the mean of their shares (both statistics), and the
+    twins' difference (how far the harness's noise moves a share)."""
     out = {}
     for name, s in summary.items():
         if name.endswith(TWIN):
             continue
         twin = summary.get(name + TWIN, s)
-        out[name] = {"us_per_tick": 0.5 * (s["us_per_tick"] + twin["us_per_tick"]),
-                     "share_of_full_tick": 0.5 * (s["share_of_full_tick"]
-                                                  + twin["share_of_full_tick"]),
-                     "twin_difference": abs(s["share_of_full_tick"]
-                                            - twin["share_of_full_tick"])}
+        out[name] = {key: 0.5 * (s[key] + twin[key]) for key in (
+            "us_per_tick", "share_of_full_tick", "share_by_median_of_ratios")}
+        out[name]["twin_difference"] = abs(s["share_of_full_tick"]
+                                           - twin["share_of_full_tick"])
     return out
+
+
+def report(result: dict) -> None:
+    both, full = result["variants"], result["variants"]["full"]["us_per_tick"]
+    load = result["load"]
+    print(f"{result['scenario']}: {result['rounds']} rounds of {result['chunk_s']} s, each "
+          f"variant and its twin, load {load[0][0]:.2f} .. {load[1][0]:.2f}; full tick "
+          f"{full:.0f} CPU µs; {100 * result['spiked_share']:.1f} % of the samples spiked "
+          f"(over {SPIKE}x their variant's median)")
+    for name, s in both.items():
+        print(f"  {name:18s} {s['us_per_tick']:6.0f} µs/tick  leaves out "
+              f"{100 * s['share_of_full_tick']:5.1f} % of the full tick (the twins "
+              f"{100 * s['twin_difference']:.1f} points apart; by the median of per-round "
+              f"ratios {100 * s['share_by_median_of_ratios']:.1f} %)")
+    print(f"  closed / plant alone: {both['plant_alone']['us_per_tick'] / full:.3f} "
+          "(lower quartiles)")
 
 
 def main(argv=None) -> int:
@@ -184,30 +215,29 @@ def main(argv=None) -> int:
     parser.add_argument("--order-check", action="store_true",
                         help="also the full diagram built last: the build order's drift")
     parser.add_argument("--out", type=Path, default=HERE / "variants.json")
+    parser.add_argument("--from", dest="saved", type=Path, metavar="JSON",
+                        help="no run: the figures again from a saved run's samples (the "
+                             "file is rewritten with them)")
     args = parser.parse_args(argv)
     sys.path.insert(0, str(HERE))
     import run
 
-    run.quiet()
-    load_start = os.getloadavg()
-    simulators = build_variants(args.scenario, order_check=args.order_check)
-    samples = measure(simulators, args.rounds, args.chunk, args.warmup)
+    if args.saved is not None:
+        result = json.loads(args.saved.read_text())
+        samples, out = result["samples_us"], args.saved
+    else:
+        run.quiet()
+        load_start = os.getloadavg()
+        simulators = build_variants(args.scenario, order_check=args.order_check)
+        samples = measure(simulators, args.rounds, args.chunk, args.warmup)
+        result = {"scenario": args.scenario, "rounds": args.rounds, "chunk_s": args.chunk,
+                  "load": [load_start, os.getloadavg()], "samples_us": samples,
+                  "machine": run.machine()}
+        out = args.out
     summary = summarize(samples)
-    both = merged(summary)
-    result = {"scenario": args.scenario, "rounds": args.rounds, "chunk_s": args.chunk,
-              "load": [load_start, os.getloadavg()], "variants": both, "each": summary,
-              "samples_us": samples, "machine": run.machine()}
-    args.out.write_text(json.dumps(result, indent=2) + "\n")
-    full = both["full"]["us_per_tick"]
-    print(f"{args.scenario}: {args.rounds} rounds of {args.chunk} s, each variant and its "
-          f"twin, load {load_start[0]:.2f} .. {os.getloadavg()[0]:.2f}; full tick {full:.0f} "
-          "CPU µs")
-    for name, s in both.items():
-        print(f"  {name:18s} {s['us_per_tick']:6.0f} µs/tick  leaves out "
-              f"{100 * s['share_of_full_tick']:5.1f} % of the full tick (the twins "
-              f"{100 * s['twin_difference']:.1f} points apart)")
-    print(f"  closed / plant alone: {both['plant_alone']['us_per_tick'] / full:.3f} "
-          "(lower quartiles)")
+    result.update(variants=merged(summary), each=summary, spiked_share=spiked_share(samples))
+    out.write_text(json.dumps(result, indent=2) + "\n")
+    report(result)
     return 0
 
 

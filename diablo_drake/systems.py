@@ -68,6 +68,23 @@ def skip_witness_lookup(system) -> None:
         cls.DoGetWitnessFunctions = cpp_function
 
 
+def add_port_switch(builder, name: str, size: int, inputs, selector):
+    """A C++ ``PortSwitch`` named ``name`` (vectors of ``size``), its input ports declared in
+    the order of ``inputs`` (``(port name, source output port or None)``: port k + 1, as the
+    selector's ``InputPortIndex`` values count; port 0 is the selector), each source
+    connected, and ``selector`` connected to its selector port. Returns the switch."""
+    from pydrake.systems.primitives import PortSwitch
+
+    switch = builder.AddNamedSystem(name, PortSwitch(size))
+    for k, (port, source) in enumerate(inputs, start=1):
+        switch_input = switch.DeclareInputPort(port)
+        assert int(switch_input.get_index()) == k
+        if source is not None:
+            builder.Connect(source, switch_input)
+    builder.Connect(selector, switch.get_port_selector_input_port())
+    return switch
+
+
 def as_array(values) -> np.ndarray:
     """An array of the values' own scalar type (object for AutoDiffXd)."""
     if isinstance(values, np.ndarray):  # a copy as it is: no round trip through a list

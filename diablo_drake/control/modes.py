@@ -40,19 +40,22 @@ import math
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import InputPortIndex, LeafSystem_
-from pydrake.systems.primitives import (
-    ConstantVectorSource,
-    PortSwitch,
-    Selector,
-    SelectorParams,
-)
+from pydrake.systems.primitives import ConstantVectorSource, Selector, SelectorParams
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from diablo_drake.control.antisymmetric import measured_leg_length
 from diablo_drake.control.step_reflex import StepReflexConfig, edge_detected, speed_loss
 from diablo_drake.params import GRAVITY, Geometry, Motor
 from diablo_drake.signals import ACTUATORS, COMMAND, ESTIMATE, IMU, JOINTS, SIDES, Layout
-from diablo_drake.systems import SCALARS, StateGroup, as_array, clamp, smoothstep, value_of
+from diablo_drake.systems import (
+    SCALARS,
+    StateGroup,
+    add_port_switch,
+    as_array,
+    clamp,
+    smoothstep,
+    value_of,
+)
 
 MODES = ("balance", "crawl", "stand_up", "sit_down", "jump", "recovery", "safe")
 MODE = {name: k for k, name in enumerate(MODES)}
@@ -428,21 +431,15 @@ def add_mode_switches(builder, manager, command_shaper, mode_torque, command, st
         outputs=[P.OutputPortParams(name="command", selections=selections)])))
     builder.Connect(command, balance_command.get_input_port(0))
     builder.Connect(fields.get_output_port(), balance_command.get_input_port(1))
-    outputs = []
-    for name, size, in_balance, in_modes in (
+    assert (ROUTE_BALANCE, ROUTE_MODES) == (1, 2)  # add_port_switch's order
+    return tuple(add_port_switch(
+        builder, name, size, (("balance", in_balance), ("modes", in_modes)),
+        manager.GetOutputPort("route")).get_output_port()
+        for name, size, in_balance, in_modes in (
             ("command_switch", COMMAND.size, balance_command.get_output_port(0),
              command_shaper.GetOutputPort("command")),
             ("torque_switch", ACTUATORS.size, stack_torque,
-             mode_torque.GetOutputPort("torque_command"))):
-        switch = builder.AddNamedSystem(name, PortSwitch(size))
-        for route, port, source in ((ROUTE_BALANCE, "balance", in_balance),
-                                    (ROUTE_MODES, "modes", in_modes)):
-            switch_input = switch.DeclareInputPort(port)
-            assert int(switch_input.get_index()) == route
-            builder.Connect(source, switch_input)
-        builder.Connect(manager.GetOutputPort("route"), switch.get_port_selector_input_port())
-        outputs.append(switch.get_output_port())
-    return tuple(outputs)
+             mode_torque.GetOutputPort("torque_command"))))
 
 
 def shaped_command(command, mode_state, config: ModeConfig):

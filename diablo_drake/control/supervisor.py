@@ -39,13 +39,12 @@ import math
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import InputPortIndex, LeafSystem_
-from pydrake.systems.primitives import PortSwitch
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from diablo_drake.control.modes import MODE, SEATED_MODES
 from diablo_drake.params import Geometry
 from diablo_drake.signals import ACTUATORS, COMMAND, ESTIMATE, IMU, JOINTS, SIDES
-from diablo_drake.systems import SCALARS, StateGroup, as_array, clamp, value_of
+from diablo_drake.systems import SCALARS, StateGroup, add_port_switch, as_array, clamp, value_of
 
 #: Why safe mode was entered (the ``status`` output's code; 0: still normal).
 REASONS = (
@@ -322,12 +321,9 @@ def add_supervisor(builder, config: SupervisorConfig, geometry: Geometry,
     in safe mode.
     """
     supervisor = builder.AddNamedSystem(name, SafetySupervisor(config, geometry))
-    switch = builder.AddNamedSystem(f"{name}_switch", PortSwitch(ACTUATORS.size))
-    inputs = {}
-    for route, port in ((ROUTE_COMMAND, "command"), (ROUTE_SAFE, "safe")):
-        inputs[route] = switch.DeclareInputPort(port)
-        assert int(inputs[route].get_index()) == route
-    builder.Connect(supervisor.GetOutputPort("safe_torque"), inputs[ROUTE_SAFE])
-    builder.Connect(supervisor.GetOutputPort("torque_route"),
-                    switch.get_port_selector_input_port())
+    assert (ROUTE_COMMAND, ROUTE_SAFE) == (1, 2)  # add_port_switch's order
+    switch = add_port_switch(
+        builder, f"{name}_switch", ACTUATORS.size,
+        (("command", None), ("safe", supervisor.GetOutputPort("safe_torque"))),
+        supervisor.GetOutputPort("torque_route"))
     return supervisor, switch

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from diablo_drake.scenarios.run import _finite
+from diablo_drake.scenarios.run import json_safe
 
 #: The cross-checked scenarios: the built-ins of the same names, and ``pushes``.
 SCENARIOS = ("balance", "straight-2ms", "yaw-turn", "slope-single-leg", "height-change",
@@ -197,7 +197,7 @@ def crosscheck(scenario: str = "balance", *, duration: float | None = None,
     }
     if plot is not None:
         plot_traces(drake, mj, plot, title=f"{config.name}: Drake and MuJoCo")
-    return _finite(report)
+    return json_safe(report)
 
 
 def _left_balance_s(result):

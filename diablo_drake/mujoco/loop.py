@@ -266,8 +266,8 @@ class MujocoLoop:
                                  self.encoder_noise.sample(seed, k).tolist())
         return imu, joints
 
-    def _command(self, t: float) -> list:
-        raw = self._raw = self.profile.evaluate(t).tolist()
+    def _command(self, raw: list) -> list:
+        """The command the laws read this tick, from the scenario's ``raw`` one."""
         shaped = raw if self.shaper is None else self.shaper.shaped(raw, self.shaper_state)
         # the command shaper's balance mode (the loop runs no other): mode and hold written in
         shaped, _ = shaped_command(shaped, self._balance_state, self._modes)
@@ -332,7 +332,8 @@ class MujocoLoop:
                 self.estimate, self.filter_state = self.filter.start(imu, joints)
                 if self.shaper is not None:
                     self.shaper_state = self.shaper.start(self.profile.evaluate(0.0))
-            command = self._command(t)
+            raw = self.profile.evaluate(t).tolist()
+            command = self._command(raw)
             if k == 0:
                 for law in self.laws.values():
                     law.start(self.estimate, command)
@@ -361,7 +362,7 @@ class MujocoLoop:
             for law in self.laws.values():
                 law.update(self.estimate, command)
             if self.shaper is not None:  # on the command read at this tick
-                self.shaper_state = self.shaper.step(self._raw, self.shaper_state)
+                self.shaper_state = self.shaper.step(raw, self.shaper_state)
             self.estimate = estimate
             if self.pushes:
                 self._push(t)

@@ -104,12 +104,12 @@ def format_summary(m: dict) -> str:
     return "\n".join(lines)
 
 
-def _finite(value):
+def json_safe(value):
     """JSON has no NaN or infinity: those become null."""
     if isinstance(value, dict):
-        return {k: _finite(v) for k, v in value.items()}
+        return {k: json_safe(v) for k, v in value.items()}
     if isinstance(value, list):
-        return [_finite(v) for v in value]
+        return [json_safe(v) for v in value]
     if isinstance(value, float) and not np.isfinite(value):
         return None
     return value
@@ -218,7 +218,7 @@ def cli_simulate(args) -> int:
     except OSError as err:
         failed = err
     if args.json:
-        print(json.dumps(_finite(dict(result.metrics, outputs=written,
+        print(json.dumps(json_safe(dict(result.metrics, outputs=written,
                                       error=None if failed is None else _one_line(failed)))))
     else:
         print(format_summary(result.metrics))
