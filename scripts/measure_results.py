@@ -45,7 +45,7 @@ def crosses(jump_t: float) -> bool:
 
 def stop(v0: float, shaped: bool) -> tuple[float, float]:
     """(the rods' peak |lean| after the stop, the overshoot m) of a stop at once from v0."""
-    from diablo_drake.control.speed_shaper import stop_margins, stop_scenario
+    from diablo_drake.scenarios.stop import stop_margins, stop_scenario
 
     return stop_margins(dd.DiabloSimulation(stop_scenario(v0, shaped)).run())
 

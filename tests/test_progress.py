@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from diablo_drake import cli, progress
-from diablo_drake.analysis import margins, roa
+from diablo_drake.analysis import delay_margin, roa
 from diablo_drake.progress import Progress, progress_for
 
 LINE = re.compile(r"^work: (\d+)/4 runs, step \d+ \((\d+ s) elapsed(, ~\d+ s left)?\)$")
@@ -146,18 +146,18 @@ def test_delay_margin_advances_per_run(monkeypatch):
         calls.append(delay_s)
         return delay_s < 0.0123
 
-    monkeypatch.setattr(margins, "survives_delay", survives)
+    monkeypatch.setattr(delay_margin, "survives_delay", survives)
     out = io.StringIO()
     with Progress("delay", stream=out, interval_s=0.0) as p:
-        good, bad = margins.measured_delay_margin(progress=p)
+        good, bad = delay_margin.measured_delay_margin(progress=p)
     assert good < 0.0123 <= bad
     lines = out.getvalue().splitlines()
-    assert len(calls) == len(lines) == margins.delay_margin_runs() == p.total == p.done
+    assert len(calls) == len(lines) == delay_margin.delay_margin_runs() == p.total == p.done
     assert "sensor delay 50.00 ms: failed" in lines[0]
 
 
 def _fake_delay(monkeypatch):
-    monkeypatch.setattr(margins, "survives_delay", lambda delay_s, **kw: delay_s < 0.0123)
+    monkeypatch.setattr(delay_margin, "survives_delay", lambda delay_s, **kw: delay_s < 0.0123)
 
 
 @pytest.mark.parametrize("quiet", [False, True])
@@ -173,7 +173,7 @@ def test_analyze_delay_margin_json_stays_clean(monkeypatch, capsys, quiet):
     if quiet:
         assert mine == []
     else:
-        runs = 2 * margins.delay_margin_runs()
+        runs = 2 * delay_margin.delay_margin_runs()
         assert mine[-1].startswith(f"analyze --delay-margin: {runs}/{runs} runs, ")
 
 

@@ -6,7 +6,7 @@ import diablo_drake as dd
 
 
 def _stop(v0, shaped):
-    from diablo_drake.control.speed_shaper import stop_margins, stop_scenario
+    from diablo_drake.scenarios.stop import stop_margins, stop_scenario
 
     result = dd.DiabloSimulation(stop_scenario(v0, shaped)).run()
     return (*stop_margins(result), result)

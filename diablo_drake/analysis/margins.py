@@ -22,7 +22,8 @@ inputs at once: a lower bound of the simultaneous (diagonal) disk margin. Its ga
 simultaneous delay margin: the smallest whole number of extra sensor ticks (a delay on the
 estimate of every state, as the config's ``sensors.delay_s`` puts it) that destabilises.
 
-Measured: :func:`measured_delay_margin` bisects ``sensors.delay_s`` on the 3D diagram.
+Measured on the 3D diagram: :func:`diablo_drake.analysis.delay_margin.measured_delay_margin`
+bisects ``sensors.delay_s`` there (a simulation, so it lives apart from this linear maths).
 """
 
 from __future__ import annotations
@@ -39,9 +40,6 @@ from diablo_drake.params import DiabloParams
 FREQ_POINTS = 20000  # log grid up to Nyquist; crossings are refined by bisection after
 FREQ_MIN_RAD_S = 1e-3  # below the slowest closed-loop mode (0.5 rad/s)
 MAX_EXTRA_TICKS = 200  # search bound of the simultaneous delay margin (0.2 s)
-DELAY_TOL_S = 0.0005  # 3D bisection: half a controller period
-DELAY_MAX_S = 0.05  # bracket top; the design margin is a few ms
-DELAY_RUN_S = 3.0  # each 3D run (the balance scenario's 0.1 rad start, noise on)
 #: "Held": not fallen and |pitch| within the design's pitch bound (params.BalanceDesign, Q):
 #: past the linear delay margin the head limit-cycles against the torque limits long
 #: before the robot falls, so "did not fall" alone overstates the margin.
@@ -324,60 +322,6 @@ def format_margins(m: dict) -> str:
                      f"of {m['measured_delay_s'] * 1e3:.1f} ms; keeps |pitch| <= "
                      f"{PITCH_BOUND_RAD} rad up to {m['measured_delay_held_s'] * 1e3:.1f} ms")
     return "\n".join(lines)
-
-
-# --------------------------------------------------------------------------------------------
-# Measured on the 3D diagram
-# --------------------------------------------------------------------------------------------
-def survives_delay(delay_s: float, duration_s: float = DELAY_RUN_S,
-                   leg_length_m: float = 0.20, pitch_bound: float | None = None) -> bool:
-    """The balance scenario (0.1 rad start, noise on) with a sensor delay: did it not fall
-    (and, with ``pitch_bound``, keep |pitch| within it)?"""
-    from diablo_drake.scenarios.config import Initial, Scenario, Sensors
-    from diablo_drake.scenarios.run import run_scenario
-
-    scenario = Scenario(name="delay", duration_s=duration_s,
-                        initial=Initial(pendulum_rad=0.1, leg_length_m=leg_length_m),
-                        sensors=Sensors(noise=True, delay_s=float(delay_s)))
-    m = run_scenario(scenario).metrics
-    return not m["fell"] and (pitch_bound is None or m["max_abs_pitch_rad"] <= pitch_bound)
-
-
-def delay_margin_runs(tol_s: float = DELAY_TOL_S, max_s: float = DELAY_MAX_S) -> int:
-    """The 3D runs of one :func:`measured_delay_margin`: the bracket's top, then bisection."""
-    from diablo_drake.progress import bisection_steps
-
-    return 1 + bisection_steps(max_s, tol_s)
-
-
-def measured_delay_margin(tol_s: float = DELAY_TOL_S, max_s: float = DELAY_MAX_S,
-                          leg_length_m: float = 0.20, pitch_bound: float | None = None,
-                          progress=None) -> tuple[float, float]:
-    """[survived, fell] sensor delays (s) bracketing the 3D diagram's delay margin.
-    ``progress`` (a :class:`diablo_drake.progress.Progress`, None: silent) advances per run."""
-    from diablo_drake.progress import silent_if_none
-
-    p = silent_if_none(progress)
-    runs = delay_margin_runs(tol_s, max_s)
-    p.expect(runs)
-    what = "sensor delay" if pitch_bound is None else f"|pitch| <= {pitch_bound} rad, delay"
-
-    def holds(delay_s):
-        ok = survives_delay(delay_s, leg_length_m=leg_length_m, pitch_bound=pitch_bound)
-        p.advance(status=f"{what} {delay_s * 1e3:.2f} ms: {'held' if ok else 'failed'}")
-        return ok
-
-    good, bad = 0.0, max_s
-    if holds(max_s):
-        p.advance(runs - 1)  # no bisection
-        return max_s, math.inf
-    while bad - good > tol_s:
-        mid = 0.5 * (good + bad)
-        if holds(mid):
-            good = mid
-        else:
-            bad = mid
-    return good, bad
 
 
 # --------------------------------------------------------------------------------------------

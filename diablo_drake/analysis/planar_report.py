@@ -21,19 +21,19 @@ def analyze_planar(params: DiabloParams, leg_length_m: float, pitch_rad: float =
                    measure_delay: bool = False, progress=None) -> dict:
     """``progress`` (a :class:`diablo_drake.progress.Progress`, None: silent) advances per
     3D run of ``measure_delay``."""
-    from diablo_drake.analysis import margins
+    from diablo_drake.analysis import delay_margin, margins
 
     result = design.design_balance(leg_length_m, params, pitch_rad=pitch_rad)
     loop_margins = margins.design_margins(leg_length_m, params, pitch_rad).as_dict()
     if measure_delay:  # 3D bisections of the sensor delay: 2 x 8 runs of 3 s
         if progress is not None:
-            progress.expect(2 * margins.delay_margin_runs())
+            progress.expect(2 * delay_margin.delay_margin_runs())
         loop_margins["measured_delay_s"], loop_margins["measured_delay_fell_s"] = \
-            margins.measured_delay_margin(leg_length_m=leg_length_m, progress=progress)
+            delay_margin.measured_delay_margin(leg_length_m=leg_length_m, progress=progress)
         loop_margins["measured_delay_held_s"], loop_margins["measured_delay_not_held_s"] = \
-            margins.measured_delay_margin(leg_length_m=leg_length_m,
-                                          pitch_bound=margins.PITCH_BOUND_RAD,
-                                          progress=progress)
+            delay_margin.measured_delay_margin(leg_length_m=leg_length_m,
+                                               pitch_bound=margins.PITCH_BOUND_RAD,
+                                               progress=progress)
     a, b, c, _ = design.planar.linearize_second_order(result.parameters, pitch_rad)
     schedule = design.gain_schedule(params)
     p = result.parameters.as_dict()
