@@ -26,7 +26,13 @@ import dataclasses as dc
 import math
 from pathlib import Path
 
+from diablo_drake.fields import check, load, sibling, spec
+from diablo_drake.yaml_io import read_yaml_data
+
 GRAVITY = 9.81  # m/s^2
+MAX_DURATION_S = 3600.0  # s: the longest run a config asks for (and its latest event)
+#: The motor's torque-speed envelopes (hardware/motor.py builds them).
+ENVELOPES = ("table2", "linear")
 
 
 @dc.dataclass
@@ -82,21 +88,30 @@ class Motor:
     ``linear`` (the straight line from stall to no-load, the earlier model, kept to compare).
     """
 
-    stall_torque_nm: float = 17.0  # [T2]
-    rated_torque_nm: float = 9.6  # [T2]
-    no_load_speed_rpm: float = 220.0  # [T2], at the rated voltage
-    rated_speed_rpm: float = 115.0  # [T2]
-    encoder_counts_per_rev: int = 16384  # [T2]
-    mass_kg: float = 2.6  # [T2]
-    rated_voltage_v: float = 24.0  # [T2]
-    stall_current_a: float = 15.5  # [T2], bus
-    rated_current_a: float = 12.0  # [T2], bus, continuous
+    stall_torque_nm: float = spec(17.0, lo=0.0, hi=1e4, lo_open=True)  # [T2]
+    # The curve needs the rated point under the stall torque and before the no-load speed.
+    rated_torque_nm: float = spec(9.6, lo=0.0, hi=sibling("stall_torque_nm"), lo_open=True)  # [T2]
+    no_load_speed_rpm: float = spec(220.0, lo=0.0, hi=1e4, lo_open=True)  # [T2], rated voltage
+    rated_speed_rpm: float = spec(115.0, lo=0.0, hi=sibling("no_load_speed_rpm"), lo_open=True,
+                                  hi_open=True)  # [T2]
+    encoder_counts_per_rev: int = spec(16384, lo=1, hi=2**24, integer=True)  # [T2]
+    mass_kg: float = spec(2.6, lo=0.0, hi=1e4, lo_open=True)  # [T2]
+    rated_voltage_v: float = spec(24.0, lo=0.0, hi=1e4, lo_open=True)  # [T2]
+    stall_current_a: float = spec(15.5, lo=0.0, hi=1e4, lo_open=True)  # [T2], bus
+    # [T2], bus, continuous: at most the stall current
+    rated_current_a: float = spec(12.0, lo=0.0, hi=sibling("stall_current_a"), lo_open=True)
     # The driver's current limit: the stall current, the highest the table gives (it states
-    # no separate peak). Lower it to model a current-limited driver.
-    current_limit_a: float = 15.5
-    max_efficiency: float = 0.76  # [T2], "at least"
-    bus_voltage_v: float = 24.0  # the supply [est: the rated voltage; battery sag is lower]
-    envelope: str = "table2"
+    # no separate peak). Lower it to model a current-limited driver; a driver may allow some
+    # overcurrent, up to twice the stall current.
+    current_limit_a: float = spec(15.5, lo=0.0, hi=sibling("stall_current_a", scale=2.0),
+                                  lo_open=True, note="a driver may allow overcurrent")
+    max_efficiency: float = spec(0.76, lo=0.0, hi=1.0, lo_open=True)  # [T2], "at least"
+    # The supply [est: the rated voltage]: a sagging battery down to a quarter of the
+    # rating, a fresh one to 1.25 x.
+    bus_voltage_v: float = spec(24.0, lo=sibling("rated_voltage_v", scale=0.25, label=None),
+                                hi=sibling("rated_voltage_v", scale=1.25, label=None))
+    envelope: str = spec("table2", choices=ENVELOPES,
+                         note="table2: Table II's rated point on the curve")
 
     @property
     def no_load_speed_radps(self) -> float:
@@ -121,17 +136,21 @@ class BalanceDesign:
     (checked by the delayed closed loop in tests/test_design.py).
     """
 
-    dt_s: float = 0.001  # controller period: 1 kHz [est; the paper's MCU rate is not given]
-    Q_diag: list[float] = dc.field(
-        default_factory=lambda: [400.0, 4.0, 4.0, 1.0, 0.25, 1.0, 100.0, 1.0]
-    )
-    R_diag: list[float] = dc.field(default_factory=lambda: [1 / 34.0**2, 1 / 34.0**2])
+    # controller period: 1 kHz [est; the paper's MCU rate is not given]
+    dt_s: float = spec(0.001, lo=0.0, hi=0.01, lo_open=True)
+    Q_diag: list[float] = spec([400.0, 4.0, 4.0, 1.0, 0.25, 1.0, 100.0, 1.0], size=8, lo=0.0,
+                               hi=1e9)
+    R_diag: list[float] = spec([1 / 34.0**2, 1 / 34.0**2], size=2, lo=1e-12, hi=1e9)
     # Leg lengths the balance design covers: 0.06 m (lowest with the rollers 2 cm clear of
     # the ground at level head) up to standing (Table I). The knee reaches 0.0376 m (crawl).
-    leg_length_min_m: float = 0.06
-    leg_length_max_m: float = 0.2681
-    schedule_points: int = 50
-    schedule_fit_degree: int = 6  # worst fit error 5e-5 of max |K| (`analyze`: max_fit_error)
+    leg_length_min_m: float = spec(0.06, lo=0.04, hi=0.2681)
+    # at most the knee's straight-most limit (Geometry.knee_angle_standing_rad)
+    leg_length_max_m: float = spec(0.2681, lo=sibling("leg_length_min_m"), hi=0.2681,
+                                   lo_open=True, note="the knee's straight-most limit")
+    schedule_points: int = spec(50, lo=sibling("schedule_fit_degree", offset=1, label=None),
+                                hi=1000, integer=True, note="more than the fit degree")
+    # worst fit error 5e-5 of max |K| (`analyze`: max_fit_error)
+    schedule_fit_degree: int = spec(6, lo=1, hi=10, integer=True)
 
 
 @dc.dataclass
@@ -143,23 +162,10 @@ class DiabloParams:
 
 
 def load_params(path: str | Path | None = None) -> DiabloParams:
-    """Defaults, overridden by the YAML file at ``path`` (unknown keys are an error)."""
+    """Defaults, overridden by the YAML file at ``path`` (unknown keys are an error), checked
+    against the fields' declared ranges (the same as a scenario's)."""
     if path is None:
         return DiabloParams()
-    from diablo_drake.yaml_io import ConfigError, load_typed_yaml, short
-
-    params = load_typed_yaml(DiabloParams, path, DiabloParams())
-    b = params.balance
-    checks = (  # (field, value, allowed, ok): what the design needs to be well posed
-        ("balance.dt_s", b.dt_s, "(0, 0.1] s", 0.0 < b.dt_s <= 0.1),
-        ("balance.schedule_fit_degree", b.schedule_fit_degree, "[1, 10]",
-         isinstance(b.schedule_fit_degree, int) and 1 <= b.schedule_fit_degree <= 10),
-        ("balance.schedule_points", b.schedule_points,
-         f"[{b.schedule_fit_degree + 1}, 1000] (more than the fit degree)",
-         isinstance(b.schedule_points, int)
-         and b.schedule_fit_degree + 1 <= b.schedule_points <= 1000),
-    )
-    for name, value, allowed, ok in checks:
-        if not ok:
-            raise ConfigError(f"{path}: {name}={short(value)}: allowed {allowed}")
+    params = load(DiabloParams, read_yaml_data(path, "DiabloParams"), source=str(path))
+    check(params, str(path))
     return params

@@ -121,23 +121,13 @@ def load_yaml_text(text: str, where: str):
         raise ConfigError(f"{where}: nested too deeply") from None
 
 
-def load_typed_yaml(schema, path: str | Path, defaults):
-    """``yaml_load_typed`` of ``path`` over ``defaults``; unknown keys are an error."""
-    import yaml
-    from pydrake.common.yaml import yaml_load_typed
-
+def read_yaml_data(path: str | Path, what: str):
+    """The data of the YAML file at ``path``, within the limits above; an empty file is an
+    error saying it should hold a mapping of ``what``'s fields."""
     text = read_yaml_text(path)
     if not text.strip():
-        raise ConfigError(f"{path}: the file is empty; expected a mapping of "
-                          f"{schema.__name__}'s fields")
-    load_yaml_text(text, str(path))  # the limits, before Drake's loader reads it
-    try:
-        return yaml_load_typed(
-            schema=schema, data=text, defaults=defaults, allow_schema_with_no_yaml=True
-        )
-    except (RuntimeError, SystemExit, ValueError, TypeError, AssertionError,
-            yaml.YAMLError) as err:
-        raise ConfigError(clip(f"{path}: {err}")) from None
+        raise ConfigError(f"{path}: the file is empty; expected a mapping of {what}'s fields")
+    return load_yaml_text(text, str(path))
 
 
 def check_writable_dir(flag: str, path) -> None:

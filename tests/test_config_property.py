@@ -1,13 +1,15 @@
-"""A property of the config tree (issue 13), over random trees drawn from its schema
-(``schema_rows`` and the ``ALLOWED`` ranges): a tree either loads and simulates 0.2 s without
-a Python exception (a fall is fine), or is refused with one ConfigError line, exit code 2.
+"""A property of the config tree, over random trees drawn from the fields' own declarations
+(:mod:`diablo_drake.fields`: ranges, choices, lengths, fields set together): every drawn
+tree loads (none is refused) and simulates 0.2 s without a Python exception (a fall is
+fine); a tree with one field made wrong is refused with one ConfigError line, exit code 2.
 Bounded: a few dozen examples, well under a minute."""
 
 import contextlib
+import dataclasses as dc
 import io
 import math
-import re
 import tempfile
+import typing
 import warnings
 from pathlib import Path
 
@@ -17,60 +19,53 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from diablo_drake.cli import main
-from diablo_drake.config import ALLOWED, ScenarioWarning, load_config, schema_rows
+from diablo_drake.config import DiabloConfig, ScenarioWarning, load_config, schema_fields
 from diablo_drake.diagram import LOG_PERIOD_S
+from diablo_drake.fields import Ref, spec_of
 from diablo_drake.simulation import DiabloSimulation
 from diablo_drake.yaml_io import ConfigError
 
-LEAVES = [(name, type_name, default) for name, type_name, default in schema_rows()
-          if default and not type_name[0].isupper() and not type_name.startswith("list of C")
-          and not type_name.startswith(("list of Push", "list of Fault"))]
-_RANGE = re.compile(r"^([\[(])(-?[\d.e+]+), (-?[\d.e+]+)([\])])")
+DEFAULT = DiabloConfig()
 SETTINGS = dict(deadline=None, derandomize=True, database=None,
                 suppress_health_check=[HealthCheck.too_slow])
+#: Lists of records drawn by hand below (their items' fields depend on each other).
+RECORD_LISTS = ("commands", "pushes", "faults")
 
 
-def _range(name):
-    """(lo, hi) of a field's ALLOWED text, or None."""
-    m = _RANGE.match(ALLOWED.get(name, ""))
-    if m is None:
-        return (0.0, 10.0) if ALLOWED.get(name, "").startswith(">= 0") else None
-    lo, hi = float(m.group(2)), float(m.group(3))
-    eps = 1e-6 * max(1.0, hi - lo)
-    return lo + (eps if m.group(1) == "(" else 0.0), hi - (eps if m.group(4) == ")" else 0.0)
+def _leaf(name, f):
+    return not name.startswith(RECORD_LISTS) and not _is_record(f)
 
 
-def _choices(name):
-    text = ALLOWED.get(name, "")
-    words = [w.strip() for w in text.split(",")]
-    return words if words and all(re.fullmatch(r"[a-z_]+", w) for w in words) else None
+def _is_record(f) -> bool:
+    t = f.type
+    args = [a for a in typing.get_args(t) if a is not type(None)]
+    if args and typing.get_origin(t) is not list:
+        t = args[0]
+    if typing.get_origin(t) is list and dc.is_dataclass(typing.get_args(t)[0]):
+        return True
+    return dc.is_dataclass(t)
 
 
-def _value(name, type_name, default):
-    """A value of the field: in its ALLOWED range, or near its default."""
-    base = eval(default)  # the schema's repr of the default: numbers, lists, None, strings
-    scalar = type_name.split(" or ")[0]
-    if scalar == "bool":
-        return st.booleans()
-    if scalar == "str":
-        choices = _choices(name)
-        return st.sampled_from(choices) if choices else st.just(base or "x")
-    if scalar == "int":
-        return st.integers(max(0, int(base) // 2), max(1, int(base) * 2))
-    if scalar.startswith("list of"):
-        if base is None:
-            return st.none()
-        return st.lists(st.floats(0.5, 1.5), min_size=len(base), max_size=len(base)).map(
-            lambda xs, base=base: [b * x for b, x in zip(base, xs, strict=True)])
-    rng = _range(name)
-    if rng is not None:
-        return st.floats(*rng)
-    if base is None:
-        return st.none()
-    return st.floats(0.5, 2.0).map(lambda x, base=base: base * x)
+LEAVES = [(name, f) for name, f in schema_fields() if _leaf(name, f)]
+FIELDS = dict(schema_fields())
 
 
-def _set(tree, dotted, value):
+def _get(tree: dict, dotted: str):
+    """The value at ``dotted`` in the drawn tree, else the default config's."""
+    node = tree
+    for part in dotted.split("."):
+        if not isinstance(node, dict) or part not in node:
+            break
+        node = node[part]
+    else:
+        return node
+    value = DEFAULT
+    for part in dotted.split("."):
+        value = getattr(value, part)
+    return value
+
+
+def _set(tree: dict, dotted: str, value) -> None:
     *parents, leaf = dotted.split(".")
     node = tree
     for part in parents:
@@ -78,24 +73,147 @@ def _set(tree, dotted, value):
     node[leaf] = value
 
 
+def _bounds(name: str, tree: dict) -> tuple[float, float]:
+    """The field's range in this tree (its Ref ends read from the tree), open ends pulled
+    in a little and an infinite end replaced by a finite one."""
+    declared = spec_of(FIELDS[name])
+    parent = name.rsplit(".", 1)[0] if "." in name else ""
+
+    def end(value, missing):
+        if value is None:
+            return missing
+        if isinstance(value, Ref):
+            path = f"{parent}.{value.path}" if value.sibling and parent else value.path
+            return value.scale * float(_get(tree, path.replace("[]", ""))) + value.offset
+        return float(value)
+
+    lo, hi = end(declared.lo, -1e3), end(declared.hi, 1e3)
+    lo, hi = max(lo, -1e3), min(hi, lo + 1e3 if math.isfinite(lo) else 1e3)
+    eps = 1e-6 * max(1.0, hi - lo)
+    return (lo + (eps if declared.lo_open else 0.0), hi - (eps if declared.hi_open else 0.0))
+
+
+def _refs(name: str) -> bool:
+    declared = spec_of(FIELDS[name])
+    return declared is not None and (isinstance(declared.lo, Ref) or isinstance(declared.hi, Ref))
+
+
+def _realise(name: str, u, tree: dict):
+    """The value at fraction(s) ``u`` of the field's declared range in ``tree``."""
+    f = FIELDS[name]
+    declared = spec_of(f)
+    default = getattr(DEFAULT_BY_NAME[name][0], f.name) if name in DEFAULT_BY_NAME else None
+    if declared is None or (declared.lo is None and declared.hi is None):
+        if isinstance(default, bool) or default is None or isinstance(default, str):
+            return default
+        if isinstance(default, list):
+            return [d * (0.5 + 1.5 * x) for d, x in zip(default, u, strict=False)]
+        return type(default)(default * (0.5 + 1.5 * u[0])) if default else u[0]
+    lo, hi = _bounds(name, tree)
+    if declared.integer:
+        lo_i, hi_i = math.ceil(lo), math.floor(hi)
+        base = max(int(default or 0), 1)
+        lo_i, hi_i = max(lo_i, base // 2), max(min(hi_i, base * 2), max(lo_i, base // 2))
+        return int(lo_i + round(u[0] * (hi_i - lo_i)))
+    if declared.size is not None:
+        return [lo + x * (hi - lo) for x in u[:declared.size]]
+    return lo + u[0] * (hi - lo)
+
+
+def _owners():
+    """dotted name -> (the default record holding the field, the field)."""
+    out = {}
+    for name, f in schema_fields():
+        parent = name.rsplit(".", 1)[0] if "." in name else ""
+        if "[]" in name:
+            continue
+        record = DEFAULT
+        for part in [p for p in parent.split(".") if p]:
+            record = getattr(record, part) if record is not None else None
+        if record is not None:
+            out[name] = (record, f)
+    return out
+
+
+DEFAULT_BY_NAME = _owners()
+
+
+def _dependants() -> dict[str, list[str]]:
+    """dotted name -> the leaves whose range ends read it (a Ref)."""
+    out: dict[str, list[str]] = {}
+    for name, f in LEAVES:
+        declared = spec_of(f)
+        parent = name.rsplit(".", 1)[0] if "." in name else ""
+        for end in (declared.lo, declared.hi) if declared is not None else ():
+            if isinstance(end, Ref):
+                path = f"{parent}.{end.path}" if end.sibling and parent else end.path
+                out.setdefault(path, []).append(name)
+    return out
+
+
+DEPENDANTS = _dependants()
+UNIT = st.lists(st.floats(0.0, 1.0), min_size=8, max_size=8)
+
+
+def _strategy(name: str):
+    """What to draw for a leaf: a choice, a bool, null (optional) or fractions of its range."""
+    f = FIELDS[name]
+    declared = spec_of(f)
+    optional = type(None) in typing.get_args(f.type)
+    if declared is not None and declared.choices is not None:
+        return st.sampled_from(list(declared.choices))
+    if f.type is bool:
+        return st.booleans()
+    if f.type is str:
+        return st.just("drawn")
+    drawn = UNIT.map(lambda u: ("u", u))
+    return st.one_of(st.just(None), drawn) if optional else drawn
+
+
 @st.composite
 def trees(draw):
-    """A random tree: a few leaf fields, some breakpoints, pushes and faults."""
+    """A random valid tree: a few leaf fields, some breakpoints, pushes and faults."""
     tree = {"duration_s": 0.2}
-    for name, type_name, default in draw(st.lists(st.sampled_from(LEAVES), max_size=6,
-                                                  unique=True)):
-        if "[]" not in name and name != "duration_s":
-            _set(tree, name, draw(_value(name, type_name, default)))
+    chosen = draw(st.lists(st.sampled_from([n for n, _ in LEAVES if n != "duration_s"]),
+                           max_size=6, unique=True))
+    for name in chosen:  # what reads a drawn field's value is drawn in its new range
+        chosen += [d for d in DEPENDANTS.get(name, ()) if d not in chosen]
+    for name in list(chosen):  # a field set together with another: draw both
+        partner = spec_of(FIELDS[name]) and spec_of(FIELDS[name]).together
+        if partner:
+            other = name.rsplit(".", 1)[0] + "." + partner
+            if other not in chosen:
+                chosen.append(other)
+    drawn = {name: draw(_strategy(name)) for name in chosen}
+    partnered = {}
+    for name in chosen:  # partners are both null or both set
+        partner = spec_of(FIELDS[name]) and spec_of(FIELDS[name]).together
+        if partner:
+            other = name.rsplit(".", 1)[0] + "." + partner
+            key = tuple(sorted((name, other)))
+            partnered.setdefault(key, drawn[name] is None)
+            if partnered[key]:
+                drawn[name] = None
+            elif drawn[name] is None:
+                drawn[name] = ("u", [0.5] * 8)
+    # fields with ranges read off other fields last, after what they read
+    order = sorted(chosen, key=lambda n: (_refs(n), n))
+    for _ in range(2):
+        for name in order:
+            value = drawn[name]
+            if isinstance(value, tuple):
+                value = _realise(name, value[1], tree)
+            _set(tree, name, value)
+    commands = []
     times = sorted(draw(st.lists(st.floats(0.001, 0.3), max_size=3, unique=True)))
     fields = ("speed_mps", "yaw_rate_radps", "leg_length_m", "pitch_rad", "roll_rad",
               "split_rad", "mode")
-    commands = []
     for t in [0.0, *times]:
         point = {"t": round(t, 3)}
         for field in draw(st.lists(st.sampled_from(fields), max_size=2, unique=True)):
             name = f"commands[].{field}"
-            point[field] = draw(st.sampled_from(_choices(name)) if field == "mode"
-                                else st.floats(*_range(name)))
+            value = draw(_strategy(name))
+            point[field] = _realise(name, value[1], tree) if isinstance(value, tuple) else value
         commands.append(point)
     if len(commands) > 1 or draw(st.booleans()):
         tree["commands"] = commands
@@ -104,7 +222,7 @@ def trees(draw):
                            "force_n": draw(st.lists(st.floats(-150, 150), min_size=3,
                                                     max_size=3))}]
     if draw(st.booleans()):
-        kind = draw(st.sampled_from(_choices("faults[].kind")))
+        kind = draw(st.sampled_from(list(spec_of(FIELDS["faults[].kind"]).choices)))
         fault = {"kind": kind, "t": draw(st.floats(0.0, 0.2)), "duration_s": 0.05}
         if kind == "motor_weak":
             fault["fraction"] = draw(st.floats(0.0, 1.0))
@@ -114,31 +232,29 @@ def trees(draw):
 
 BAD_VALUES = st.sampled_from(["x", [1.0, "y"], {"k": 1}, float("nan"), float("inf"),
                               True, 10**400])
+NUMBERS = [(n, f) for n, f in LEAVES if f.type in (float, float | None)]
 
 
 @st.composite
 def invalid_trees(draw):
-    """A tree with one field made wrong: a wrong type, not finite, out of range, or an
-    unknown key."""
+    """A valid tree with one field made wrong: a wrong type, not finite, out of its
+    declared range, or an unknown key."""
     tree = draw(trees())
-    name, type_name, default = draw(st.sampled_from(LEAVES))
-    name = name.replace("[]", "")
-    if "commands" in name or "pushes" in name or "faults" in name:
-        name = "payload_kg"
     how = draw(st.sampled_from(["type", "range", "unknown"]))
-    rng = _range(name)
+    name, f = draw(st.sampled_from(NUMBERS if how == "range" else LEAVES))
+    declared = spec_of(f)
     if how == "unknown":
         _set(tree, name.rsplit(".", 1)[0] + ".no_such_key" if "." in name else "no_such_key",
              1.0)
-    elif how == "range" and rng is not None and type_name.startswith("float"):
-        lo, hi = rng
-        _set(tree, name, draw(st.sampled_from([hi + 1.0 + abs(hi), 1e300]
-                                              + ([lo - 1.0 - abs(lo)] if lo > -1e9 else []))))
+    elif how == "range" and declared is not None and declared.hi is not None \
+            and not isinstance(declared.hi, Ref):
+        _set(tree, name, draw(st.sampled_from([float(declared.hi) + 1.0
+                                               + abs(float(declared.hi)), 1e300])))
     else:
         bad = draw(BAD_VALUES)
-        if type_name.startswith("str") and isinstance(bad, str):
+        if f.type in (str, str | None) and isinstance(bad, str):
             bad = 3.5
-        if type_name.startswith("bool") and bad is True:
+        if f.type is bool and bad is True:
             bad = "x"
         _set(tree, name, bad)
     return tree
@@ -156,14 +272,10 @@ def _exit_code_and_stderr(tree):
 
 @settings(max_examples=30, **SETTINGS)
 @given(trees())
-def test_a_tree_loads_and_runs_or_is_one_line(tree):
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", ScenarioWarning)
-            config = load_config(tree)
-    except ConfigError as err:
-        assert "\n" not in str(err) and len(str(err)) < 600, str(err)
-        return
+def test_a_drawn_tree_loads_and_runs(tree):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ScenarioWarning)
+        config = load_config(tree)  # a tree drawn from the declarations is never refused
     # 0.2 s, or 200 controller ticks if fewer but at least two log samples (the loggers'
     # 5 ms, what simulated_s reads): a drawn period of 1e-6 s is valid input, and 0.2 s of
     # it (200 000 ticks) took over two minutes of the suite
@@ -176,6 +288,15 @@ def test_a_tree_loads_and_runs_or_is_one_line(tree):
         assert m["simulated_s"] == pytest.approx(duration, abs=1e-9), m  # the whole run
 
 
+@settings(max_examples=200, **SETTINGS)
+@given(trees())
+def test_drawn_trees_are_valid(tree):
+    """Many more trees than are simulated: each loads."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ScenarioWarning)
+        load_config(tree)
+
+
 @settings(max_examples=30, **SETTINGS)
 @given(invalid_trees())
 def test_an_invalid_tree_is_one_line_exit_2(tree):
@@ -184,8 +305,16 @@ def test_an_invalid_tree_is_one_line_exit_2(tree):
     assert lines[0].startswith("diablo-drake simulate: error:") and len(lines[0]) < 600
 
 
+def test_a_refused_field_is_refused_by_the_property_drawing():
+    """The drawing is not vacuous: a value just past a declared end is refused."""
+    with pytest.raises(ConfigError, match=r"payload_kg=100.5: allowed range \[0, 100\]"):
+        load_config({"payload_kg": 100.5})
+    assert _bounds("payload_kg", {}) == (0.0, 100.0)
+    lo, hi = _bounds("controllers.balance.leg_length_max_m", {})
+    assert lo == pytest.approx(0.06, abs=1e-5) and hi == pytest.approx(0.2681)
+
+
 def test_the_generators_cover_the_schema():
     assert len(LEAVES) > 80
-    assert _range("initial.leg_length_m") is None  # its range is text naming the design
-    assert _range("payload_kg") == (0.0, 100.0)
-    assert math.isclose(_range("split_wave.frequency_hz")[1], 50.0)
+    assert _refs("initial.leg_length_m")  # its range is the balance design's
+    assert math.isclose(_bounds("split_wave.frequency_hz", {})[1], 50.0)

@@ -24,6 +24,7 @@ from typing import ClassVar
 import numpy as np
 
 from diablo_drake.control import design
+from diablo_drake.fields import at, spec
 from diablo_drake.model import planar
 from diablo_drake.params import DiabloParams
 from diablo_drake.signals import COMMAND, ESTIMATE
@@ -230,13 +231,15 @@ class LeanPlanning:
     # The tracking filter y''' = w^2 (v_c - y') + 2 w (a_c - y'') [est]: 10 rad/s, well above
     # a ramp's content (a 1.5 s ramp: ~1 rad/s) so it barely lags the command, and a jerk
     # step of the command (a smoothstep's ends) becomes a bounded snap instead of an impulse.
-    bandwidth_radps: float = 10.0
+    bandwidth_radps: float = spec(10.0, lo=0.0, hi=500.0, lo_open=True)
     # Torque each wheel motor keeps for the LQR's corrections: what the LQR spends holding
     # 2 m/s with the sensor noise on (straight-2ms held to 6.5 s, 4.5-6.5 s: each wheel torque
     # varies by 0.46 N m RMS, 1.1 N m at the 99th percentile). The plan's wheels never turn faster
     # than where the envelope leaves this much (Table II's line: 2.05 m/s of wheel; the
     # straight stall-to-no-load line, envelope: linear: 2.03 m/s).
-    wheel_torque_reserve_nm: float = 1.0
+    wheel_torque_reserve_nm: float = spec(
+        1.0, lo=0.0, hi=at("robot.motor.stall_torque_nm", label="robot.motor.stall_torque_nm"),
+        hi_open=True, note="per wheel")
 
 
 @dc.dataclass(frozen=True)

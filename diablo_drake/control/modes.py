@@ -31,8 +31,8 @@ off a step's far side, lifted) keeps the legs out and the wheels at their ground
 by an edge they cannot climb start the jump with the reflex's short crouch.
 """
 
-# No `from __future__ import annotations`: Drake's YAML loader reads this module's
-# config dataclasses' real types (diablo_drake/config.py).
+# No `from __future__ import annotations`: the config loader (diablo_drake.fields.load)
+# reads this module's config dataclasses' real types.
 
 import dataclasses as dc
 import math
@@ -45,6 +45,7 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 
 from diablo_drake.control.antisymmetric import measured_leg_length
 from diablo_drake.control.step_reflex import StepReflexConfig, edge_detected, speed_loss
+from diablo_drake.fields import sibling, spec
 from diablo_drake.params import GRAVITY, Geometry, Motor
 from diablo_drake.signals import ACTUATORS, COMMAND, ESTIMATE, IMU, JOINTS, SIDES, Layout
 from diablo_drake.systems import (
@@ -106,7 +107,7 @@ class ModeConfig:
 
     # The controller period, set by the builder (controllers.balance.dt_s); not a YAML field.
     dt_s: float = dc.field(default=0.001, metadata={"yaml": False})
-    initial_mode: str = "balance"
+    initial_mode: str = spec("balance", choices=tuple(sorted(MODE)))
     # Crawl pose: knees on their folded stop, rods at the crawl lean (model/robot.py
     # crawling_state: the folded leg is 0.4 mm longer than the hip's height over the axle).
     crawl_leg_m: float = 0.0375
@@ -155,8 +156,10 @@ class ModeConfig:
     # with the legs unloaded (held up by a hand: 250 N on the head reads 1.18 g). Rolling
     # into a 4 cm step at 0.8 m/s unloads the legs to 16 % of the weight for ~10 ms while
     # the edge brakes the body at 0.4-0.5 g: that is neither, and it is not a flight.
-    freefall_fraction: float = 0.25
-    lifted_fraction: float = 0.8
+    freefall_fraction: float = spec(0.25, lo=0.0, hi=1.0, lo_open=True, hi_open=True,
+                                    note="of g")
+    lifted_fraction: float = spec(0.8, lo=sibling("freefall_fraction"), hi=10.0, lo_open=True,
+                                  note="of g")
     # Joint-space PD for the crawl, the flight and recovery [est]: stiff enough to hold the
     # folded legs against their weight (about 1 N m), soft enough not to kick.
     joint_kp: float = 30.0

@@ -25,6 +25,7 @@ import math
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from diablo_drake.fields import spec
 from diablo_drake.signals import COMMAND
 
 _SPEED, _ACCEL, _LEG = COMMAND["speed"], COMMAND["speed_accel"], COMMAND["leg_length"]
@@ -38,13 +39,14 @@ class SpeedShaping:
     # 60 % of the paper's 0.5 rad pendulum bound [est], trim included: the rest is the
     # transient's room (a stop at once from 2 m/s then peaks at 0.40 rad,
     # scripts/measure_results.py).
-    lean_budget_rad: float = 0.3
+    lean_budget_rad: float = spec(0.3, lo=0.0, hi=1.2, lo_open=True)
     # How fast the lean may change [est]: 2 rad/s, about the pendulum loop's bandwidth (the
     # design's slow sagittal modes sit at 2..4 rad/s) times a radian. 1 rad/s held a stop
     # from 2 m/s at 0.44 rad but lagged the scenarios' own speed ramps enough to move the
     # operator-timed obstacle jump's window (1.00..1.05 s -> 1.00..1.02 s).
-    lean_rate_radps: float = 2.0
-    bandwidth_radps: float = 20.0  # the pull on a small speed error [est]: fast
+    lean_rate_radps: float = spec(2.0, lo=0.0, hi=100.0, lo_open=True)
+    # the pull on a small speed error [est]: fast
+    bandwidth_radps: float = spec(20.0, lo=0.0, hi=500.0, lo_open=True)
 
 
 class SpeedShaper(LeafSystem):

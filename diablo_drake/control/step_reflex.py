@@ -26,11 +26,12 @@ lays the head on the step; thrusting at once, with the rods leaning 0.2-0.3 rad 
 throws the robot up and onto the step.
 """
 
-# No `from __future__ import annotations`: Drake's YAML loader reads the config dataclass's
-# real types (diablo_drake/config.py).
+# No `from __future__ import annotations`: the config loader (diablo_drake.fields.load)
+# reads the config dataclass's real types.
 
 import dataclasses as dc
 
+from diablo_drake.fields import at, spec
 from diablo_drake.systems import value_of
 
 
@@ -54,24 +55,28 @@ class StepReflexConfig:
     # = 17 N m, which absorbs 4.3 J before the lean it can no longer hold (0.52 rad); that is
     # the pitch energy of a body stopped at 0.64 m/s (1/2 I w^2, w = v / z, z = 0.20 m, I = 0.84
     # kg m^2 about the axles) or at 0.79 m/s (w from the angular momentum, M v z / I).
-    min_speed_mps: float = 0.65
+    # (speed_loss divides by the commanded speed once it is at least min_speed_mps)
+    min_speed_mps: float = spec(0.65, lo=0.0, hi=10.0, lo_open=True)
     # An edge of h/R = 0.42 by the impact model (3.9 cm): 3 cm loses 33-35 % of the
     # command at 0.8-1.0 m/s and is climbed; 4 cm loses 42-43 %, at the fraction: the
     # wheels climb it (reflex off), with the reflex on it hops at 0.8 m/s and rolls at 1.0,
     # crossing both ways; 6 cm loses 60-61 % and trips the robot unless it hops, 8 cm 73-74 %.
-    speed_loss_fraction: float = 0.42
+    speed_loss_fraction: float = spec(0.42, lo=0.0, hi=1.0, lo_open=True, hi_open=True)
     # The head pitching over the stopped wheels: 0.2-0.3 rad/s 8 ms after an 8 cm impact at
     # 0.8-1.0 m/s; standing and cruising the gyro reads within +-0.05.
-    min_pitch_rate_radps: float = 0.1
+    min_pitch_rate_radps: float = spec(0.1, lo=0.0, hi=100.0)
     # The 8 cm impact takes the wheels from on speed (loss under half the fraction) past the
     # fraction in 4-8 ms; a slow climb takes 100 ms and more.
-    onset_s: float = 0.02
+    onset_s: float = spec(0.02, lo=0.0, hi=1.0)
     # Both signs held this long (two ticks: no single noisy sample fires it).
-    confirm_s: float = 0.002
+    confirm_s: float = spec(0.002, lo=0.0, hi=1.0)
     # The hop's crouch: barely any (see the module docstring); hopped at 6 ms after the
     # impact it crosses 8 cm at 1 m/s, a 0.1 s crouch to 0.15 m lays the head on the step.
-    crouch_leg_m: float = 0.19
-    crouch_s: float = 0.03
+    crouch_leg_m: float = spec(
+        0.19, lo=at("controllers.balance.leg_length_min_m",
+                    label="controllers.balance.leg_length_min_m"),
+        hi=at("controllers.balance.leg_length_max_m", label="leg_length_max_m"))
+    crouch_s: float = spec(0.03, lo=0.0, hi=10.0, lo_open=True)
 
 
 def speed_loss(config: StepReflexConfig, speed_cmd, speed) -> float:

@@ -30,8 +30,8 @@ own ``torque_command`` output can therefore be non-finite for up to ``check_peri
 plant of one's own must refuse it as the station's drives do.
 """
 
-# No `from __future__ import annotations`: Drake's YAML loader reads this module's
-# config dataclasses' real types (diablo_drake/config.py).
+# No `from __future__ import annotations`: the config loader (diablo_drake.fields.load)
+# reads this module's config dataclasses' real types.
 
 import dataclasses as dc
 import math
@@ -42,6 +42,7 @@ from pydrake.systems.framework import InputPortIndex, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from diablo_drake.control.modes import MODE, SEATED_MODES
+from diablo_drake.fields import at, spec
 from diablo_drake.params import Geometry
 from diablo_drake.signals import ACTUATORS, COMMAND, ESTIMATE, IMU, JOINTS, SIDES
 from diablo_drake.systems import SCALARS, StateGroup, add_port_switch, as_array, clamp, value_of
@@ -96,31 +97,34 @@ class SupervisorConfig:
     # supervisor the balance recovers initial tilts to 0.92..1.14 rad (`diablo-drake roa`,
     # "no supervisor"); we trip earlier on purpose, where the recovery already needs the
     # wheels near their stall torque and a misjudged estimate would throw the robot.
-    max_pendulum_rad: float = 0.8
+    max_pendulum_rad: float = spec(0.8, lo=0.0, hi=100.0, lo_open=True)
     # Head attitude against its command [est]: commands move the head up to 1 rad (pitch
     # hold), so the test is on the error; 0.6 rad is several times the largest error of
     # the built-in scenarios, and beyond it the head is being thrown, not steered.
-    max_pitch_error_rad: float = 0.6
-    max_roll_error_rad: float = 0.5
+    max_pitch_error_rad: float = spec(0.6, lo=0.0, hi=100.0, lo_open=True)
+    max_roll_error_rad: float = spec(0.5, lo=0.0, hi=100.0, lo_open=True)
     # Estimated roller clearance [est]: at the shortest leg (0.06 m) and level head the
     # rollers clear the ground by 23 mm; 5 mm means the head is about to land.
-    min_clearance_m: float = 0.005
+    min_clearance_m: float = spec(0.005, lo=0.0, hi=100.0)
     # A frame repeated for 20 ms [est]: longer than any sensor delay the loop tolerates
     # (the Monte Carlo draws up to 10 ms), short against the ~0.3 s fall time constant.
-    stale_s: float = 0.02
+    stale_s: float = spec(0.02, lo=0.0, hi=100.0, lo_open=True)
     check_stale: bool = True
     # How often the checks run [est]: every 10 ms, a whole number of controller periods
     # (rounded). A fall takes ~0.3 s to develop and the staleness test counts seconds, so a
     # trip comes at most 9 ms later than a check every tick would give; the checks then
     # cost a tenth (docs/performance.md). Until a non-finite command trips it, the drives
     # refuse that command (zero torque).
-    check_period_s: float = 0.01
+    # No faster than the controller; a period above stale_s sees a stale frame at the first
+    # check after it (stale_ticks is then 1).
+    check_period_s: float = spec(0.01, lo=at("controllers.balance.dt_s"), hi=0.1,
+                                 note="rounded to whole controller periods")
     # Safe-mode damping [est]: 0.5 N m s/rad stops a wheel at 1 m/s (10.7 rad/s) with
     # 5 N m; 2 N m s/rad lets the legs fold under the 20 kg head at a few rad/s.
-    wheel_damping_nms: float = 0.5
-    joint_damping_nms: float = 2.0
+    wheel_damping_nms: float = spec(0.5, lo=0.0, hi=100.0)
+    joint_damping_nms: float = spec(2.0, lo=0.0, hi=100.0)
     # A third of the 17 N m stall: enough to damp, too little to throw the robot.
-    safe_torque_nm: float = 5.0
+    safe_torque_nm: float = spec(5.0, lo=0.0, hi=100.0, lo_open=True)
 
     @property
     def check_period(self) -> float:

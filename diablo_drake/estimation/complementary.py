@@ -13,8 +13,8 @@ speed from the wheels, x = R (pitch + hip + wheel), averaged over the two legs (
 :mod:`diablo_drake.model.kinematics`).
 """
 
-# No `from __future__ import annotations`: Drake's YAML loader reads this module's
-# config dataclasses' real types (diablo_drake/config.py).
+# No `from __future__ import annotations`: the config loader (diablo_drake.fields.load)
+# reads this module's config dataclasses' real types.
 
 import dataclasses as dc
 import math
@@ -23,6 +23,7 @@ import numpy as np
 from pydrake.systems.framework import EventStatus, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
+from diablo_drake.fields import spec
 from diablo_drake.params import GRAVITY, Geometry
 from diablo_drake.signals import ESTIMATE, IMU, JOINTS, SIDES
 from diablo_drake.systems import SCALARS, Coordinate, SidePair, StateGroup, as_array, value_of
@@ -60,11 +61,11 @@ class EstimatorConfig:
     dt_s: float = dc.field(default=0.001, metadata={"yaml": False})
     # Attitude crossover [est]: 0.5 s trusts the gyro over the accelerometer for motions
     # faster than ~0.3 Hz; a 0.005 rad/s gyro bias then costs 0.0025 rad of pitch.
-    attitude_time_constant_s: float = 0.5
+    attitude_time_constant_s: float = spec(0.5, lo=0.0, hi=1e12, lo_open=True)
     # Low-pass on the differentiated hip speed used to correct the accelerometer [est].
-    accel_filter_time_constant_s: float = 0.02
+    accel_filter_time_constant_s: float = spec(0.02, lo=0.0, hi=10.0, lo_open=True)
     # Accelerometer readings this far from 1 g are ignored (impacts, free fall).
-    accel_trust_band: float = 0.3
+    accel_trust_band: float = spec(0.3, lo=0.0, hi=10.0)
     accel_compensation: bool = True
     # Wheel odometry uses the rolling radius, not the nominal one: a tyre (here the point
     # contact's 1e5 N/m, models/diablo.urdf) deflects under half the robot's weight by
@@ -72,7 +73,7 @@ class EstimatorConfig:
     # the odometry read 1.2 % fast (measured: estimated vs true speed at 2 m/s, 0.025 m/s)
     # and the robot tracked its speed command that much slow. A real robot calibrates the
     # same number from a measured run.
-    tyre_deflection_m: float = 0.0011
+    tyre_deflection_m: float = spec(0.0011, lo=0.0, hi=0.05)
     # The gyro's z bias [est], refined while the robot stands still (wheels, legs and body
     # all but at rest), as a real robot recalibrates its gyro at rest, against the wheels'
     # odometry: the yaw loop turns the robot until the gyro (less its estimated bias) reads
@@ -82,9 +83,11 @@ class EstimatorConfig:
     # 2e-4 rad/s. The x and y biases are left to the attitude filter's accelerometer pull
     # (refining them against a zero rate slowed the balance's position modes by 25 %).
     # 0 turns it off.
-    gyro_bias_time_constant_s: float = 2.0
-    still_speed_mps: float = 0.05  # |each wheel's ground speed| below this is "still"
-    still_rate_radps: float = 0.1  # |each body rate (less bias)| and the odometry yaw rate
+    gyro_bias_time_constant_s: float = spec(2.0, lo=0.0, hi=1e6)
+    # |each wheel's ground speed| below this is "still"
+    still_speed_mps: float = spec(0.05, lo=0.0, hi=10.0, lo_open=True)
+    # |each body rate (less bias)| and the odometry yaw rate
+    still_rate_radps: float = spec(0.1, lo=0.0, hi=10.0, lo_open=True)
 
     def rolling_radius(self, geometry: Geometry) -> float:
         return geometry.wheel_radius_m - self.tyre_deflection_m

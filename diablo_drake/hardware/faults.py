@@ -17,8 +17,8 @@ Motor fault (:class:`MotorFaults`, between the motor envelope and the plant):
   driver in current limit, a hot winding).
 """
 
-# No `from __future__ import annotations`: Drake's YAML loader reads this module's
-# config dataclasses' real types (diablo_drake/config.py).
+# No `from __future__ import annotations`: the config loader (diablo_drake.fields.load)
+# reads this module's config dataclasses' real types.
 
 import dataclasses as dc
 import math
@@ -27,6 +27,8 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
+from diablo_drake.fields import check, spec
+from diablo_drake.params import MAX_DURATION_S
 from diablo_drake.signals import ACTUATORS, IMU, JOINTS
 from diablo_drake.systems import SCALARS, StateGroup, as_array, clamp
 
@@ -41,11 +43,13 @@ MOTOR_TARGETS = ("all", *ACTUATORS.names)
 class Fault:
     """One fault; see the module docstring for the kinds and targets."""
 
-    kind: str = ""
-    t: float = 0.0
-    duration_s: float = 0.1
-    target: str = "all"
-    fraction: float | None = None  # motor_weak only: the torque limit / stall torque
+    kind: str = spec("", choices=KINDS)
+    t: float = spec(0.0, lo=0.0, hi=math.inf, hi_open=True, unit="s")
+    duration_s: float = spec(0.1, lo=0.0, hi=MAX_DURATION_S, lo_open=True)
+    target: str = spec("all", allowed="imu kinds: all, gyro, accel; others: all or a motor "
+                                      "(left_knee, ...)")
+    # motor_weak only: the torque limit / stall torque
+    fraction: float | None = spec(None, lo=0.0, hi=1.0, allowed="motor_weak only: [0, 1]")
 
     def __post_init__(self):
         # The YAML loader builds an empty Fault and fills it in; it is validated after.
@@ -53,25 +57,20 @@ class Fault:
             self.validate()
 
     def validate(self) -> None:
-        """Raise ``ValueError`` naming the field, its value and what is allowed."""
-        if self.kind not in KINDS:
-            raise ValueError(f"kind={self.kind!r}: expected one of {', '.join(KINDS)}")
-        for name in ("t", "duration_s"):
-            v = getattr(self, name)
-            if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0.0):
-                raise ValueError(f"{name}={v!r}: must be a finite number >= 0")
-        if not self.duration_s > 0.0:
-            raise ValueError(f"duration_s={self.duration_s!r}: must be > 0")
+        """Raise :class:`~diablo_drake.yaml_io.ConfigError` (a ``ValueError``) naming the
+        field, its value and what is allowed."""
+        check(self)
+
+    def check_rules(self, prefix: str) -> str | None:
         targets = IMU_TARGETS if self.kind.startswith("imu") else MOTOR_TARGETS
         if self.target not in targets:
-            raise ValueError(f"target={self.target!r}: for {self.kind} expected one of "
-                             f"{', '.join(targets)}")
-        if self.kind == "motor_weak":
-            f = self.fraction
-            if f is None or not (math.isfinite(f) and 0.0 <= f <= 1.0):
-                raise ValueError(f"fraction={f!r}: motor_weak needs a fraction in [0, 1]")
-        elif self.fraction is not None:
-            raise ValueError(f"fraction={self.fraction!r}: only motor_weak takes a fraction")
+            return (f"{prefix}target={self.target!r}: for {self.kind} expected one of "
+                    f"{', '.join(targets)}")
+        if self.kind == "motor_weak" and self.fraction is None:
+            return f"{prefix}fraction=None: motor_weak needs a fraction in [0, 1]"
+        if self.kind != "motor_weak" and self.fraction is not None:
+            return f"{prefix}fraction={self.fraction!r}: only motor_weak takes a fraction"
+        return None
 
     def active(self, t: float) -> bool:
         return self.t <= t < self.t + self.duration_s

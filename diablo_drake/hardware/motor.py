@@ -32,11 +32,9 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from diablo_drake.params import Motor
+from diablo_drake.params import ENVELOPES, Motor
 from diablo_drake.signals import ACTUATORS
 from diablo_drake.systems import SCALARS, as_array, clamp, value_of
-
-ENVELOPES = ("table2", "linear")
 
 
 @dc.dataclass(frozen=True)

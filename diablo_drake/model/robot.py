@@ -13,8 +13,8 @@ Joints, bodies and actuators are looked up by name (:data:`SIDES` x ``hip``, ``k
 ``knee_passive``, ``wheel``, ``coupler``); never by index.
 """
 
-# No `from __future__ import annotations`: Drake's YAML loader reads this module's
-# config dataclasses' real types (diablo_drake/config.py).
+# No `from __future__ import annotations`: the config loader (diablo_drake.fields.load)
+# reads this module's config dataclasses' real types.
 
 import dataclasses as dc
 import importlib.resources
@@ -44,6 +44,7 @@ from pydrake.multibody.tree import (
 )
 from pydrake.systems.framework import DiagramBuilder
 
+from diablo_drake.fields import check, spec
 from diablo_drake.model import kinematics
 from diablo_drake.params import BalanceDesign, Geometry
 from diablo_drake.signals import ACTUATORS, SIDES
@@ -93,27 +94,21 @@ class TerrainConfig:
     ``length_m=None`` takes 1.5 m for the plateau and 0.5 m for the step.
     """
 
-    kind: str = "flat"
-    angle_deg: float = 30.0
-    height_m: float = 0.08
-    side: str = "left"
-    start_x_m: float = 1.0
-    length_m: float | None = None
+    kind: str = spec("flat", choices=_TERRAIN_KINDS)
+    angle_deg: float = spec(30.0, lo=0.0, hi=60.0, lo_open=True)
+    height_m: float = spec(0.08, lo=0.0, hi=0.3, lo_open=True)
+    side: str = spec("left", choices=SIDES)
+    start_x_m: float = spec(1.0, lo=-100.0, hi=100.0)
+    length_m: float | None = spec(None, lo=0.0, hi=100.0, lo_open=True,
+                                  note="null: 1.5 (slope plateau), 0.5 (step)")
 
     def __post_init__(self):
         self.validate()
 
     def validate(self) -> None:
-        """Raise ``ValueError`` naming the field, its value and the allowed range."""
-        if self.kind not in _TERRAIN_KINDS:
-            raise ValueError(f"TerrainConfig.kind={self.kind!r}: allowed {_TERRAIN_KINDS}")
-        if self.side not in SIDES:
-            raise ValueError(f"TerrainConfig.side={self.side!r}: allowed {SIDES}")
-        _check_range("angle_deg", self.angle_deg, 0.0, 60.0, low_open=True)
-        _check_range("height_m", self.height_m, 0.0, 0.3, low_open=True)
-        _check_range("start_x_m", self.start_x_m, -100.0, 100.0)
-        if self.length_m is not None:
-            _check_range("length_m", self.length_m, 0.0, 100.0, low_open=True)
+        """Raise :class:`~diablo_drake.yaml_io.ConfigError` (a ``ValueError``) naming the
+        field, its value and the allowed range."""
+        check(self, prefix="TerrainConfig.")
 
     @property
     def length(self) -> float:
@@ -127,17 +122,6 @@ class TerrainConfig:
         run = self.height_m / math.tan(math.radians(self.angle_deg))
         x1 = self.start_x_m + run
         return y, run, x1, x1 + self.length
-
-
-def _check_range(name, value, low, high, low_open=False):
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"TerrainConfig.{name}={value!r}: must be a number") from None
-    bad_low = v <= low if low_open else v < low
-    if not math.isfinite(v) or bad_low or v > high:
-        lo = "(" if low_open else "["
-        raise ValueError(f"TerrainConfig.{name}={value!r}: allowed range {lo}{low}, {high}]")
 
 
 FLAT_TERRAIN = TerrainConfig()

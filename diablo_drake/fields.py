@@ -1,0 +1,359 @@
+"""Config fields that declare what they allow: each record's field carries its range, choices
+or length, and a short description, as dataclass field metadata (:func:`spec`).
+
+The loader's checks, their one-line error messages and the schema table (``docs/config.md``)
+are all generated from these declarations, so a range is written once, next to its default::
+
+    @dc.dataclass
+    class HeightGains:
+        kp: float = spec(300.0, lo=0.0, hi=1e6, unit="1/s^2", doc="stiffness per carried kg")
+
+A range end may be another field's value (:class:`Ref`), e.g. ``hi=sibling("stall_torque_nm")``
+or ``lo=at("controllers.balance.leg_length_min_m")`` (a path from the tree's root). Rules that
+tie fields together in other ways (two fields set together, sorted breakpoints) are a record's
+``check_rules(prefix)`` method, which returns the message of the first broken rule or None.
+The unit of a field with no ``unit=`` is read off its name's suffix (``_m``, ``_radps``, ...).
+"""
+
+import copy
+import dataclasses as dc
+import difflib
+import functools
+import math
+import types
+import typing
+
+from diablo_drake.yaml_io import ConfigError, short
+
+_UNITS = (("_mps2", "m/s^2"), ("_radps", "rad/s"), ("_mps", "m/s"), ("_rad", "rad"),
+          ("_deg", "deg"), ("_nms", "N m s/rad"), ("_nm", "N m"), ("_kg", "kg"), ("_hz", "Hz"),
+          ("_rpm", "rpm"), ("_s", "s"), ("_m", "m"), ("_n", "N"), ("_v", "V"),
+          ("_a", "A"))
+
+
+@dc.dataclass(frozen=True)
+class Ref:
+    """A range end that is another field's value, times ``scale``, plus ``offset``.
+
+    ``path``: dotted from the tree's root, or a field of the same record (``sibling``).
+    ``label``: how the message names it (``allowed (0, stall_torque_nm=17]``); None: the
+    message shows the value alone, as for a number."""
+
+    path: str
+    scale: float = 1.0
+    offset: float = 0.0
+    label: str | None = None
+    sibling: bool = False
+
+    def value(self, record, root) -> float:
+        node = record if self.sibling else root
+        for part in self.path.split("."):
+            node = getattr(node, part)
+        return self.scale * float(node) + self.offset
+
+    def text(self) -> str:
+        """How the schema names this end."""
+        name = self.label or (f"{self.scale:g} x {self.path}" if self.scale != 1.0
+                              else self.path)
+        return f"{name} + {self.offset:g}" if self.offset else name
+
+
+def sibling(name: str, *, scale: float = 1.0, offset: float = 0.0,
+            label: str | None = "") -> Ref:
+    """A field of the same record; named in the message by its own name unless ``label``."""
+    text = name if label == "" else label
+    if text and scale != 1.0:
+        text = f"{scale:g} x {text}"
+    return Ref(name, scale, offset, text, sibling=True)
+
+
+def at(path: str, *, scale: float = 1.0, label: str | None = None) -> Ref:
+    """A field at a dotted path from the tree's root (shown as a value unless ``label``)."""
+    return Ref(path, scale, 0.0, label)
+
+
+@dc.dataclass(frozen=True)
+class Spec:
+    """What a field allows. Numbers: ``lo``/``hi`` (floats or :class:`Ref`), each end closed
+    unless ``lo_open``/``hi_open``. ``choices``: the allowed strings. ``size``: a list of
+    exactly that many numbers, each in the range. ``integer``: a whole number in the range.
+    ``note``: said after the range, in the schema (and in a length's or an integer's
+    message). ``allowed``: the schema's text when it is not the range's (e.g. what null
+    means). ``together``: a field of the same record that is null exactly when this one is."""
+
+    lo: float | Ref | None = None
+    hi: float | Ref | None = None
+    lo_open: bool = False
+    hi_open: bool = False
+    choices: tuple | None = None
+    size: int | None = None
+    integer: bool = False
+    unit: str = ""
+    doc: str = ""
+    note: str = ""
+    allowed: str = ""
+    together: str = ""
+
+    def bounds(self, record, root) -> tuple[float, float]:
+        ends = []
+        for end, missing in ((self.lo, -math.inf), (self.hi, math.inf)):
+            ends.append(missing if end is None else
+                        end.value(record, root) if isinstance(end, Ref) else float(end))
+        return ends[0], ends[1]
+
+    def check(self, src: str, name: str, value, record=None, root=None) -> None:
+        """Raise :class:`ConfigError` (``src: name=value: allowed ...``) if ``value`` is not
+        allowed; ``record`` and ``root`` resolve :class:`Ref` ends."""
+        if self.choices is not None:
+            if value not in self.choices:
+                _fail(src, f"{name}={short(value)}: allowed {list(self.choices)}")
+            return
+        if self.size is not None:
+            if not isinstance(value, list | tuple) or len(value) != self.size:
+                _fail(src, f"{name}={short(value)}: expected {self.size} numbers"
+                      + (f" {self.note}" if self.note else ""))
+            item = dc.replace(self, size=None, note="")
+            for i, v in enumerate(value):
+                item.check(src, f"{name}[{i}]", v, record, root)
+            return
+        if self.lo is None and self.hi is None:
+            return
+        lo, hi = self.bounds(record, root)
+        if self.integer:
+            if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
+                _fail(src, f"{name}={short(value)}: allowed [{_whole(lo)}, {_whole(hi)}]"
+                      + (f" ({self.note})" if self.note else ""))
+            return
+        check_number(src, name, value, lo, hi, self.lo_open, self.hi_open,
+                     _label(self.lo), _label(self.hi))
+
+    def allowed_text(self) -> str:
+        """The schema's "allowed" column."""
+        if self.allowed:
+            return self.allowed
+        if self.choices is not None:
+            return ", ".join(str(c) for c in self.choices)
+        if self.together:
+            return f"{self._range_text()}; set {self.together} with it"
+        return self._range_text()
+
+    def _range_text(self) -> str:
+        if self.lo is None and self.hi is None:
+            return ""
+        lo = "-inf" if self.lo is None else _end_text(self.lo, self.integer)
+        hi = "inf" if self.hi is None else _end_text(self.hi, self.integer)
+        text = (f"{'(' if self.lo_open or self.lo is None else '['}{lo}, {hi}"
+                f"{')' if self.hi_open or self.hi is None else ']'}")
+        if self.size is not None:
+            text = f"{self.size} numbers in {text}"
+        return f"{text} ({self.note})" if self.note else text
+
+
+def _label(end) -> str | None:
+    return end.label if isinstance(end, Ref) else None
+
+
+def _end_text(end, integer: bool) -> str:
+    if isinstance(end, Ref):
+        return end.text()
+    return _whole(end) if integer else f"{end:g}"
+
+
+def _whole(x) -> str:
+    return str(int(x)) if math.isfinite(x) else f"{x:g}"
+
+
+def _fail(src: str, message: str):
+    raise ConfigError(f"{src}: {message}" if src else message)
+
+
+def check_number(src, name, value, lo, hi, lo_open=False, hi_open=False, lo_label=None,
+                 hi_label=None) -> float:
+    """``lo <= value <= hi`` (open ends as asked), finite; else :class:`ConfigError`. An end
+    with a label is named in the message (``allowed (0, stall_torque_nm=5]``)."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError, OverflowError):
+        v = None
+    if v is None:
+        _fail(src, f"{name}={short(value)}: must be a number")
+    if (math.isfinite(v) and (v > lo if lo_open else v >= lo)
+            and (v < hi if hi_open else v <= hi)):
+        return v
+    if lo_label or hi_label:
+        lo_s = f"{lo_label}={lo:g}" if lo_label else f"{lo:g}"
+        hi_s = f"{hi_label}={hi:g}" if hi_label else f"{hi:g}"
+        allowed = f"allowed {'(' if lo_open else '['}{lo_s}, {hi_s}{')' if hi_open else ']'}"
+    else:
+        allowed = (f"allowed range {'(' if lo_open else '['}{lo:g}, {hi:g}"
+                   f"{')' if hi_open else ']'}")
+    _fail(src, f"{name}={short(value)}: {allowed}")
+
+
+def spec(default=dc.MISSING, *, default_factory=dc.MISSING, yaml: bool = True, **allowed):
+    """A dataclass field with a :class:`Spec` (keywords: its fields) in its metadata."""
+    metadata = {"spec": Spec(**allowed), "yaml": yaml}
+    if default_factory is not dc.MISSING:
+        return dc.field(default_factory=default_factory, metadata=metadata)
+    if isinstance(default, list):
+        return dc.field(default_factory=lambda: list(default), metadata=metadata)
+    return dc.field(default=default, metadata=metadata)
+
+
+def spec_of(field: dc.Field) -> Spec | None:
+    return field.metadata.get("spec")
+
+
+def unit_of(field: dc.Field) -> str:
+    """The declared unit, else the one the name's suffix says."""
+    declared = spec_of(field)
+    if declared is not None and declared.unit:
+        return declared.unit
+    return next((u for suffix, u in _UNITS if field.name.endswith(suffix)), "")
+
+
+def yaml_fields(record) -> tuple[dc.Field, ...]:
+    """The fields of a record (class or instance) that YAML holds."""
+    return _yaml_fields(record if isinstance(record, type) else type(record))
+
+
+@functools.cache
+def _yaml_fields(cls) -> tuple[dc.Field, ...]:
+    return tuple(f for f in dc.fields(cls) if f.metadata.get("yaml", True))
+
+
+def check(record, src: str = "", prefix: str = "", root=None) -> None:
+    """Raise :class:`ConfigError` for the first field of ``record`` (and the records it holds,
+    depth first, in declaration order) that its :class:`Spec` or its record's
+    ``check_rules`` refuses, or that is a non-finite float. ``prefix``: the dotted path of
+    ``record`` in messages (``"robot.motor."``); ``root``: the tree :class:`Ref` paths start
+    from (default ``record``)."""
+    root = record if root is None else root
+    for f in yaml_fields(record):
+        value = getattr(record, f.name)
+        name = prefix + f.name
+        declared = spec_of(f)
+        if declared is not None and value is not None:
+            declared.check(src, name, value, record, root)
+        if declared is not None and declared.together \
+                and (value is None) != (getattr(record, declared.together) is None):
+            _fail(src, f"{prefix.rstrip('.')}: set both {f.name} and {declared.together}, "
+                       "or neither")
+        if dc.is_dataclass(value):
+            check(value, src, name + ".", root)
+        elif isinstance(value, list | tuple):
+            for k, item in enumerate(value):
+                if dc.is_dataclass(item):
+                    check(item, src, f"{name}[{k}].", root)
+                else:
+                    _check_finite(src, f"{name}[{k}]", item)
+        else:
+            _check_finite(src, name, value)
+    rules = getattr(record, "check_rules", None)
+    message = rules(prefix) if rules is not None else None
+    if message:
+        _fail(src, message)
+
+
+def _check_finite(src, name, value) -> None:
+    # a silent NaN is worse than an error
+    if isinstance(value, float) and not math.isfinite(value):
+        _fail(src, f"{name}={short(value)}: must be finite")
+
+
+# --------------------------------------------------------------------------------------------
+# Loading: plain data (a YAML document's) into a typed record tree
+# --------------------------------------------------------------------------------------------
+def load(schema, data, default=None, source: str = "<data>"):
+    """The record tree ``schema`` of plain ``data``, over ``default`` (None: ``schema()``):
+    a mapping merges over the record's defaults, a list replaces, an integer for a float
+    becomes a float (the semantics of Drake's ``yaml_load_typed``). Unknown keys and wrong
+    types are refused first, each with one :class:`ConfigError` line naming ``source`` and
+    the dotted path (Drake's loader names the key but not where it is, and reads 1 as true).
+    Built directly from the data: dumping it to YAML for Drake to parse again cost 80 % of a
+    load (4 s of 5 for 20 000 breakpoints). Ranges are :func:`check`'s."""
+    check_types(source, schema, data)
+    return _build(schema, data, schema() if default is None else default)
+
+
+@functools.cache
+def _optional(schema):
+    """``X`` of ``X | None`` (else None)."""
+    if typing.get_origin(schema) in (typing.Union, types.UnionType):
+        (inner,) = [a for a in typing.get_args(schema) if a is not type(None)]
+        return inner
+    return None
+
+
+def _build(schema, data, default):
+    inner = _optional(schema)
+    if inner is not None:
+        return None if data is None else _build(inner, data, default)
+    if dc.is_dataclass(schema):
+        out = copy.deepcopy(default) if default is not None else schema()
+        hints = _hints(schema)
+        for key, value in data.items():
+            setattr(out, key, _build(hints[key], value, getattr(out, key)))
+        return out
+    if typing.get_origin(schema) is list:
+        (item,) = typing.get_args(schema)
+        return [_build(item, value, None) for value in data]
+    if schema is float:
+        return float(data)
+    return data
+
+
+@functools.cache
+def _hints(cls) -> dict:
+    return typing.get_type_hints(cls)
+
+
+@functools.cache
+def _yaml_names(cls) -> tuple[str, ...]:
+    return tuple(f.name for f in yaml_fields(cls))
+
+
+def did_you_mean(word: str, choices) -> str:
+    """``"; did you mean 'x'?"`` for the closest of ``choices`` (difflib), or ``""``."""
+    close = difflib.get_close_matches(str(word), [str(c) for c in choices], n=1, cutoff=0.6)
+    return f"; did you mean {close[0]!r}?" if close else ""
+
+
+def check_types(source, schema, data, where: str = "") -> None:
+    """Unknown keys and wrong types in ``data`` for ``schema``, named by their dotted path."""
+    inner = _optional(schema)
+    if inner is not None:
+        if data is not None:
+            check_types(source, inner, data, where)
+        return
+    label = where or "<top level>"
+    if dc.is_dataclass(schema):
+        names = _yaml_names(schema)
+        if not isinstance(data, dict):
+            _fail(source, f"{label}: expected a mapping with keys {sorted(names)}, got "
+                          f"{short(data)}")
+        hints = _hints(schema)
+        for key, value in data.items():
+            name = f"{where}.{key}" if where else str(key)
+            if key not in names:
+                _fail(source, f"unknown key {short(name)} (allowed at {label}: "
+                              f"{', '.join(names)}){did_you_mean(key, names)}")
+            check_types(source, hints[key], value, name)
+    elif typing.get_origin(schema) is list:
+        if not isinstance(data, list):
+            _fail(source, f"{label}={short(data)}: expected a list")
+        for k, item in enumerate(data):
+            check_types(source, typing.get_args(schema)[0], item, f"{where}[{k}]")
+    elif schema is bool:
+        if not isinstance(data, bool):
+            _fail(source, f"{label}={short(data)}: expected true or false")
+    elif schema is int:
+        if isinstance(data, bool) or not isinstance(data, int):
+            _fail(source, f"{label}={short(data)}: expected an integer")
+    elif schema is float:
+        if isinstance(data, bool) or not isinstance(data, int | float):
+            _fail(source, f"{label}={short(data)}: expected a number")
+        if isinstance(data, int) and not -1e300 < data < 1e300:
+            _fail(source, f"{label}={short(data)}: must be finite")
+    elif schema is str and not isinstance(data, str):
+        _fail(source, f"{label}={short(data)}: expected a string")
