@@ -290,3 +290,20 @@ def test_push_is_a_force_at_the_head_origin(engines):
     assert np.abs(qfrc[3:6]).max() < 1e-9  # moment about the head's origin
     loop._push(0.2)
     assert not d.xfrc_applied[head].any()
+
+
+def test_mujoco_warnings_go_to_the_logger_not_to_a_file(tmp_path, monkeypatch, caplog):
+    """MuJoCo's own handler appends its warnings to MUJOCO_LOG.TXT in the working directory;
+    diablo_drake.mujoco logs them instead, and the diverged state is still counted."""
+    import diablo_drake.mujoco  # noqa: F401  (installs the handler)
+
+    monkeypatch.chdir(tmp_path)
+    model = mujoco.MjModel.from_xml_string(
+        "<mujoco><worldbody><body><freejoint/><geom size='0.1'/></body></worldbody></mujoco>")
+    data = mujoco.MjData(model)
+    data.qvel[0] = float("nan")
+    with caplog.at_level("WARNING", logger="diablo_drake.mujoco"):
+        mujoco.mj_step(model, data)
+    assert data.warning[mujoco.mjtWarning.mjWARN_BADQVEL].number == 1
+    assert any("QVEL" in r.getMessage() for r in caplog.records)
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()

@@ -20,13 +20,26 @@ INSTALL_HINT = "pip install 'diablo-drake[mujoco]'"
 
 
 def require_mujoco():
-    """Import ``mujoco``, or raise ImportError with the one line that installs it."""
+    """Import ``mujoco``, or raise ImportError with the one line that installs it. MuJoCo's
+    warnings then go to the ``diablo_drake.mujoco`` logger (:func:`_log_warning`)."""
     try:
         import mujoco
     except ImportError as err:
         raise ImportError(f"diablo_drake.mujoco needs the mujoco package ({err}): "
                           f"{INSTALL_HINT}") from None
+    if mujoco.get_mju_user_warning() is None:  # a handler the user installed stays
+        mujoco.set_mju_user_warning(_log_warning)
     return mujoco
+
+
+def _log_warning(message: str) -> None:
+    """MuJoCo's warning handler: the message to the ``diablo_drake.mujoco`` logger (stderr
+    by default). MuJoCo's own handler prints it to stdout and appends it to
+    ``MUJOCO_LOG.TXT`` in the working directory. A diverged state is still counted in
+    ``MjData.warning``, which :class:`MujocoLoop` reads."""
+    import logging
+
+    logging.getLogger("diablo_drake.mujoco").warning("MuJoCo: %s", message)
 
 
 require_mujoco()
