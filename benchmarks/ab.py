@@ -19,10 +19,6 @@ per-tick sum of each tree's Python systems (``run.py``'s isolation measurement).
 so is a scripted teleop session (3 s, the operator's targets changed twice, then a jump
 asked for).
 A difference is reported as ``DIFFERENT`` with the largest absolute difference per log.
-
-``--env-after K=V`` sets an environment variable in the "after" tree's processes only, and
-``--setup-after CODE`` runs Python there first: an option switched on (a module flag such
-as ``diablo_drake.station.SAMPLED_OUTPUT_PORTS``), measured against the same tree without.
 """
 
 from __future__ import annotations
@@ -38,12 +34,11 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 
 _CHILD = """
-import hashlib, json, os, sys, time
+import hashlib, json, sys, time
 import numpy as np
 sys.path.insert(0, {bench!r})
 import run
 run.quiet()
-exec(os.environ.get("AB_SETUP", ""))  # --setup-after: an option switched on in this process
 what, arg = sys.argv[1], sys.argv[2]
 
 
@@ -88,23 +83,15 @@ elif what == "teleop":  # a scripted session: the operator's targets change twic
     result = teleop.sim.result(3.0, 1.0)
     print(json.dumps({{"logs": log_hashes(result, sys.argv[4])}}))
 elif what == "plant":  # AdvanceTo only, as the closed loop's samples (no build, no imports)
-    import inspect
-    if "clock" in inspect.signature(run.plant_only_wall).parameters:
-        cpu = run.plant_only_wall(float(arg), time.process_time)
-        wall = float("nan")
-    else:  # an older tree's harness: wall only; CPU over the whole call, imports out
-        run.plant_only_wall(0.01)
-        c0 = time.process_time()
-        wall = run.plant_only_wall(float(arg))
-        cpu = time.process_time() - c0
-    print(json.dumps({{"wall_s": wall, "cpu_s": cpu}}))
+    cpu = run.plant_only_wall(float(arg), time.process_time)
+    print(json.dumps({{"wall_s": float("nan"), "cpu_s": cpu}}))
 else:
     print(json.dumps(run.bench_per_tick(3, int(arg))["python_systems_us_per_tick"]))
 """
 
 
-def _child(tree: Path, what: str, arg: str, duration: float, *extra, env_extra=None):
-    env = dict(os.environ, PYTHONPATH=str(tree.resolve()), **(env_extra or {}))
+def _child(tree: Path, what: str, arg: str, duration: float, *extra):
+    env = dict(os.environ, PYTHONPATH=str(tree.resolve()))
     # each tree's own harness (how a diagram is built and started changes with the API),
     # but this one's per-tick count for both trees (one method on both sides)
     own = tree.resolve() / "benchmarks"
@@ -118,7 +105,7 @@ def _child(tree: Path, what: str, arg: str, duration: float, *extra, env_extra=N
     return json.loads(out.strip().splitlines()[-1])
 
 
-def _compare(name: str, a: dict, b: dict, tree_a: Path, tree_b: Path, env_b,
+def _compare(name: str, a: dict, b: dict, tree_a: Path, tree_b: Path,
              what: str = "closed_loop", mode: str = "own", duration: float = 0.0) -> str:
     """The largest difference per log, from re-runs of the same runs (``what``, ``mode``:
     ``bench`` over ``duration`` or the scenario's ``own``) saved to npz."""
@@ -131,7 +118,7 @@ def _compare(name: str, a: dict, b: dict, tree_a: Path, tree_b: Path, env_b,
     with tempfile.TemporaryDirectory() as tmp:
         pa, pb = Path(tmp, "a.npz"), Path(tmp, "b.npz")
         _child(tree_a, what, name, duration, mode, str(pa))
-        _child(tree_b, what, name, duration, mode, str(pb), env_extra=env_b)
+        _child(tree_b, what, name, duration, mode, str(pb))
         la, lb = np.load(pa), np.load(pb)
         diffs = []
         for key in sorted(set(la) | set(lb)):
@@ -153,16 +140,9 @@ def main(argv=None) -> int:
                         help="skip the jump, recovery and teleop log comparison")
     parser.add_argument("--no-per-tick", action="store_true",
                         help="skip the isolated per-system measurement")
-    parser.add_argument("--env-after", action="append", default=[], metavar="K=V")
-    parser.add_argument("--setup-after", default="", metavar="CODE",
-                        help="Python run in each 'after' process first (e.g. "
-                             "'import diablo_drake.station as s; s.SAMPLED_OUTPUT_PORTS = False')")
     parser.add_argument("--out", type=Path, default=HERE / "ab.json")
     args = parser.parse_args(argv)
     trees = {"before": args.before, "after": args.after}
-    envs = {"before": {}, "after": dict(kv.split("=", 1) for kv in args.env_after)}
-    if args.setup_after:
-        envs["after"]["AB_SETUP"] = args.setup_after
     scenarios = ("balance", "straight-2ms")
     runs = {(t, s): [] for t in trees for s in ("plant", *scenarios)}
     loads = [os.getloadavg()[0]]
@@ -171,11 +151,10 @@ def main(argv=None) -> int:
         for scenario in ("plant", *scenarios):
             for tree in order:
                 if scenario == "plant":
-                    run = _child(trees[tree], "plant", str(args.duration), args.duration,
-                                 env_extra=envs[tree])
+                    run = _child(trees[tree], "plant", str(args.duration), args.duration)
                 else:
                     run = _child(trees[tree], "closed_loop", scenario, args.duration,
-                                 "bench", env_extra=envs[tree])
+                                 "bench")
                 runs[(tree, scenario)].append(run)
                 print(f"repeat {k}: {tree:6s} {scenario:12s} cpu {run['cpu_s']:.2f} s "
                       f"wall {run['wall_s']:.2f} s{' (fell)' if run.get('fell') else ''}",
@@ -183,10 +162,9 @@ def main(argv=None) -> int:
         loads.append(os.getloadavg()[0])
     per_tick = None
     if not args.no_per_tick:
-        per_tick = {t: _child(trees[t], "per_tick", "1000", args.duration,
-                              env_extra=envs[t]) for t in trees}
+        per_tick = {t: _child(trees[t], "per_tick", "1000", args.duration) for t in trees}
     result = {"duration_s": args.duration, "repeat": args.repeat, "load_1min": loads,
-              "trees": {t: str(p) for t, p in trees.items()}, "env_after": envs["after"],
+              "trees": {t: str(p) for t, p in trees.items()},
               "per_tick_python_us": per_tick, "scenarios": {}, "logs": []}
     ticks = args.duration / 1e-3
     plant = {t: [r["cpu_s"] for r in runs[(t, "plant")]] for t in trees}
@@ -211,20 +189,18 @@ def main(argv=None) -> int:
         result["logs"].append(
             f"{scenario}: logs bit-identical over {len(logs_b) + len(logs_a)} samples"
             if same_run else _compare(scenario, logs_b[0], logs_a[0], trees["before"],
-                                      trees["after"], envs["after"], "closed_loop", "bench",
+                                      trees["after"], "closed_loop", "bench",
                                       args.duration))
     if not args.no_logs:
         for scenario in ("jump", "recovery", "teleop"):
             what = "teleop" if scenario == "teleop" else "closed_loop"
             a = _child(trees["before"], what, scenario, args.duration, "own")
-            b = _child(trees["after"], what, scenario, args.duration, "own",
-                       env_extra=envs["after"])
+            b = _child(trees["after"], what, scenario, args.duration, "own")
             if a["logs"] == b["logs"]:
                 result["logs"].append(f"{scenario}: logs bit-identical")
             else:
                 result["logs"].append(_compare(scenario, a["logs"], b["logs"],
-                                               trees["before"], trees["after"], envs["after"],
-                                               what))
+                                               trees["before"], trees["after"], what))
     result["load_1min"].append(os.getloadavg()[0])
     args.out.write_text(json.dumps(result, indent=2) + "\n")
     for t in trees:

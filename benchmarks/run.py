@@ -4,11 +4,11 @@ Outside the test suite (no timing is ever asserted). Writes ``benchmarks/results
 sample, the machine and its load) and ``benchmarks/results.md`` (the table). Each figure is
 the median of ``--repeat`` runs; a comparison (closed loop / plant alone, 2 workers / 1) is a
 ratio of runs made in the same repeat, interleaved, so that a load that comes and goes (the
-cores are shared) hits both sides alike. With ``--baseline FILE`` (default
-``benchmarks/baseline.json`` if present: the figures before the speed-ups) the table gets a
-"before" column and the ratio after / before.
+cores are shared) hits both sides alike. Two trees are compared by ``benchmarks/ab.py``
+(interleaved in one run), not by two files of this one.
 
     .venv/bin/python benchmarks/run.py [--repeat N] [--quick] [--only SECTION ...]
+    .venv/bin/python benchmarks/run.py --render benchmarks/results.json   # the table again
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 VENV_BIN = Path(sys.executable).parent
-SIM_S = 10.0  # every real-time factor is over 10 s of simulated time (issue 8)
+SIM_S = 10.0  # every real-time factor is over 10 s of simulated time
 SCENARIOS = ("balance", "straight-2ms")  # straight-2ms (6 s) runs to 10 s: 2 m/s held on
 SECTIONS = ("realtime", "per_tick", "analysis", "cli", "montecarlo")
 
@@ -52,9 +52,7 @@ def quiet():
     warnings.simplefilter("ignore")
 
 
-# --------------------------------------------------------------------------------------------
-# Real-time factor: the closed loop and the plant alone
-# --------------------------------------------------------------------------------------------
+# -- Real-time factor: the closed loop and the plant alone -----------------------------------------
 def plant_only_simulator():
     """The plant of the diagram (same config: SAP, 1 ms, flat terrain) with zero torques and
     the robot resting in its crawl pose, started: the floor every closed-loop run stands
@@ -159,9 +157,7 @@ def bench_realtime(repeat: int, duration_s: float) -> dict:
     return out
 
 
-# --------------------------------------------------------------------------------------------
-# Per-tick cost of each LeafSystem, in isolation
-# --------------------------------------------------------------------------------------------
+# -- Per-tick cost of each LeafSystem, in isolation ------------------------------------------------
 def _leaf_systems(system, prefix=""):
     from pydrake.systems.framework import Diagram
 
@@ -307,9 +303,7 @@ def bench_per_tick(repeat: int, iterations: int) -> dict:
             "all_systems_us_per_tick": sum(r["total_us"] for r in rows.values())}
 
 
-# --------------------------------------------------------------------------------------------
-# Analysis and command-line latency
-# --------------------------------------------------------------------------------------------
+# -- Analysis and command-line latency -------------------------------------------------------------
 def _subprocess_wall(args: list[str]) -> float:
     t0 = time.perf_counter()
     subprocess.run(args, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
@@ -343,9 +337,7 @@ def bench_cli(repeat: int) -> dict:
     return {"help_s": median(help_), "help_samples_s": help_, "python_startup_s": median(bare)}
 
 
-# --------------------------------------------------------------------------------------------
-# Monte Carlo throughput
-# --------------------------------------------------------------------------------------------
+# -- Monte Carlo throughput ------------------------------------------------------------------------
 def bench_montecarlo(repeat: int, n: int, duration_s: float) -> dict:
     """Campaigns of ``n`` runs of ``duration_s`` of balance on a LocalCluster, 1 and 2
     workers, wall time from the cluster's start to the last row (start-up included: that is
@@ -367,9 +359,7 @@ def bench_montecarlo(repeat: int, n: int, duration_s: float) -> dict:
             "scaling_2_over_1": median([b / a for a, b in zip(rpm[1], rpm[2], strict=True)])}
 
 
-# --------------------------------------------------------------------------------------------
-# Report
-# --------------------------------------------------------------------------------------------
+# -- Report ----------------------------------------------------------------------------------------
 def machine() -> dict:
     from importlib.metadata import version
 
@@ -386,7 +376,6 @@ def machine() -> dict:
                                 text=True, cwd=ROOT).stdout.strip()
     except OSError:
         commit = ""
-    commit = commit or os.environ.get("BENCH_COMMIT", "")  # a tree outside git (ab.py)
     return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
             "drake": version("drake"), "commit": commit,
             "numpy": np.__version__}
@@ -444,33 +433,14 @@ def _fmt(v):
     return f"{v:.3g}" if abs(v) < 100 else f"{v:.0f}"
 
 
-def markdown(r: dict, baseline: dict | None) -> str:
+def markdown(r: dict) -> str:
     m, lo = r["machine"], r["load"]
     head = (f"Measured {r['date']} at commit `{m['commit']}`: {m['cpu']}, {m['cores']} cores "
             f"shared with other jobs (1-min load average {lo['start'][0]} at the start, "
             f"{lo['end'][0]} at the end), Python {m['python']}, Drake {m['drake']}. Each "
             f"figure is the median of {r['repeat']} runs; ratios are taken within a run.\n\n")
-    if baseline:
-        lo_b = baseline["load"]
-        head += (f"The before column was measured {baseline['date']} (load "
-                 f"{lo_b['start'][0]} .. {lo_b['end'][0]}): between two runs the load moves "
-                 "the figures as much as the code does (see the plant alone, which did not "
-                 "change); the ratios within a column and `benchmarks/ab.py` (both trees "
-                 "interleaved in one run) are the comparisons to read.\n\n")
-    base = {name: v for name, v, _ in _rows(baseline)} if baseline else {}
-    lines = []
-    if base:
-        lines += [f"| figure | before (`{baseline['machine']['commit']}`) | now | unit "
-                  "| now / before |", "|---|---:|---:|---|---:|"]
-    else:
-        lines += ["| figure | value | unit |", "|---|---:|---|"]
-    for name, v, unit in _rows(r):
-        if base:
-            b = base.get(name)
-            ratio = f"{v / b:.2f}" if b and v is not None else ""
-            lines.append(f"| {name} | {_fmt(b)} | {_fmt(v)} | {unit} | {ratio} |")
-        else:
-            lines.append(f"| {name} | {_fmt(v)} | {unit} |")
+    lines = ["| figure | value | unit |", "|---|---:|---|"]
+    lines += [f"| {name} | {_fmt(v)} | {unit} |" for name, v, unit in _rows(r)]
     pt = r.get("per_tick")
     if pt:
         lines += ["", "Per system (µs per tick: an update per call, an output per call times "
@@ -487,6 +457,12 @@ def markdown(r: dict, baseline: dict | None) -> str:
     return head + "\n".join(lines) + f"\n\nProduced by {cmd}.\n"
 
 
+def dump(r: dict) -> str:
+    """The results as JSON, a section a line (the samples are for programs, not for diffs)."""
+    return "{\n" + ",\n".join(f"{json.dumps(k)}: {json.dumps(v)}" for k, v in r.items()) \
+        + "\n}\n"
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=3, help="runs per figure (median)")
@@ -494,15 +470,12 @@ def main(argv=None) -> int:
                         help="fewer iterations and shorter runs (a smoke test of the harness)")
     parser.add_argument("--only", nargs="+", choices=SECTIONS, default=list(SECTIONS))
     parser.add_argument("--out", default=str(HERE / "results"), help="path stem of the output")
-    parser.add_argument("--baseline", default=None, help="results JSON to compare against")
     parser.add_argument("--render", default=None, metavar="JSON",
                         help="only rewrite the markdown of an existing results JSON")
     args = parser.parse_args(argv)
-    baseline_path = Path(args.baseline) if args.baseline else HERE / "baseline.json"
-    baseline = json.loads(baseline_path.read_text()) if baseline_path.is_file() else None
     if args.render:
         r = json.loads(Path(args.render).read_text())
-        Path(args.out).with_suffix(".md").write_text(markdown(r, baseline))
+        Path(args.out).with_suffix(".md").write_text(markdown(r))
         return 0
     quiet()
     quick = args.quick
@@ -531,9 +504,9 @@ def main(argv=None) -> int:
     r["load"]["end"] = load()
     r["total_s"] = time.perf_counter() - t_start
     out = Path(args.out)
-    out.with_suffix(".json").write_text(json.dumps(r, indent=2) + "\n")
-    out.with_suffix(".md").write_text(markdown(r, baseline))
-    print(markdown(r, baseline))
+    out.with_suffix(".json").write_text(dump(r))
+    out.with_suffix(".md").write_text(markdown(r))
+    print(markdown(r))
     return 0
 
 

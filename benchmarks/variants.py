@@ -1,13 +1,12 @@
 """What each part of the closed-loop tick costs, measured in one process, interleaved.
 
 Every variant is built twice in this process (it and its twin); then, round after round,
-each is advanced
-``--chunk`` s of simulated time in turn (its CPU time per 1 ms tick recorded). A variant's
-figure is the lower quartile of its samples, against the full diagram's: they ran in the
-same rounds, interleaved, so the load of a shared host spreads over all of them far more
-evenly than between processes (``benchmarks/ab.py``, which compares two
-trees, has to run them apart). How far a variant and its twin fall apart is the harness's
-own noise: a difference smaller than that is none.
+each is advanced ``--chunk`` s of simulated time (its CPU time per 1 ms tick recorded). A
+variant's figure is the lower quartile of its samples, against the full diagram's: they ran
+in the same rounds, interleaved, so the load of a shared host spreads over all of them far
+more evenly than between processes (``benchmarks/ab.py``, which compares two trees, has to
+run them apart). How far a variant and its twin fall apart is the harness's own noise: a
+difference smaller than that is none.
 
 Variants (of ``--scenario``, noise on, each with one change):
 
@@ -17,8 +16,9 @@ Variants (of ``--scenario``, noise on, each with one change):
   what its state's invalidation costs downstream: in a diagram where other systems update
   at the same tick Drake applies the whole update, this state included
   (``tests/test_systems.py: test_an_update_that_did_nothing_is_applied_beside_a_busy_one``).
-* ``manager_event_off``: no per-tick mode-manager event (its period set to 1000 s): the
-  mode systems and the routing in the graph, idle, and no Python call for them.
+* ``manager_event_off``: no per-tick mode-manager event (the manager built with a 1000 s
+  period): the mode systems and the routing in the graph, idle, and no Python call for
+  them.
 * ``no_modes``: ``modes: null``.
 * ``no_supervisor``: ``supervisor: null``.
 * ``teleop``: the ``diablo-drake teleop`` loop's diagram (a ``TeleopSource`` instead of the
@@ -34,9 +34,8 @@ figures of cost only, on a scenario that stays in balance. Outside the test suit
 timing is asserted.
 
     .venv/bin/python benchmarks/variants.py [--scenario balance] [--rounds 40] [--chunk 0.2]
-    .venv/bin/python benchmarks/variants.py --from benchmarks/variants_balance.json
 
-Writes ``benchmarks/variants.json``.
+Writes ``--out`` (default ``benchmarks/variants.json``, not tracked).
 """
 
 from __future__ import annotations
@@ -57,6 +56,8 @@ TWIN = "~"  # a variant's twin: the same diagram built again
 def _simulation(scenario: str, edit=None, manager_update=None, manager_period_s=None,
                 teleop: bool = False):
     """A started ``DiabloSimulation`` (or teleop's) of ``scenario`` with one change."""
+    import dataclasses as dc
+
     import diablo_drake.controller as controller
     from diablo_drake.config import load_config
     from diablo_drake.control import modes
@@ -66,12 +67,13 @@ def _simulation(scenario: str, edit=None, manager_update=None, manager_period_s=
     if edit is not None:
         edit(config)
     manager = modes.ModeManager_[float]
-    own_update, own_period = manager._update, controller.MODE_MANAGER_PERIOD_S
-    try:  # the event handler is bound at construction: patch, build, restore
+    own_update, own_make = manager._update, controller.ModeManager
+    try:  # the event handler and its period are bound at construction: patch, build, restore
         if manager_update is not None:
             manager._update = manager_update
         if manager_period_s is not None:
-            controller.MODE_MANAGER_PERIOD_S = manager_period_s
+            controller.ModeManager = lambda modes_config, *args: own_make(
+                dc.replace(modes_config, dt_s=manager_period_s), *args)
         if teleop:
             from diablo_drake.teleop import Teleop
 
@@ -80,7 +82,7 @@ def _simulation(scenario: str, edit=None, manager_update=None, manager_period_s=
             sim = DiabloSimulation(config)
     finally:
         manager._update = own_update
-        controller.MODE_MANAGER_PERIOD_S = own_period
+        controller.ModeManager = own_make
     return sim.simulator
 
 
@@ -215,28 +217,20 @@ def main(argv=None) -> int:
     parser.add_argument("--order-check", action="store_true",
                         help="also the full diagram built last: the build order's drift")
     parser.add_argument("--out", type=Path, default=HERE / "variants.json")
-    parser.add_argument("--from", dest="saved", type=Path, metavar="JSON",
-                        help="no run: the figures again from a saved run's samples (the "
-                             "file is rewritten with them)")
     args = parser.parse_args(argv)
     sys.path.insert(0, str(HERE))
     import run
 
-    if args.saved is not None:
-        result = json.loads(args.saved.read_text())
-        samples, out = result["samples_us"], args.saved
-    else:
-        run.quiet()
-        load_start = os.getloadavg()
-        simulators = build_variants(args.scenario, order_check=args.order_check)
-        samples = measure(simulators, args.rounds, args.chunk, args.warmup)
-        result = {"scenario": args.scenario, "rounds": args.rounds, "chunk_s": args.chunk,
-                  "load": [load_start, os.getloadavg()], "samples_us": samples,
-                  "machine": run.machine()}
-        out = args.out
+    run.quiet()
+    load_start = os.getloadavg()
+    simulators = build_variants(args.scenario, order_check=args.order_check)
+    samples = measure(simulators, args.rounds, args.chunk, args.warmup)
     summary = summarize(samples)
-    result.update(variants=merged(summary), each=summary, spiked_share=spiked_share(samples))
-    out.write_text(json.dumps(result, indent=2) + "\n")
+    result = {"scenario": args.scenario, "rounds": args.rounds, "chunk_s": args.chunk,
+              "load": [load_start, os.getloadavg()], "machine": run.machine(),
+              "variants": merged(summary), "each": summary,
+              "spiked_share": spiked_share(samples), "samples_us": samples}
+    args.out.write_text(json.dumps(result, indent=1) + "\n")
     report(result)
     return 0
 

@@ -97,13 +97,6 @@ class ControllerSpec:
     system: Callable | None = None
 
 
-#: A measured and rejected option, off (docs/performance.md, issue 15): the mode manager's
-#: period (s; None: the controller's). Its contact estimate, filters and confirmation counts
-#: then run at that period, which changes the trajectories of every scenario. Kept only so
-#: that docs/performance.md's table can be reproduced (benchmarks/rows.py --setup sets it);
-#: nothing in the package sets it.
-MODE_MANAGER_PERIOD_S: float | None = None
-
 LawController_ = held_controller_system("LawController")
 LawController = LawController_[None]
 
@@ -180,9 +173,8 @@ def make_estimator(config: DiabloConfig, geometry: Geometry):
 
 def make_mode_manager(config: DiabloConfig, geometry: Geometry):
     """``(mode manager, its ModeConfig)`` as the controller runs them: at the controller
-    period (or ``MODE_MANAGER_PERIOD_S``), and starting in crawl when the robot starts
-    seated on its rollers."""
-    modes = dc.replace(config.modes, dt_s=MODE_MANAGER_PERIOD_S or config.dt_s,
+    period, and starting in crawl when the robot starts seated on its rollers."""
+    modes = dc.replace(config.modes, dt_s=config.dt_s,
                        initial_mode="crawl" if config.initial.pose == "crawl"
                        else config.modes.initial_mode)
     lumped = _lumped()

@@ -43,15 +43,6 @@ from diablo_drake.model import robot
 from diablo_drake.signals import SIDES
 from diablo_drake.systems import skip_witness_lookup
 
-#: A measured and rejected option, off (docs/performance.md, issue 15): ``False`` builds the
-#: simulation's plant with ``MultibodyPlantConfig(use_sampled_output_ports=False)``. The
-#: plant's outputs are then computed from the state on demand instead of sampled at its
-#: step: the accelerometer reads the accelerations of the step about to be taken, not of the
-#: step just taken, which changes the trajectories. Kept only so that docs/performance.md's
-#: table can be reproduced (benchmarks/ab.py and benchmarks/rows.py --setup set it);
-#: nothing in the package sets it.
-SAMPLED_OUTPUT_PORTS = True
-
 # Noise streams: the same seed drives both sources, apart.
 ENCODER_NOISE_STREAM, IMU_NOISE_STREAM = 1, 2
 
@@ -183,8 +174,6 @@ def build_station(config: DiabloConfig) -> StationParts:
     builder = DiagramBuilder()
     r = config.robot
     plant_config = robot.make_plant_config(linearization=lin, time_step=dt)
-    if not SAMPLED_OUTPUT_PORTS and not lin:
-        plant_config.use_sampled_output_ports = False
     _, plant, scene_graph, handles = robot.build_plant(
         builder=builder, config=plant_config, finalize=False,
         terrain=config.terrain, **robot.head_options(r))
