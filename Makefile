@@ -35,7 +35,7 @@ test-fast: $(STAMP)
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
 
-# Speed and scale, outside the test suite (about 10 min on 2 cores): the medians of several
+# Speed and scale, outside the test suite (about 2 min on 2 cores): the medians of several
 # runs -> benchmarks/results.json and benchmarks/results.md (see benchmarks/run.py).
 bench: $(STAMP)
 	$(PY) benchmarks/run.py
