@@ -104,7 +104,7 @@ LawController = LawController_[None]
 def _balance_law(config: DiabloConfig):
     schedule = BalanceSchedule.from_params(config.params)
     planning = config.controllers.lean_planning
-    if planning.enabled:  # the planned lean (issue 14.4): the same LQR, a planned reference
+    if planning.enabled:  # the planned lean: the same LQR, a planned reference
         return PlannedBalanceLaw.for_motor(schedule, planning, config.robot.motor,
                                            _lumped().R)
     return BalanceLaw(schedule)

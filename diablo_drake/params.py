@@ -79,7 +79,7 @@ class Motor:
     figures; how each maps to the curve is written there. ``bus_voltage_v`` is the supply
     the robot runs on (24 V nominal; a sagging battery is lower): the no-load speed scales
     with it. ``envelope``: ``table2`` (the paper's rated point on the curve, default) or
-    ``linear`` (the straight line from stall to no-load, the earlier model, kept to compare).
+    ``linear`` (the straight line from stall to no-load, to compare with).
     """
 
     stall_torque_nm: float = 17.0  # [T2]

@@ -252,8 +252,8 @@ def build_station(config: DiabloConfig) -> StationParts:
     builder.Connect(actuation.get_output_port(), plant.get_actuation_input_port())
     # What the drivers report: the torque the plant applied over the step just taken (its
     # sampled net actuation, a C++ read). The mode manager's contact estimate reads this; read
-    # from the motors' output instead, it re-ran the whole torque chain on the new joint
-    # rates once more every tick (docs/performance.md).
+    # from the motors' output, it would make Drake evaluate the whole torque chain a second
+    # time every tick, on the new joint rates.
     measured = builder.AddNamedSystem(
         "measured_torque", MatrixGain(robot.actuation_matrix(plant, handles).T))
     builder.Connect(plant.get_net_actuation_output_port(), measured.get_input_port())

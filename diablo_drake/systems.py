@@ -46,7 +46,7 @@ def skip_witness_lookup(system) -> None:
     no binding of that name, the lookup fails with an AttributeError, and pybind11 caches only
     lookups that find a C++ function: the failure repeats, 2-4 µs per system per tick. Any
     C++ function under that name tells pybind11 "not overridden" (cached per type), and
-    Drake's default (no witness functions) runs as before.
+    Drake's default (no witness functions) runs.
 
     ``system``: a LeafSystem or a Diagram (every leaf inside, recursively). A class that
     defines ``DoGetWitnessFunctions`` itself keeps it.

@@ -1,5 +1,5 @@
 """What the M1502D envelope allows DIABLO to carry standing and to turn on the spot:
-arithmetic bounds, before any controller or simulation (issue 14, part 4).
+arithmetic bounds, before any controller or simulation.
 
 **Standing payload** (:func:`standing_statics`, :func:`standing_payload_bound`). Standing
 still at leg length L with the head level (pitch 0), a payload whose CoM lies on the head's

@@ -66,7 +66,7 @@ def cli_faults(args) -> int:
     return 0
 
 
-if __name__ == "__main__":  # the first wave's entry point: python -m ...analysis.faults
+if __name__ == "__main__":  # python -m diablo_drake.analysis.faults: the faults command
     from diablo_drake.cli import main
 
     sys.exit(main(["faults", *sys.argv[1:]]))

@@ -6,7 +6,7 @@ seed seeds the sensor noise; so ``--n 1 --first-seed S`` reproduces run S of any
 Each worker builds its own diagram from the picklable :class:`Draw` and scenario
 (``MonteCarloSimulation``'s own parallelism is off for Python systems).
 
-Drawn, uniformly (the issue's ranges):
+Drawn, uniformly (the project's ranges):
 
 * head mass x0.8..1.2 (its inertia about its CoM scaled with it), head CoM offset
   +-2 cm in x and y (head frame);

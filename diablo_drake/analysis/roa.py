@@ -30,9 +30,9 @@ initial angle (and optionally the head pitched), noise off so the boundary is th
 controller's and not a noise draw's; fell / did not fall from the scenario's ``fell`` metric;
 bisection on the angle, forward (positive: hips ahead) and backward.
 
-**Speed** (issue 15; ``fast=False`` everywhere keeps the original path, timed against the
-fast one by ``benchmarks/roa_speed.py``). The same bisection points are visited and the same
-figures come out; what is cheaper: each SOS step is two smaller programs in a reduced basis
+**Speed** (``fast``, the default; ``fast=False`` everywhere is the reference path that the
+tests compare it against). The same bisection points are visited and the same figures come
+out; what is cheaper: each SOS step is two smaller programs in a reduced basis
 (:func:`sos_feasible`), the floor's program is skipped when a step above it is certified
 (:func:`certify`), a 3D run reuses its diagram and stops when the robot has fallen
 (:func:`survives`), the upright run is shared by both directions, and the certificate and
@@ -236,7 +236,7 @@ def sos_feasible(model: PolynomialModel, lim: Limits, rho: float, solver=None, *
     """Is {V <= rho} certified (with saturation)? Returns (ok, H or None).
 
     ``fast`` (the default) solves the same certificate as two smaller programs in a reduced
-    basis; ``fast=False`` is the original single program (kept for the benchmark):
+    basis; ``fast=False`` is the single unreduced program (the tests' reference):
 
     * the basis: at y = 0 the certificate ``-V' - lambda (rho - V) - eps |y|^2`` equals
       ``-lambda(0) rho``, so SOS forces lambda(0) = 0; then lambda is a quadratic form
@@ -382,7 +382,7 @@ def certify(leg_length_m: float, params: DiabloParams | None = None,
     (a certificate at rho, with the same lambda and H, is one at any rho' < rho: the
     S-procedure polynomial gains the SOS term lambda (rho - rho') and every c_i grows as the
     set shrinks), so a certified step above the floor certifies the floor too, and the
-    bisection visits the same points and returns the same rho. ``fast=False``: the original
+    bisection visits the same points and returns the same rho. ``fast=False``: the reference
     path (floor first, the single program)."""
     from pydrake.solvers import ClarabelSolver
 
@@ -454,7 +454,7 @@ def certify(leg_length_m: float, params: DiabloParams | None = None,
             lo, H = floor(lo)
             rho = lo
             if lo > 0.0 and hi > lo and lo < unsaturated_rho(model, lim):
-                rho, H, _ = bisect(lo, hi, H)  # the original path from the halved floor
+                rho, H, _ = bisect(lo, hi, H)  # the reference path from the halved floor
     if solved[0] < 1 + steps:  # programs announced but not needed (no bisection, or the
         skipped = 1 + steps - solved[0]  # floor implied by a certified step): done
         p.advance(skipped, status=f"{where}: {skipped} program(s) not needed",
@@ -479,7 +479,7 @@ def survives(leg_length_m: float, pendulum_rad: float, pitch_rad: float = 0.0,
     process (:meth:`DiabloSimulation.reset` to the new pose: the same trajectory, bit for
     bit, as a fresh build) and stops the run as soon as the fall metric's own tests flag
     the robot (:func:`_run_until_fallen`): fallen is final, so the outcome is the full
-    run's. ``fast=False`` is the original path (a fresh diagram per run, always the whole
+    run's. ``fast=False`` is the reference path (a fresh diagram per run, always the whole
     ``duration_s``)."""
     from diablo_drake.config import load_config
 
@@ -506,7 +506,7 @@ def _run_until_fallen(config, key) -> bool:
     """Run ``config`` (did it fall?), stopping at the first check where the plant's true
     state fails one of the fall metric's tests (:func:`metrics.fall_check`: a clearance
     below ``CONTACT_CLEARANCE_M``, |pitch| or a rod's |angle| beyond ``FALL_ANGLE_RAD``).
-    A run that ends without that is judged by the metric itself, as before."""
+    A run that ends without that is judged by the metric itself."""
     from diablo_drake.scenarios import metrics as mx
     from diablo_drake.scenarios.config import to_diagram_config
     from diablo_drake.simulation import DiabloSimulation
@@ -584,7 +584,7 @@ def simulated_range(leg_length_m: float, pitch_rad: float = 0.0,
 
     def holds(theta):
         if fast and theta in done:
-            ok, how = done[theta], " (the same run as before)"
+            ok, how = done[theta], " (already run)"
         else:
             ok = survives(leg_length_m, theta, pitch_rad, supervisor=supervisor, fast=fast)
             done[theta], how = ok, ""
@@ -620,7 +620,7 @@ SIM_CASES = (("simulated_pendulum_rad", 0.0, True),
              ("simulated_pendulum_with_pitch_rad", SIM_PITCH_RAD, True),
              # the supervisor trips at 0.8 rad of tilt: without it, the controller's own limit
              ("simulated_pendulum_no_supervisor_rad", 0.0, False))
-#: Processes of one :func:`roa_report` (1: all in this one, the original order).
+#: Processes of one :func:`roa_report` (1: all in this one, in order).
 ROA_WORKERS = 2
 
 
@@ -639,8 +639,8 @@ def roa_report(leg_length_m: float, params: DiabloParams | None = None,
 
     ``workers`` (default :data:`ROA_WORKERS`; 1: serial) processes run the certificate and
     the three simulated ranges side by side, each range a task of its own; progress then
-    advances per finished task. ``fast=False``: the original path throughout (serial,
-    :func:`certify`'s and :func:`survives`' ``fast=False``), for the benchmark."""
+    advances per finished task. ``fast=False``: the reference path throughout (serial,
+    :func:`certify`'s and :func:`survives`' ``fast=False``)."""
     from diablo_drake.progress import silent_if_none
 
     p = silent_if_none(progress)

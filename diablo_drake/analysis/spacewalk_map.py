@@ -1,4 +1,4 @@
-"""The spacewalk's frequency x speed map (issue 14.2): which split waves the robot carries.
+"""The spacewalk's frequency x speed map: which split waves the robot carries.
 
 The paper (Fig. 10) swings the split angle sinusoidally up to 0.5 rad while moving at 2 m/s
 and gives no frequency. The wave's cost is in the wheels: with the heading held, the split

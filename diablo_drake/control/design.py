@@ -195,7 +195,7 @@ def gain_schedule(params: DiabloParams | None = None, *, degree: int | None = No
 
 
 # --------------------------------------------------------------------------------------------
-# Planned lean: the design model's flat output (issue 14.4)
+# Planned lean: the design model's flat output
 # --------------------------------------------------------------------------------------------
 @dc.dataclass(frozen=True)
 class LeanPlanMap:

@@ -7,7 +7,7 @@ m the mass the legs carry (head, battery, rollers and the leg links, whose heavy
 links sit on the hip axis). The PD acts on the mean leg length, the robot's height: the
 difference of the legs is the roll controller's. A PD per leg would pull the legs to equal
 lengths against the roll controller, and on the paper's single-leg slope the two springs
-settled at a 0.08 rad roll (measured: ``simulate slope-single-leg``, before this change);
+settled at a 0.08 rad roll (``simulate slope-single-leg`` on the tree before adc87be);
 with the modes split, the roll PD alone sets the legs' difference and the head stays level.
 The paper writes tau_knee = J^T (Delta F + m_H g); the mixer applies J^T (the leg
 Jacobian). The paper's Delta F omits the mass on L''_d; we scale the whole PD by the leg's

@@ -6,8 +6,8 @@ at ``w`` and a torque of the same sign (driving):
 * **The line** through the rated point (9.6 N m at 115 rpm) and the no-load speed (220 rpm at
   24 V): a DC motor's torque falls linearly with speed at a fixed voltage, with the gradient
   ``k = 9.6 / (220 - 115) rpm = 0.873 N m per rad/s`` (the windings' ``Kt Ke / R``; it does
-  not depend on the supply). The straight line from stall to no-load, the earlier model
-  (``envelope: linear``), gives only 8.1 N m at 115 rpm, under the table's rated point.
+  not depend on the supply). The straight line from stall to no-load
+  (``envelope: linear``) gives only 8.1 N m at 115 rpm, under the table's rated point.
 * **The ceiling**: the driver's current limit times the torque constant, ``Kt = 17 N m /
   15.5 A = 1.10 N m/A`` (the stall torque at the stall current): 17 N m at the table's
   15.5 A. The line reaches it at the corner speed, 34 rpm (3.57 rad/s); below it the

@@ -253,7 +253,7 @@ def _past_step_after_reflex(scenario: str, hopped: bool):
     return measure
 
 
-#: The step reflex and small steps (issue 14.3).
+#: The step reflex and small steps.
 STEP_CLAIMS: tuple[Claim, ...] = (
     Claim("obstacle_reflex", "Sec. III-A (step reflex)", "obstacle",
           "traverses an 8 cm step, the hop fired by the reflex (no jump commanded)",
@@ -320,7 +320,7 @@ def _continuous_torque_nm() -> float:
 
 _TILT = "LQR balance within about 30 deg"
 
-#: Tilt recovery, crawling payload, standing payload and yaw-rate bounds (issue 14.4).
+#: Tilt recovery, crawling payload, standing payload and yaw-rate bounds.
 ENVELOPE_CLAIMS: tuple[Claim, ...] = (
     Claim("tilt_30deg_forward", "Sec. VI", "tilt-30deg-forward",
           _TILT + " (0.52 rad forward of vertical, 0.61 of the trim)",
@@ -402,7 +402,7 @@ def _ramp_rows(scenario: str, what: str, notes: dict | None = None) -> tuple[Cla
     )
 
 
-#: Acceleration: the shortest ramp and the planned-lean ramp (issue 14.4).
+#: Acceleration: the shortest ramp and the planned-lean ramp.
 RAMP_CLAIMS: tuple[Claim, ...] = (
     _ramp_rows("ramp-shortest", "0 -> 2 m/s in 2.5 s, the shortest ramp the default "
                "controller holds", {"speed": (
@@ -429,7 +429,7 @@ _SPACEWALK_1HZ_NOTE = (
     "the robot does not fall, but the split reaches 0.41 rad (short of 0.475): the yaw "
     "slides the split tyres sideways (control/yaw.py).")
 
-#: The spacewalk's frequency x speed map (issue 14.2): the 1 Hz wave at 2 m/s, expected to
+#: The spacewalk's frequency x speed map: the 1 Hz wave at 2 m/s, expected to
 #: fall (the paper's 2 m/s at our sweep's top frequency; ``spacewalk`` runs 0.2 Hz).
 SPACEWALK_CLAIMS: tuple[Claim, ...] = (
     Claim("spacewalk_1hz_split", "Fig. 10 (at 1 Hz)", "spacewalk-1hz",

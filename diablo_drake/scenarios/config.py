@@ -1,5 +1,5 @@
-"""Scenario files are :class:`~diablo_drake.config.DiabloConfig` files: this module keeps
-the first wave's names for them (``load_scenario``, ``Scenario``, ...), all from
+"""Scenario files are :class:`~diablo_drake.config.DiabloConfig` files: this module gives
+them scenario names (``load_scenario``, ``Scenario``, ...), all from
 :mod:`diablo_drake.config`."""
 
 import copy
