@@ -167,21 +167,31 @@ def test_readme_quick_start_runs(tmp_path, monkeypatch):
     exec(compile(code, "README quick start", "exec"), {})
 
 
-def test_readme_schema_is_current():
+def test_readme_wire_it_yourself_runs(tmp_path, monkeypatch):
+    text = (ROOT / "README.md").read_text()
+    match = re.search(r"## Wire it yourself.*?```python\n(.*?)```", text, re.S)
+    assert match, "README has a plain-Drake block"
+    monkeypatch.chdir(tmp_path)
+    exec(compile(match.group(1), "README wire it yourself", "exec"), {})
+
+
+def test_config_doc_schema_is_current():
     from diablo_drake.config import schema_markdown
 
-    text = (ROOT / "README.md").read_text()
-    assert schema_markdown() in text, "README schema: paste diablo_drake.config.schema_markdown()"
+    text = (ROOT / "docs" / "config.md").read_text()
+    assert schema_markdown() in text, \
+        "docs/config.md schema: run scripts/update_config_doc.py"
 
 
-def test_readme_reproduction_table_is_the_committed_report():
+def test_reproduction_summary_is_the_committed_report():
     import json
 
     from diablo_drake.scenarios.reproduce import summary_table
 
-    report = json.loads((ROOT / "docs" / "reproduction" / "report.json").read_text())
-    assert summary_table(report) in (ROOT / "README.md").read_text(), \
-        "README reproduction table: run scripts/update_readme_schema.py"
+    folder = ROOT / "docs" / "reproduction"
+    report = json.loads((folder / "report.json").read_text())
+    assert summary_table(report) in (folder / "report.md").read_text(), \
+        "docs/reproduction/report.md: run diablo-drake reproduce --out docs/reproduction"
 
 
 def test_a_software_error_is_not_a_fall(monkeypatch, capsys):

@@ -154,9 +154,9 @@ def write_report(rows: list[dict], runs: dict[str, ScenarioRun], out: Path) -> N
                         if isinstance(v, (bool, int, float, str)) or v is None}
                  for name, run in runs.items()}
     summary = {"passed": sum(r["pass"] for r in rows), "rows": len(rows)}
-    (out / "report.json").write_text(json.dumps(
-        {"generated_by": "diablo-drake reproduce", "summary": summary, "rows": rows,
-         "scenarios": scenarios}, indent=1, sort_keys=False) + "\n")
+    report = {"generated_by": "diablo-drake reproduce", "summary": summary, "rows": rows,
+              "scenarios": scenarios}
+    (out / "report.json").write_text(json.dumps(report, indent=1, sort_keys=False) + "\n")
     lines = [
         "# Reproduction of the DIABLO paper's experiments",
         "",
@@ -164,7 +164,9 @@ def write_report(rows: list[dict], runs: dict[str, ScenarioRun], out: Path) -> N
         "envelope on, values from the simulated truth). `margin` is the distance inside the",
         "bound (negative: outside). Bounds marked *ours* are where the paper gives no number.",
         "",
-        f"**{summary['passed']} of {summary['rows']} rows pass.**",
+        summary_table(report),
+        "",
+        "## Each claim in full",
         "",
         "| figure | scenario | paper's claim | measured quantity | bound | measured | margin "
         "| result |",
@@ -198,7 +200,8 @@ def write_report(rows: list[dict], runs: dict[str, ScenarioRun], out: Path) -> N
 
 
 def summary_table(report: dict) -> str:
-    """The README's reproduction table: one line per row of a ``report.json``."""
+    """The reproduction summary at the top of ``report.md``: the pass count and one line
+    per row of a ``report.json`` (its key, figure, scenario, measured value, bound, result)."""
     lines = [f"**{report['summary']['passed']} of {report['summary']['rows']} rows pass.**", "",
              "| row | figure | scenario | measured | bound | result |", "|---|---|---|---|---|---|"]
     for r in report["rows"]:
