@@ -312,6 +312,51 @@ def test_slope_and_step_terrain():
         assert _on_surface(sg, root, h, 0.9, yy, 0.0)
 
 
+# A plant with the slope terrain (the ground's half space and three boxes), in a context: the
+# scene graph's geometries reach the proximity engine with the context.
+_SLOPE_IN_A_CONTEXT = """
+from pydrake.multibody.plant import AddMultibodyPlant
+from pydrake.systems.framework import DiagramBuilder
+from diablo_drake.model import robot
+builder = DiagramBuilder()
+if {ours}:
+    plant, _ = AddMultibodyPlant(robot.make_plant_config(), robot.make_scene_graph_config(),
+                                 builder)
+else:  # Drake's default scene graph config
+    plant, _ = AddMultibodyPlant(robot.make_plant_config(), builder)
+robot.add_diablo(plant, terrain=robot.TerrainConfig(kind="slope", height_m=0.08))
+plant.Finalize()
+builder.Build().CreateDefaultContext()
+print("built")
+"""
+
+
+@pytest.mark.parametrize("ours", [True, False])
+def test_the_half_space_warning_comes_only_with_drakes_defaults(ours):
+    import subprocess
+    import sys
+
+    run = subprocess.run([sys.executable, "-c", _SLOPE_IN_A_CONTEXT.format(ours=ours)],
+                         capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0 and "built" in run.stdout, run.stderr
+    assert ("half spaces are not currently supported" in run.stderr) is not ours, run.stderr
+
+
+def test_ground_keeps_its_point_contact_material(floating):
+    _, _, plant, scene_graph, _, _ = floating
+    inspector = scene_graph.model_inspector()
+    ground = [g for g in plant.GetCollisionGeometriesForBody(plant.world_body())
+              if inspector.GetName(g).endswith("ground")]
+    props = inspector.GetProximityProperties(ground[0])
+    assert props.GetProperty("material", "point_contact_stiffness") == robot.TERRAIN_STIFFNESS
+    assert (props.GetProperty("material", "hunt_crossley_dissipation")
+            == robot.TERRAIN_DISSIPATION)
+    friction = props.GetProperty("material", "coulomb_friction")
+    assert (friction.static_friction(), friction.dynamic_friction()) == robot.TERRAIN_FRICTION
+    assert not props.HasProperty("hydroelastic", "resolution_hint")
+    assert not props.HasProperty("hydroelastic", "hydroelastic_modulus")
+
+
 # --------------------------------------------------------------------------------------------
 # Linearisation
 # --------------------------------------------------------------------------------------------

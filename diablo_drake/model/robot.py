@@ -28,6 +28,7 @@ from pydrake.geometry import (
     HalfSpace,
     ProximityProperties,
     SceneGraph,
+    SceneGraphConfig,
 )
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.parsing import Parser
@@ -220,6 +221,24 @@ def make_plant_config(*, linearization: bool = False, time_step: float = 1e-3,
         discrete_contact_approximation=contact_approximation,
         use_sampled_output_ports=not linearization,
     )
+
+
+def make_scene_graph_config() -> SceneGraphConfig:
+    """SceneGraph's settings for the point-contact plant: Drake's defaults without the
+    hydroelastic modulus and resolution hint.
+
+    SceneGraph writes its default proximity properties into every collision geometry that
+    lacks them. With a hydroelastic modulus and a resolution hint a rigid geometry is enrolled
+    in deformable contact, and a half space (the ground) cannot be: Drake warns "Rigid
+    (non-deformable) half spaces are not currently supported for deformable contact" at each
+    build. The plant has no deformable bodies and no hydroelastic geometry (the compliance type
+    stays ``undefined``), so neither property is read; without them the ground is not
+    enrolled and nothing else changes.
+    """
+    config = SceneGraphConfig()
+    config.default_proximity_properties.hydroelastic_modulus = None
+    config.default_proximity_properties.resolution_hint = None
+    return config
 
 
 # --------------------------------------------------------------------------------------------
@@ -462,12 +481,13 @@ def build_plant(
     """A builder holding plant + scene graph with DIABLO in it (finalised by default).
 
     ``config`` overrides :func:`make_plant_config` (``linearization``, ``time_step``); the
-    other keywords go to :func:`add_diablo`.
+    scene graph takes :func:`make_scene_graph_config`; the other keywords go to
+    :func:`add_diablo`.
     """
     if config is None:
         config = make_plant_config(linearization=linearization, time_step=time_step)
     builder = DiagramBuilder() if builder is None else builder
-    plant, scene_graph = AddMultibodyPlant(config, builder)
+    plant, scene_graph = AddMultibodyPlant(config, make_scene_graph_config(), builder)
     handles = add_diablo(plant, **add_diablo_kwargs)
     if finalize:
         plant.Finalize()
