@@ -247,7 +247,7 @@ class DiabloEnv(DrakeGymEnv):
             raise ValueError(f"DiabloEnv: target_speed_mps={target_speed_mps!r}: must be "
                              "finite")
         self.base_config = base
-        self.episode_s = check_duration(episode_s)
+        self.episode_s = check_duration(episode_s, "DiabloEnv", "episode_s")
         self.variations = bool(variations)
         self.target_speed_mps = None if target_speed_mps is None else float(target_speed_mps)
         self.controller_periods_per_step = int(round(periods))

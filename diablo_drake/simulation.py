@@ -233,7 +233,8 @@ class DiabloSimulation:
         simulator fails after the robot fell (on the ground: tilted past the fall bound or
         its head down), the run ends there and is reported as fallen (``result.failure``).
         """
-        duration = self.config.duration_s if duration_s is None else check_duration(duration_s)
+        duration = (self.config.duration_s if duration_s is None
+                    else check_duration(duration_s, "DiabloSimulation.run", "duration_s"))
         start = self.context.get_time()
         end = start + duration
         t0 = time.perf_counter()

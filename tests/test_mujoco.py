@@ -3,6 +3,8 @@ the MuJoCo loop, and ``diablo-drake crosscheck``."""
 
 import json
 import math
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -198,14 +200,16 @@ def test_the_laws_balance_on_mujoco():
     assert result.extras["loop_error_m"].max() < 5e-4
 
 
-def test_crosscheck_cli_json_has_the_documented_keys(capsys):
+def test_crosscheck_cli_json_has_the_documented_keys(capsys, tmp_path, monkeypatch):
     from diablo_drake.cli import main
 
-    assert main(["crosscheck", "balance", "--duration", "1", "--json", "--plot", "none"]) == 0
+    monkeypatch.chdir(tmp_path)
+    assert main(["crosscheck", "balance", "--duration", "1", "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
+    assert report["plot"] is None and not list(tmp_path.iterdir())  # no figure unasked
     assert set(report) >= {"scenario", "duration_s", "fell", "fell_time_s", "realtime_factor",
                            "metrics", "within_tolerance", "outside_tolerance", "mujoco",
-                           "engines", "plot"}
+                           "engines", "plot", "known_differences", "differences_doc"}
     assert set(report["realtime_factor"]) == {"drake", "mujoco"}
     assert set(report["engines"]) == {"drake", "mujoco"}
     row = report["metrics"][0]
@@ -215,6 +219,63 @@ def test_crosscheck_cli_json_has_the_documented_keys(capsys):
 
     assert [r["metric"] for r in report["metrics"]] == [*TOLERANCES, *REPORTED]
     assert report["fell"] == {"drake": False, "mujoco": False}
+
+
+def test_crosscheck_figure_only_when_asked(tmp_path, monkeypatch):
+    from diablo_drake.mujoco.crosscheck import figure_path
+
+    monkeypatch.chdir(tmp_path)
+    assert figure_path("balance", None, json_output=True) is None
+    assert figure_path("balance", "none") is None
+    assert figure_path("balance", "f.png", json_output=True) == "f.png"
+    assert not list(tmp_path.iterdir())
+    assert figure_path("yaw-turn", None) == str(Path("out") / "crosscheck" / "yaw-turn.png")
+    assert (tmp_path / "out" / "crosscheck").is_dir()
+
+
+def _docs_outside_tolerance() -> dict:
+    """docs/crosscheck.md's results table: the metrics outside tolerance, by scenario."""
+    text = (Path(__file__).parents[1] / "docs" / "crosscheck.md").read_text()
+    rows = text.split("## The results", 1)[1].split("\n\n", 2)[1].splitlines()[2:]
+    return {row.split("|")[1].strip(): set(re.findall(r"`(\w+)`", row.split("|")[3]))
+            for row in rows}
+
+
+def test_known_differences_are_the_docs_results():
+    from diablo_drake.mujoco.crosscheck import KNOWN_DIFFERENCES, SCENARIOS
+
+    documented = _docs_outside_tolerance()
+    assert set(documented) == set(SCENARIOS)
+    assert {s: set(KNOWN_DIFFERENCES.get(s, {})) for s in SCENARIOS} == documented
+    assert "\n## What differs, and why\n" in (Path(__file__).parents[1] / "docs"
+                                               / "crosscheck.md").read_text()
+
+
+def test_crosscheck_report_points_to_the_known_differences():
+    from diablo_drake.mujoco.crosscheck import format_report, known_differences
+
+    def row(metric, within):
+        return {"metric": metric, "drake": 0.06, "mujoco": 0.03, "difference": -0.03,
+                "tolerance_abs": 0.01, "tolerance_rel": 0.3, "within": within, "reason": ""}
+
+    outside = ["max_abs_split_rad", "distance_m"]
+    report = {"scenario": "yaw-turn", "duration_s": 9.0, "fell": {"drake": False,
+                                                                  "mujoco": False},
+              "metrics": [row("max_abs_split_rad", False), row("distance_m", False),
+                          row("speed_rmse_mps", True)],
+              "within_tolerance": False, "outside_tolerance": outside,
+              "known_differences": known_differences("yaw-turn", outside),
+              "mujoco": {"mean_wheel_penetration_m": 2.4e-4, "max_loop_pin_gap_m": 2e-5}}
+    assert list(report["known_differences"]) == ["max_abs_split_rad"]
+    lines = format_report(report).splitlines()
+    split = next(line for line in lines if line.strip().startswith("max_abs_split_rad"))
+    assert split.endswith("OUTSIDE (known)")
+    distance = next(line for line in lines if line.strip().startswith("distance_m"))
+    assert distance.endswith("OUTSIDE")
+    assert any(line.strip().startswith("known difference: max_abs_split_rad")
+               and "docs/crosscheck.md" in line for line in lines)
+    assert any("not among the known differences" in line and line.endswith("distance_m")
+               for line in lines)
 
 
 def test_crosscheck_bad_scenario_is_one_line(capsys):

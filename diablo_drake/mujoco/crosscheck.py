@@ -97,6 +97,18 @@ TOLERANCES = {
 #: near-rigid constraint, MuJoCo's soft ``connect``) and its speed.
 REPORTED = ("max_loop_closure_error_m", "realtime_factor")
 
+#: Where the engines' known differences are explained.
+DIFFERENCES_DOC = 'docs/crosscheck.md, "What differs, and why"'
+#: The metrics outside tolerance that docs/crosscheck.md measures and explains, by scenario
+#: (at the default contact; with ``--contact-time-constant 0.005`` both fall within).
+KNOWN_DIFFERENCES = {
+    "yaw-turn": {"max_abs_split_rad": "the yaw-split mode's transients: the turn's onset "
+                                      "excites the split, more on Drake's tyre"},
+    "slope-single-leg": {"yaw_rate_rmse_radps": "the yaw-split mode's transients: the "
+                                                "ramp's impact on one wheel, more on "
+                                                "MuJoCo's tyre"},
+}
+
 
 def resolve(scenario: str, duration: float | None = None):
     """The :class:`~diablo_drake.config.DiabloConfig` of a cross-check scenario name (or a
@@ -115,8 +127,31 @@ def resolve(scenario: str, duration: float | None = None):
     except UnsupportedConfigError as err:
         raise ConfigError(f"crosscheck: {err}; the cross-checked scenarios are "
                           f"{', '.join(SCENARIOS)}") from None
-    end = config.duration_s if duration is None else check_duration(duration)
+    end = (config.duration_s if duration is None
+           else check_duration(duration, "crosscheck", "duration"))
     return to_diagram_config(config, end)
+
+
+def figure_path(scenario: str, plot: str | None, *, json_output: bool = False) -> str | None:
+    """The figure ``crosscheck`` writes: ``plot`` (``"none"``: no figure); without one, the
+    table's default ``out/crosscheck/SCENARIO.png`` (its folder made here), and no figure
+    for ``json_output`` (a figure only when asked)."""
+    if plot == "none":
+        return None
+    if plot is not None:
+        return plot
+    if json_output:
+        return None
+    path = Path("out") / "crosscheck" / f"{Path(scenario).stem}.png"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return str(path)
+
+
+def known_differences(scenario: str, outside) -> dict:
+    """Of the ``outside`` metrics, those docs/crosscheck.md explains for ``scenario``:
+    ``{metric: why}``."""
+    known = KNOWN_DIFFERENCES.get(scenario, {})
+    return {m: known[m] for m in outside if m in known}
 
 
 def path_length(truth) -> np.ndarray:
@@ -183,6 +218,8 @@ def crosscheck(scenario: str = "balance", *, duration: float | None = None,
         "metrics": rows,
         "within_tolerance": not outside,
         "outside_tolerance": outside,
+        "known_differences": known_differences(config.name, outside),
+        "differences_doc": DIFFERENCES_DOC,
         "drake_left_balance_s": left_balance,
         "mujoco": {
             "mean_wheel_penetration_m": float(np.mean(mj.extras["wheel_penetration_m"])),
@@ -300,9 +337,17 @@ def format_report(report: dict) -> str:
              + ("all metrics within tolerance" if report["within_tolerance"] else
                 "outside tolerance: " + ", ".join(report["outside_tolerance"])),
              f"  {'metric':34s} {'Drake':>10s} {'MuJoCo':>10s} {'diff':>10s}  tolerance"]
+    known = report.get("known_differences") or {}
     for name, drake, mujoco, diff, tol, mark in _cells(report, "|Drake|", ("ok", "OUTSIDE")):
+        mark += " (known)" if name in known else ""
         lines.append(f"  {name:34s} {drake:>10s} {mujoco:>10s} {diff:>10s}  {tol} {mark}")
     lines.append("  " + _mujoco_line(report))
+    for name, why in known.items():
+        lines.append(f"  known difference: {name}: {why} ({DIFFERENCES_DOC})")
+    unknown = [m for m in report["outside_tolerance"] if m not in known]
+    if unknown:
+        lines.append(f"  outside tolerance and not among the known differences of "
+                     f"{DIFFERENCES_DOC}: {', '.join(unknown)}")
     if report.get("plot"):
         lines.append(f"  plot: {report['plot']}")
     return "\n".join(lines)
@@ -339,13 +384,7 @@ def cli_crosscheck(args) -> int:
             raise ConfigError(f"--contact-time-constant={tc}: allowed range [0.002, 1] s "
                               "(MuJoCo needs at least two time steps)")
         contact = MujocoContact(contact_solref=(tc, 1.0))
-    plot = args.plot
-    if plot is None:  # the default figure, in out/crosscheck/ (made here)
-        plot = Path("out") / "crosscheck" / f"{Path(args.scenario).stem}.png"
-        plot.parent.mkdir(parents=True, exist_ok=True)
-        plot = str(plot)
-    if plot == "none":
-        plot = None
+    plot = figure_path(args.scenario, args.plot, json_output=args.json)
     if plot is not None:
         check_outputs({"--plot": plot})
     report = crosscheck(args.scenario, duration=duration, plot=plot, contact=contact)

@@ -40,7 +40,8 @@ def to_diagram_config(scenario: DiabloConfig, duration: float | None = None) -> 
     """The config a run of ``duration`` s (default ``scenario.duration_s``) builds: pushes
     and faults that start after it are dropped (they would never act)."""
     validate(scenario)
-    end = scenario.duration_s if duration is None else check_duration(duration)
+    end = (scenario.duration_s if duration is None
+           else check_duration(duration, "to_diagram_config", "duration"))
     config = copy.deepcopy(scenario)
     config.duration_s = end
     config.pushes = [p for p in config.pushes if p.t < end]

@@ -45,7 +45,8 @@ def run_scenario(scenario: Scenario, *, duration: float | None = None,
     A software error raises; a solver failure after a fall is reported as a fall
     (``DiabloSimulation.run``).
     """
-    end = scenario.duration_s if duration is None else check_duration(duration)
+    end = (scenario.duration_s if duration is None
+           else check_duration(duration, "run_scenario", "duration"))
     config = to_diagram_config(scenario, end)
     if config_overrides:
         config = config.replace(config_overrides)
