@@ -72,6 +72,17 @@ def test_neutral_directions_are_invariant(modal):
     np.testing.assert_allclose(np.abs(modal.neutral_eigenvalues), 1.0, atol=1e-6)
 
 
+def test_base_position_reasons_are_each_axis_own(modal):
+    from diablo_drake.signals import ESTIMATE
+
+    reasons = {m.label: m.reason for m in modal.neutral if m.label.startswith("base position")}
+    assert set(reasons) == {"base position x", "base position y"}
+    assert "x" in ESTIMATE.names and "y" not in ESTIMATE.names  # what the reasons say
+    assert "estimate's x" in reasons["base position x"]
+    assert "estimate has no y" in reasons["base position y"]
+    assert "x enters" not in reasons["base position y"]
+
+
 def test_closed_loop_is_stable(modal, standing):
     _, lin = standing
     assert modal.spectral_radius < 1.0 - cl.STABILITY_MARGIN

@@ -153,6 +153,8 @@ def test_bad_arguments_are_errors(env):
     env.reset(seed=0)
     with pytest.raises(ValueError, match="finite"):
         env.step([np.nan, 0.0, 0.2, 0.0])
+    with pytest.raises(ValueError, match=r"^DiabloEnv: episode_s=-1\.0: allowed range"):
+        dgym.DiabloEnv(episode_s=-1.0)
 
 
 def test_without_gymnasium_the_error_names_the_extra():

@@ -109,6 +109,29 @@ def test_reset_seed_and_initial():
     assert "t" in cols and len(cols["t"]) == len(pend)
 
 
+def test_python_errors_name_the_python_argument(capsys):
+    """A bad duration from Python names the parameter of the call; from the command line,
+    the flag."""
+    from diablo_drake.cli import main
+    from diablo_drake.scenarios.config import to_diagram_config
+    from diablo_drake.scenarios.run import run_scenario
+
+    sim = dd.DiabloSimulation("balance")
+    for bad in (-1.0, float("nan"), "abc"):
+        with pytest.raises(dd.ConfigError, match=r"^DiabloSimulation\.run: duration_s=") as err:
+            sim.run(bad)
+        assert "--" not in str(err.value)
+    config = dd.load_config("balance")
+    with pytest.raises(dd.ConfigError, match=r"^to_diagram_config: duration=0: allowed"):
+        to_diagram_config(config, 0)
+    with pytest.raises(dd.ConfigError, match=r"^run_scenario: duration=-2\.0: allowed"):
+        run_scenario(config, duration=-2.0)
+    with pytest.raises(ValueError, match=r"^reset: seed=-1: allowed"):
+        sim.reset(seed=-1)
+    assert main(["simulate", "balance", "--duration", "-1", "--quiet"]) == 2
+    assert "--duration=-1.0: allowed range" in capsys.readouterr().err
+
+
 def test_linearize_is_stable_apart_from_named_neutral_modes():
     analysis = dd.DiabloSimulation(dd.load_config("balance")).linearize(settle_s=2.0)
     assert analysis.spectral_radius < 1.0

@@ -457,10 +457,13 @@ def neutral_directions(built, lin: ClosedLoopLinearization) -> list[NeutralMode]
     modes.append(NeutralMode(
         "quaternion norm", "the floating base's quaternion is normalised where it is used",
         vec([(quat_index(k), q[k]) for k in range(4)])))
+    unsensed = {"x": "the estimate's x is the wheels' odometry: it enters only through the "
+                     "wheel encoders",
+                "y": "the estimate has no y: no sensor measures the sideways position"}
     for k, axis in enumerate("xy"):
         modes.append(NeutralMode(
             f"base position {axis}", "flat ground: the robot's position is a symmetry, and "
-            "nothing senses it (x enters only through the wheel encoders)",
+            f"nothing senses it ({unsensed[axis]})",
             vec([(o + pos["p"][k], 1.0)])))
     # Heading: rotate the whole robot about world z: dq = 0.5 [0, 0, 0, 1] (x) q.
     w, x, y, z = q
