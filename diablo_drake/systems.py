@@ -216,8 +216,25 @@ def start_law(law, estimate, command):
     return output, memory
 
 
-def held_controller_system(name: str):
+def _held_controller_doc(name: str, output_name: str | None) -> str:
+    """The docstring of :func:`held_controller_system`'s class: its ports, the output's by
+    name when the class is made for one law."""
+    lines = [f"{name}: see the law's docstring."
+             + ("" if output_name else " Its output port is named by the law's "
+                "``output_name``."),
+             "", ".. pydrake_system::", "", f"    name: {name}",
+             "    input_ports:", "    - estimate", "    - command"]
+    if output_name:
+        lines += ["    output_ports:", f"    - {output_name}"]
+    return "\n".join(lines) + "\n"
+
+
+def held_controller_system(name: str, output_name: str | None = None):
     """A TemplateSystem class for a controller law, held at the law's period.
+
+    ``output_name``: the output port's name that the class's docstring shows (that of the
+    law the class is made for); None for a class of any law. The port itself is named by
+    the law it is given (``law.output_name``).
 
     The law is a plain object with ``dt_s``, ``output_name``, ``output_size``,
     ``memory_size``, ``output_fields`` and ``memory_fields`` (the entries' names, tuples of
@@ -281,17 +298,7 @@ def held_controller_system(name: str):
                 if self.memory_state is not None:
                     discrete_state.set_value(self.memory_state, as_array(memory))
 
-        Impl.__doc__ = f"""{name}: see the law's docstring.
-
-        .. pydrake_system::
-
-            name: {name}
-            input_ports:
-            - estimate
-            - command
-            output_ports:
-            - <law.output_name>
-        """
+        Impl.__doc__ = _held_controller_doc(name, output_name)
         return Impl
 
     return template

@@ -277,6 +277,25 @@ def test_height_law():
     _check_autodiff(HeightController(law), [e, _command()])
 
 
+def test_controller_docstrings_show_their_ports(schedule):
+    from diablo_drake.controller import LawController
+
+    for system in (BalanceController(BalanceLaw(schedule)),
+                   HeightController(HeightLaw(carried_mass=13.5)), RollController(RollLaw()),
+                   YawController(YawLaw(gain=(1.0, 0.0, 0.1, 0.0))),
+                   SplitAngleController(SplitLaw())):
+        doc = type(system).__doc__
+        block = doc.split(".. pydrake_system::", 1)[1]
+        inputs = [system.get_input_port(k).get_name() for k in range(system.num_input_ports())]
+        outputs = [system.get_output_port(k).get_name()
+                   for k in range(system.num_output_ports())]
+        listed = [line.strip()[2:] for line in block.splitlines() if line.strip()[:2] == "- "]
+        assert listed == inputs + outputs, (type(system).__name__, listed)
+        assert "<" not in doc and "output_ports:" in block
+    assert "output_ports" not in LawController.__doc__  # any law's: named by the law
+    assert "``output_name``" in LawController.__doc__
+
+
 def test_roll_yaw_split_laws():
     e = _estimate(roll=0.1, roll_rate=-0.2, yaw=0.05, yaw_rate=0.1, split=0.2, split_rate=1.0)
     dF, _ = RollLaw().step(e, _command(roll=0.05), [])

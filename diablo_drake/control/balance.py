@@ -378,5 +378,5 @@ class PlannedBalanceLaw(BalanceLaw):
         return u, [int_pitch, int_x, x_d, y1 + dt * y2_next, y2_next, j]
 
 
-BalanceController_ = held_controller_system("BalanceController")
+BalanceController_ = held_controller_system("BalanceController", BalanceLaw.output_name)
 BalanceController = BalanceController_[None]

@@ -64,5 +64,5 @@ class HeightLaw:
         return forces, memory
 
 
-HeightController_ = held_controller_system("HeightController")
+HeightController_ = held_controller_system("HeightController", HeightLaw.output_name)
 HeightController = HeightController_[None]

@@ -42,5 +42,5 @@ class RollLaw:
         return [delta, -delta], memory
 
 
-RollController_ = held_controller_system("RollController")
+RollController_ = held_controller_system("RollController", RollLaw.output_name)
 RollController = RollController_[None]

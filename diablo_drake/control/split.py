@@ -62,5 +62,5 @@ class SplitLaw:
         return [delta], memory
 
 
-SplitAngleController_ = held_controller_system("SplitAngleController")
+SplitAngleController_ = held_controller_system("SplitAngleController", SplitLaw.output_name)
 SplitAngleController = SplitAngleController_[None]

@@ -129,5 +129,5 @@ class YawLaw:
         return [torque], [yaw_d]
 
 
-YawController_ = held_controller_system("YawController")
+YawController_ = held_controller_system("YawController", YawLaw.output_name)
 YawController = YawController_[None]
