@@ -39,6 +39,9 @@ JOINTS = Layout(
 
 # IMU: gyro (rad/s) and accelerometer specific force (m/s^2), in the IMU frame.
 IMU = Layout("gyro_x", "gyro_y", "gyro_z", "accel_x", "accel_y", "accel_z")
+# Their (x, y, z) indices in IMU.
+GYRO = tuple(IMU[f"gyro_{axis}"] for axis in "xyz")
+ACCEL = tuple(IMU[f"accel_{axis}"] for axis in "xyz")
 
 # What the estimator knows. The first six are the paper's 2D state [gamma, theta, x, ...].
 ESTIMATE = Layout(

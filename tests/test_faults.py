@@ -61,6 +61,15 @@ def test_sensor_fault_does_what_it_says_inside_its_interval(kind, target):
     np.testing.assert_array_equal(out[INSIDE], expected)
 
 
+def test_imu_fault_targets_are_the_named_channels():
+    from diablo_drake.hardware.faults import IMU_TARGETS
+
+    named = {target: [IMU.names[i] for i in channels]
+             for target, channels in IMU_TARGETS.items()}
+    assert named == {"all": IMU.names, "gyro": ["gyro_x", "gyro_y", "gyro_z"],
+                     "accel": ["accel_x", "accel_y", "accel_z"]}
+
+
 def test_weak_motor_is_limited_to_its_fraction_of_stall():
     stall = 17.0
     fault = Fault(kind="motor_weak", t=1.0, duration_s=0.5, target="right_wheel",

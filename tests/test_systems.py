@@ -223,6 +223,23 @@ def test_estimator_attitude_converges_with_its_time_constant():
     assert pitch == pytest.approx(0.05 * (1 - math.exp(-1)), rel=0.02)
 
 
+@pytest.mark.parametrize("axis,rate", [("gyro_x", "roll_rate"), ("gyro_y", "pitch_rate"),
+                                       ("gyro_z", "yaw_rate")])
+def test_estimator_reads_each_imu_channel_by_its_name(axis, rate):
+    """Level and still, one gyro axis turning: only the body rate about that axis reads it;
+    the accelerometer's x and z set the pitch."""
+    imu, joints = _static_sensors(0.0, 0.0, 0.0, -1.4, 0.0)
+    imu[IMU[axis]] = 0.2
+    est, _ = _update(StateEstimator(), [imu, joints], initialize=True)
+    rates = {r: est[ESTIMATE[r]] for r in ("roll_rate", "pitch_rate", "yaw_rate")}
+    assert rates.pop(rate) == pytest.approx(0.2, abs=1e-12)
+    assert all(abs(v) < 1e-12 for v in rates.values()), rates
+    tilted = np.zeros(IMU.size)
+    tilted[IMU["accel_x"]], tilted[IMU["accel_z"]] = -math.sin(0.1), math.cos(0.1)
+    est, _ = _update(StateEstimator(), [9.81 * tilted, joints], initialize=True)
+    assert est[ESTIMATE["pitch"]] == pytest.approx(0.1, abs=1e-12)
+
+
 def test_estimator_integrates_the_gyro():
     estimator, context, imu = _primed_level_estimator()
     imu[2] = 0.5  # yaw rate, rad/s

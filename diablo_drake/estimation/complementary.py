@@ -24,7 +24,7 @@ from pydrake.systems.framework import EventStatus, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from diablo_drake.params import GRAVITY, Geometry
-from diablo_drake.signals import ESTIMATE, IMU, JOINTS, SIDES
+from diablo_drake.signals import ACCEL, ESTIMATE, GYRO, IMU, JOINTS, SIDES
 from diablo_drake.systems import SCALARS, Coordinate, SidePair, StateGroup, as_array, value_of
 
 # Internal filter state: up vector (3), yaw, x offset (x reads 0 at start), the hip's
@@ -93,6 +93,8 @@ class EstimatorConfig:
 # Index constants, looked up once: the estimator runs at 1 kHz.
 _E = ESTIMATE.i
 _PITCH, _ROLL, _SPEED, _YAW_RATE = _E["pitch"], _E["roll"], _E["speed"], _E["yaw_rate"]
+_GYRO_X, _GYRO_Y, _GYRO_Z = GYRO
+_ACCEL_X, _ACCEL_Y, _ACCEL_Z = ACCEL
 _JOINT_INDEX = tuple(
     tuple(JOINTS[f"{side}_{joint}"] for joint in ("hip_angle", "knee_angle", "wheel_angle",
                                                    "hip_rate", "knee_rate", "wheel_rate"))
@@ -166,11 +168,11 @@ class ComplementaryFilter:
         sin, cos = self._sin, self._cos
         cfg = self.config
         dt = cfg.dt_s
-        ax, ay, az = imu[3:6]
+        ax, ay, az = imu[_ACCEL_X], imu[_ACCEL_Y], imu[_ACCEL_Z]
         # the gyro, its z less its estimated bias (zero at start: the boot calibration
         # is one reading, too short to tell a bias from the body's motion)
         bias_z = 0.0 * ax if initializing else f[_BIAS_Z]
-        gx, gy, gz = imu[0], imu[1], imu[2] - bias_z
+        gx, gy, gz = imu[_GYRO_X], imu[_GYRO_Y], imu[_GYRO_Z] - bias_z
 
         if initializing:
             a2 = _dot3(ax, ay, az)

@@ -27,13 +27,13 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from diablo_drake.signals import ACTUATORS, IMU, JOINTS
+from diablo_drake.signals import ACCEL, ACTUATORS, GYRO, IMU, JOINTS
 from diablo_drake.systems import SCALARS, StateGroup, as_array, clamp
 
 SENSOR_KINDS = ("imu_dropout", "imu_stuck", "imu_nan", "encoder_stuck")
 MOTOR_KINDS = ("motor_weak",)
 KINDS = SENSOR_KINDS + MOTOR_KINDS
-IMU_TARGETS = {"all": tuple(range(IMU.size)), "gyro": (0, 1, 2), "accel": (3, 4, 5)}
+IMU_TARGETS = {"all": tuple(range(IMU.size)), "gyro": GYRO, "accel": ACCEL}
 MOTOR_TARGETS = ("all", *ACTUATORS.names)
 
 
