@@ -223,7 +223,12 @@ class DiabloEnv(DrakeGymEnv):
     target_speed_mps:
         Reward the speed against this task speed instead of the commanded one.
     render_mode:
-        None, or ``"human"``: a Meshcat view (``meshcat``, or one started here).
+        None, or ``"human"``: a Meshcat view: ``meshcat``, or without one a Meshcat started
+        at the first :meth:`step` (gymnasium's human mode draws as the episode steps; the
+        episode's simulator is then built again with the view, from the same reset state).
+        Constructing, resetting and rendering before a step start no server: neither does
+        gymnasium's ``check_env``, which makes and renders each declared mode. Only the
+        human mode has a Meshcat.
     """
 
     metadata = {"render_modes": ["human"], "render_fps": 60}
@@ -251,10 +256,6 @@ class DiabloEnv(DrakeGymEnv):
         self.variations = bool(variations)
         self.target_speed_mps = None if target_speed_mps is None else float(target_speed_mps)
         self.controller_periods_per_step = int(round(periods))
-        if render_mode == "human" and meshcat is None:
-            from pydrake.geometry import StartMeshcat
-
-            meshcat = StartMeshcat()
         self.meshcat = meshcat if render_mode == "human" else None
         low, high = action_bounds(base)
         self._low, self._high = low, high
@@ -387,16 +388,29 @@ class DiabloEnv(DrakeGymEnv):
         if action.shape != (len(ACTION_NAMES),) or not np.all(np.isfinite(action)):
             raise ValueError(f"DiabloEnv.step: action={action!r}: expected 4 finite numbers "
                              f"{list(ACTION_NAMES)}")
+        if self.render_mode == "human" and self.meshcat is None and self.simulator is not None:
+            self._start_meshcat()
         obs, reward, terminated, truncated, info = super().step(action)
         t = self.simulator.get_context().get_time()
         truncated = bool(truncated or (not terminated and t >= self.episode_s - 1e-9))
         return (np.array(obs, dtype=np.float64), float(reward), bool(terminated), truncated,
                 info)
 
+    def _start_meshcat(self) -> None:
+        """The human mode's Meshcat, at the first step: the episode (not stepped yet) is
+        built again with it, from the seed it was reset with."""
+        from pydrake.geometry import StartMeshcat
+
+        self.meshcat = StartMeshcat()
+        self._next_seed = self.seed_value
+        super().reset()
+
     def render(self):
         if self.render_mode is None:
             gymnasium.logger.warn("DiabloEnv.render: render_mode is None (use 'human' for "
                                   "Meshcat)")
+            return None
+        if self.meshcat is None:  # the human mode's Meshcat starts at the first step
             return None
         return super().render()
 

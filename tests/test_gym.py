@@ -29,9 +29,21 @@ def env():
     return env
 
 
-def test_check_env_passes():
+def _no_meshcat(monkeypatch):
+    """Make starting a Meshcat server, by either of pydrake's ways, fail the test."""
+    import pydrake.geometry
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("a Meshcat server was started")
+
+    monkeypatch.setattr(pydrake.geometry, "StartMeshcat", refuse)
+    monkeypatch.setattr(pydrake.geometry, "Meshcat", refuse)
+
+
+def test_check_env_passes(monkeypatch):
     from gymnasium.utils.env_checker import check_env
 
+    _no_meshcat(monkeypatch)  # check_env makes, resets and renders the human mode too
     env = gymnasium.make(dgym.ENV_ID)  # with a spec: the human (Meshcat) mode is checked too
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -40,6 +52,42 @@ def test_check_env_passes():
                   if w.category is not DeprecationWarning
                   and not any(e in str(w.message) for e in EXPECTED_WARNINGS)]
     assert not unexpected, unexpected
+
+
+def test_human_mode_starts_its_meshcat_at_the_first_step(monkeypatch):
+    """Human mode: no server through reset and render; at the first step one Meshcat, drawn
+    by the diagram, and the same episode as without a view."""
+    import pydrake.geometry
+
+    started = []
+    real = pydrake.geometry.StartMeshcat
+
+    def start():
+        started.append(real())
+        return started[-1]
+
+    monkeypatch.setattr(pydrake.geometry, "StartMeshcat", start)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        human = gymnasium.make(dgym.ENV_ID, render_mode="human", time_step=0.02)
+        plain = gymnasium.make(dgym.ENV_ID, time_step=0.02)
+    obs_h, _ = human.reset(seed=5)
+    obs_p, _ = plain.reset(seed=5)
+    assert human.render() is None and not started
+    np.testing.assert_array_equal(obs_h, obs_p)
+    action = human.unwrapped.neutral_action()
+    for _ in range(3):
+        obs_h, reward_h = human.step(action)[:2]
+        obs_p, reward_p = plain.step(action)[:2]
+        np.testing.assert_array_equal(obs_h, obs_p)
+        assert reward_h == reward_p
+    assert len(started) == 1 and human.unwrapped.meshcat is started[0]
+    assert human.unwrapped.built.visualizer is not None
+    assert plain.unwrapped.meshcat is None and plain.unwrapped.built.visualizer is None
+    human.render()
+    human.reset(seed=6)
+    human.step(action)
+    assert len(started) == 1 and human.unwrapped.built.visualizer is not None
 
 
 def test_make_by_id_and_with_the_module_prefix():
