@@ -24,7 +24,7 @@ HISTORY = [re.compile(p, re.I) for p in (
 )]
 
 #: Files another branch rewrites; they join the check once it lands.
-PENDING = {"diablo_drake/config.py", "diablo_drake/cli.py"}
+PENDING = {"diablo_drake/cli.py"}
 
 
 def _files():
