@@ -40,6 +40,7 @@ from diablo_drake.hardware.faults import MOTOR_KINDS, SENSOR_KINDS, MotorFaults,
 from diablo_drake.hardware.motor import MotorModel
 from diablo_drake.hardware.sensors import ImuSensor, JointEncoders, draw_imu_bias
 from diablo_drake.model import robot
+from diablo_drake.model.terrain import TERRAIN_FRICTION
 from diablo_drake.signals import SIDES
 from diablo_drake.systems import skip_witness_lookup
 
@@ -122,7 +123,7 @@ def set_wheel_friction(plant, scene_graph, handles, mu_dynamic: float) -> None:
     from pydrake.geometry import RoleAssign
     from pydrake.multibody.plant import CoulombFriction
 
-    ground_s, ground_d = robot.TERRAIN_FRICTION
+    ground_s, ground_d = TERRAIN_FRICTION
     ratio = ground_s / ground_d
     if not 0.0 < mu_dynamic < 2.0 * ground_d:
         raise ValueError(f"wheel_friction={mu_dynamic!r}: allowed range (0, {2 * ground_d:g})")

@@ -43,7 +43,7 @@ def test_head_variation_changes_the_plant_as_asked():
 
 @pytest.mark.parametrize("mu", [0.3, 0.8, 1.2])
 def test_wheel_friction_is_the_pairs_combined_coefficient(mu):
-    from diablo_drake.model.robot import TERRAIN_FRICTION
+    from diablo_drake.model.terrain import TERRAIN_FRICTION
 
     built = _built(wheel_friction=mu)
     inspector = built.scene_graph.model_inspector()

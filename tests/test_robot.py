@@ -15,6 +15,12 @@ from pydrake.systems.framework import EventStatus
 from pydrake.systems.primitives import FirstOrderTaylorApproximation
 
 from diablo_drake.model import lumped, robot
+from diablo_drake.model.terrain import (
+    TERRAIN_DISSIPATION,
+    TERRAIN_FRICTION,
+    TERRAIN_STIFFNESS,
+    TerrainConfig,
+)
 from diablo_drake.params import Geometry
 
 G = Geometry()
@@ -281,7 +287,7 @@ def test_crawling_pose_rests_on_its_rollers():
                                          ("length_m", 0.0)])
 def test_terrain_rejects_bad_values(field, value):
     with pytest.raises(ValueError, match=field):
-        robot.TerrainConfig(**{field: value})
+        TerrainConfig(**{field: value})
 
 
 def _terrain_distance(scene_graph, root, handles, x, y, z):
@@ -299,14 +305,14 @@ def _on_surface(scene_graph, root, handles, x, y, z):
 def test_slope_and_step_terrain():
     h_m = 0.08
     _, root, _, sg, h, _ = _build(
-        terrain=robot.TerrainConfig(kind="slope", side="left", start_x_m=1.0, height_m=h_m))
+        terrain=TerrainConfig(kind="slope", side="left", start_x_m=1.0, height_m=h_m))
     y = G.hip_offset_y_m + G.wheel_offset_y_m
     run = h_m / math.tan(math.radians(30))
     for x, z_left in ((0.5, 0.0), (1.0 + run / 2, h_m / 2), (1.0 + run + 0.7, h_m),
                       (1.0 + 2 * run + 1.5 - run / 4, h_m / 4), (5.0, 0.0)):
         assert _on_surface(sg, root, h, x, y, z_left), x
         assert _on_surface(sg, root, h, x, -y, 0.0), x  # the other track stays flat
-    _, root, _, sg, h, _ = _build(terrain=robot.TerrainConfig(kind="step"))
+    _, root, _, sg, h, _ = _build(terrain=TerrainConfig(kind="step"))
     for yy in (y, -y):
         assert _on_surface(sg, root, h, 1.2, yy, 0.08)
         assert _on_surface(sg, root, h, 0.9, yy, 0.0)
@@ -318,13 +324,14 @@ _SLOPE_IN_A_CONTEXT = """
 from pydrake.multibody.plant import AddMultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
 from diablo_drake.model import robot
+from diablo_drake.model.terrain import TerrainConfig
 builder = DiagramBuilder()
 if {ours}:
     plant, _ = AddMultibodyPlant(robot.make_plant_config(), robot.make_scene_graph_config(),
                                  builder)
 else:  # Drake's default scene graph config
     plant, _ = AddMultibodyPlant(robot.make_plant_config(), builder)
-robot.add_diablo(plant, terrain=robot.TerrainConfig(kind="slope", height_m=0.08))
+robot.add_diablo(plant, terrain=TerrainConfig(kind="slope", height_m=0.08))
 plant.Finalize()
 builder.Build().CreateDefaultContext()
 print("built")
@@ -348,11 +355,11 @@ def test_ground_keeps_its_point_contact_material(floating):
     ground = [g for g in plant.GetCollisionGeometriesForBody(plant.world_body())
               if inspector.GetName(g).endswith("ground")]
     props = inspector.GetProximityProperties(ground[0])
-    assert props.GetProperty("material", "point_contact_stiffness") == robot.TERRAIN_STIFFNESS
+    assert props.GetProperty("material", "point_contact_stiffness") == TERRAIN_STIFFNESS
     assert (props.GetProperty("material", "hunt_crossley_dissipation")
-            == robot.TERRAIN_DISSIPATION)
+            == TERRAIN_DISSIPATION)
     friction = props.GetProperty("material", "coulomb_friction")
-    assert (friction.static_friction(), friction.dynamic_friction()) == robot.TERRAIN_FRICTION
+    assert (friction.static_friction(), friction.dynamic_friction()) == TERRAIN_FRICTION
     assert not props.HasProperty("hydroelastic", "resolution_hint")
     assert not props.HasProperty("hydroelastic", "hydroelastic_modulus")
 

@@ -152,9 +152,10 @@ def test_terrain_maps_to_terrain_config(tmp_path):
 # --------------------------------------------------------------------------------------------
 def test_truth_matches_the_encoder_kinematics_at_any_yaw():
     from diablo_drake.model import robot
+    from diablo_drake.model.terrain import FLAT_TERRAIN
 
     builder, plant, scene_graph, handles = robot.build_plant()
-    evaluator = mx.TruthEvaluator(plant, scene_graph, handles, robot.FLAT_TERRAIN)
+    evaluator = mx.TruthEvaluator(plant, scene_graph, handles, FLAT_TERRAIN)
     context = plant.CreateDefaultContext()
     robot.standing_state(plant, context, handles, leg_length_m=0.18, pendulum_rad=0.1,
                          pitch_rad=0.05)

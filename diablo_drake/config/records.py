@@ -10,7 +10,7 @@ from diablo_drake.control.balance import LeanPlanning
 from diablo_drake.control.speed_shaper import SpeedShaping
 from diablo_drake.fields import at, spec
 from diablo_drake.hardware.sensors import SensorNoise
-from diablo_drake.model.robot import TERRAIN_FRICTION
+from diablo_drake.model.terrain import TERRAIN_FRICTION
 from diablo_drake.params import MAX_DURATION_S, BalanceDesign, Motor
 
 MIN_BREAKPOINT_SPAN_S = 0.001  # s between command breakpoints: the controller period

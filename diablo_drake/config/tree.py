@@ -35,7 +35,7 @@ from diablo_drake.estimation.complementary import EstimatorConfig
 from diablo_drake.fields import check, check_types, did_you_mean, load, spec, spec_of
 from diablo_drake.hardware.faults import Fault
 from diablo_drake.hardware.sensors import SensorNoise
-from diablo_drake.model.robot import TerrainConfig
+from diablo_drake.model.terrain import TerrainConfig
 from diablo_drake.params import MAX_DURATION_S, DiabloParams
 from diablo_drake.yaml_io import ConfigError, load_yaml_text, read_yaml_data, short
 from diablo_drake.yaml_io import short as _short

@@ -8,7 +8,7 @@ joints are bodies without a joint), the head on a free joint. The parallelogram 
 Drake closes with the file's ``drake:ball_constraint`` (coupler's far pin to the shin's
 pin) are closed here by ``connect`` equality constraints between two sites at those same
 points. Contact geometry is the file's collision geometry (the wheels are spheres of the
-wheel radius, as in Drake), and the terrain is :func:`diablo_drake.model.robot.add_terrain`'s
+wheel radius, as in Drake), and the terrain is :func:`diablo_drake.model.terrain.add_terrain`'s
 (a half-space at z = 0 plus the slope's or the step's boxes).
 
 Contact and constraint parameters (:class:`MujocoContact`) are chosen, not derived: the two
@@ -104,7 +104,7 @@ def mjcf(config=None, contact: MujocoContact | None = None) -> str:
     """The MJCF text of the robot and the terrain of ``config`` (a
     :class:`~diablo_drake.config.DiabloConfig`; default the ``balance`` scenario's)."""
     from diablo_drake.config import load_config
-    from diablo_drake.model import robot
+    from diablo_drake.model.terrain import TERRAIN_FRICTION
 
     config = load_config("balance", warn=False) if config is None else config
     contact = contact or MujocoContact()
@@ -119,7 +119,7 @@ def mjcf(config=None, contact: MujocoContact | None = None) -> str:
     roots = [name for name in links if name not in parent_of]
     if roots != ["head"]:
         raise ValueError(f"models/diablo.urdf: expected the one root link 'head', got {roots}")
-    terrain_mu = robot.TERRAIN_FRICTION[1]  # discrete solvers use the dynamic coefficient
+    terrain_mu = TERRAIN_FRICTION[1]  # discrete solvers use the dynamic coefficient
     wheel_mu = None if config.robot.wheel_friction is None else float(config.robot.wheel_friction)
 
     root = ET.Element("mujoco", model="diablo")
@@ -234,13 +234,13 @@ def _add_collision(body, col, terrain_mu, wheel_mu):
 
 
 def _add_terrain(world, terrain, terrain_mu):
-    """:func:`diablo_drake.model.robot.add_terrain`'s shapes, as world geoms."""
-    from diablo_drake.model import robot
+    """:func:`diablo_drake.model.terrain.add_terrain`'s shapes, as world geoms."""
+    from diablo_drake.model.terrain import terrain_boxes
 
     common = dict(friction=f"{terrain_mu!r} 0 0", contype=str(_TERRAIN_BITS),
                   conaffinity=str(_ROBOT_BITS), rgba="0.55 0.55 0.52 1")
     ET.SubElement(world, "geom", name="ground", type="plane", size="0 0 1", **common)
-    for name, X, size in robot.terrain_boxes(terrain):
+    for name, X, size in terrain_boxes(terrain):
         ET.SubElement(world, "geom", name=name, type="box", pos=_fmt(X.translation()),
                       quat=_fmt(_quat(X.rotation().matrix())),
                       size=_fmt(np.asarray(size) / 2), **common)

@@ -19,6 +19,7 @@ import math
 import numpy as np
 
 from diablo_drake.model import robot
+from diablo_drake.model.terrain import SLOPE_WIDTH_M, TerrainConfig
 from diablo_drake.params import GRAVITY
 from diablo_drake.scenarios.config import TILT_LIMIT_RAD
 from diablo_drake.signals import ACTUATORS, COMMAND, ESTIMATE
@@ -29,7 +30,7 @@ ESTIMATION_SKIP_S = 0.5  # estimation errors are taken after the start-up transi
 SETTLE_WINDOW_S = 1.0  # the settled-pendulum window at the end of the run
 
 
-def terrain_height(terrain: robot.TerrainConfig, geometry, x, y):
+def terrain_height(terrain: TerrainConfig, geometry, x, y):
     """Height (m) of the terrain's top under world points (x, y) (arrays or floats)."""
     x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
     h = np.zeros(np.broadcast(x, y).shape)
@@ -39,7 +40,7 @@ def terrain_height(terrain: robot.TerrainConfig, geometry, x, y):
         h = np.where(inside, top, h)
     elif terrain.kind == "slope":
         y_track, _, x1, x2 = terrain.slope_layout(geometry)
-        on = np.abs(y - y_track) <= robot.SLOPE_WIDTH_M / 2
+        on = np.abs(y - y_track) <= SLOPE_WIDTH_M / 2
         tan = math.tan(math.radians(terrain.angle_deg))
         ramp = np.clip(np.minimum((x - x0) * tan, top - (x - x2) * tan), 0.0, top)
         ramp = np.where((x >= x1) & (x <= x2), top, ramp)
@@ -51,7 +52,7 @@ class TruthEvaluator:
     """Evaluates true quantities of logged plant states on a scratch context."""
 
     def __init__(self, plant, scene_graph, handles: robot.DiabloHandles,
-                 terrain: robot.TerrainConfig):
+                 terrain: TerrainConfig):
         from pydrake.geometry import Box, Sphere
 
         self.plant, self.handles, self.terrain = plant, handles, terrain
