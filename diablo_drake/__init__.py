@@ -31,6 +31,7 @@ _EXPORTS = {
     "DiabloSimulation": "diablo_drake.simulation",
     "SimulationResult": "diablo_drake.simulation",
     "ConfigError": "diablo_drake.yaml_io",
+    "InputError": "diablo_drake.errors",
 }
 
 __all__ = sorted(_EXPORTS)

@@ -310,35 +310,3 @@ class Teleop:
                     on_tick(self)
         except KeyboardInterrupt:
             pass
-
-
-def cli_teleop(args) -> int:
-    """``diablo-drake teleop``: Meshcat with buttons, keys and sliders; Ctrl-C to quit."""
-    import sys
-
-    from diablo_drake.scenarios.run import config_from_args
-    from diablo_drake.viewer import make_meshcat
-
-    config = config_from_args(args, "teleop")
-    rate = 1.0 if args.realtime_rate is None else args.realtime_rate
-    if not (rate >= 0.0 and math.isfinite(rate)):
-        from diablo_drake.yaml_io import ConfigError
-
-        raise ConfigError(f"--realtime-rate={rate}: must be finite and >= 0")
-    meshcat = make_meshcat()
-    teleop = Teleop(config, meshcat=meshcat)
-    teleop.add_controls()
-    keys = ", ".join(f"{'Space' if k == ' ' else k.upper()} {label}"
-                     for k, (label, _) in KEYS.items())
-    print(f"diablo-drake teleop: open {meshcat.web_url()} (buttons and sliders under Open "
-          f"Controls; keys with the page focused: "
-          f"{keys}); Ctrl-C to quit", file=sys.stderr)
-    with warnings.catch_warnings():
-        warnings.simplefilter("always", ScenarioWarning)
-        warnings.showwarning = (lambda message, *a, **k:  # one line per clamp
-                                print(f"diablo-drake teleop: warning: {message}",
-                                      file=sys.stderr))
-        teleop.run(args.duration, realtime_rate=rate)
-    print(f"diablo-drake teleop: stopped at t = {teleop.sim.context.get_time():.2f} s "
-          f"({teleop.status_line()})", file=sys.stderr)
-    return 0

@@ -11,8 +11,10 @@ through :func:`short`, at most :data:`MAX_QUOTE` characters.
 import reprlib
 from pathlib import Path
 
+from diablo_drake.errors import InputError
 
-class ConfigError(ValueError):
+
+class ConfigError(InputError):
     """A configuration file or value is invalid; the message names the file and field."""
 
 

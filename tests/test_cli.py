@@ -1,12 +1,21 @@
-"""The command line: keys of `analyze --json`, exit codes on bad input."""
+"""The command line: keys of `analyze --json`, exit codes on bad input, the description each
+subcommand's --help opens with, and the library left free of the command line."""
 
+import argparse
 import json
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
 from helpers import run_cli
 
-from diablo_drake.cli import main
+import diablo_drake
+from diablo_drake.cli import build_parser, main
+from diablo_drake.errors import InputError
+from diablo_drake.yaml_io import ConfigError
+
+ROOT = Path(__file__).resolve().parents[1]
 
 KEYS = {
     "leg_length_m", "dt_s", "state_names", "input_names", "parameters", "A", "B",
@@ -85,3 +94,45 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, args, params, named):
 def test_simulate_log_into_a_directory_exits_2(tmp_path):
     out = _run("simulate", "balance", "--duration", "0.01", "--log", str(tmp_path))
     assert out.returncode == 2 and str(tmp_path) in out.stderr and "Traceback" not in out.stderr
+
+
+def test_analyze_refuses_params_that_are_not_a_mapping(tmp_path, capsys):
+    path = tmp_path / "list.yaml"
+    path.write_text("[1, 2]\n")
+    assert main(["analyze", "--params", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err == (f"diablo-drake analyze: error: --params {path}: expected a mapping of "
+                   "DiabloConfig's fields\n")
+
+
+def test_each_subcommand_help_opens_with_its_description():
+    parser = build_parser()
+    (choices,) = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    listed = {a.dest: a.help for a in choices._choices_actions}
+    assert set(listed) == set(choices.choices)
+    for name, sub in choices.choices.items():
+        assert sub.description == listed[name] and "\n" not in sub.description, name
+        opening = sub.format_help().split("\n\n")[1]  # after the usage lines
+        assert " ".join(opening.split()) == sub.description, name
+
+
+def test_bad_input_has_one_base_class():
+    from diablo_drake.analysis.render import RenderError
+    from diablo_drake.cli.options import UsageError
+    from diablo_drake.control.design import DesignError
+    from diablo_drake.mujoco.loop import UnsupportedConfigError
+
+    for kind in (ConfigError, UsageError, DesignError, RenderError, UnsupportedConfigError):
+        assert issubclass(kind, InputError) and issubclass(kind, ValueError), kind
+    assert "InputError" in diablo_drake.__all__ and diablo_drake.InputError is InputError
+
+
+def test_the_library_leaves_the_command_line_to_the_cli_package():
+    """Outside diablo_drake/cli/ nothing imports the command line or takes its parsed
+    arguments."""
+    for path in (ROOT / "diablo_drake").rglob("*.py"):
+        if "cli" in path.relative_to(ROOT / "diablo_drake").parts or path.name == "__main__.py":
+            continue
+        text = path.read_text()
+        assert not re.search(r"^\s*(from|import) diablo_drake\.cli\b", text, re.M), path
+        assert not re.search(r"\bdef cli_\w+\(|\bargs\.\w+", text), path

@@ -11,6 +11,7 @@ from helpers import error_lines, run_cli
 
 from diablo_drake import cli
 from diablo_drake.cli import main
+from diablo_drake.cli import scenarios as scenarios_command
 from diablo_drake.config import load_config, parse_set
 from diablo_drake.params import load_params
 from diablo_drake.yaml_io import MAX_QUOTE, ConfigError, short
@@ -189,7 +190,7 @@ def test_a_plain_value_error_inside_is_a_bug_not_bad_input(monkeypatch):
     def bug(args):
         raise ValueError("an internal invariant broke")
 
-    monkeypatch.setattr(cli, "_cmd_scenarios", bug)
+    monkeypatch.setattr(scenarios_command, "run", bug)
     monkeypatch.setattr(cli, "build_parser", _parser_with(bug))
     with pytest.raises(ValueError, match="internal invariant"):  # a traceback, exit code 1
         main(["scenarios"])

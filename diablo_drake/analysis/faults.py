@@ -59,14 +59,3 @@ def table(duration_s: float = 3.0, cases=CASES) -> str:
             rows.append(f"| {label} | {safe} | {fell} | {m['max_abs_pitch_rad']:.3f} | {ok} |")
             print(rows[-1], file=sys.stderr, flush=True)
     return "\n".join(rows)
-
-
-def cli_faults(args) -> int:
-    print(table(args.duration))
-    return 0
-
-
-if __name__ == "__main__":  # the first wave's entry point: python -m ...analysis.faults
-    from diablo_drake.cli import main
-
-    sys.exit(main(["faults", *sys.argv[1:]]))

@@ -35,7 +35,6 @@ from __future__ import annotations
 
 import dataclasses as dc
 import functools
-import json
 import math
 from collections.abc import Callable
 
@@ -467,9 +466,3 @@ def format_jump_limit(result: JumpLimit) -> str:
         f"{100 * cost['locked']:.0f} % / {100 * cost['retracted']:.0f} %)",
     ]
     return "\n".join(lines)
-
-
-def cli_jump_limit(args) -> int:
-    result = jump_limit()
-    print(json.dumps(result.as_dict()) if args.json else format_jump_limit(result))
-    return 0

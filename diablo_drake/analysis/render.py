@@ -13,8 +13,10 @@ import shutil
 import subprocess
 from pathlib import Path
 
+from diablo_drake.errors import InputError
 
-class RenderError(ValueError):
+
+class RenderError(InputError):
     """Rendering cannot proceed; the message says why (the CLI exits 2)."""
 
 
@@ -198,9 +200,3 @@ def render(out_dir, dot_program: str | None = None, built=None) -> list[Path]:
 
         built = build_diablo_diagram(load_config("balance", warn=False))
     return render_diagram(built, out_dir, dot_program=dot_program)
-
-
-def cli_render(args) -> int:
-    for path in render(args.out):
-        print(path)
-    return 0

@@ -44,7 +44,6 @@ from __future__ import annotations
 
 import dataclasses as dc
 import functools
-import json
 import math
 import time
 
@@ -742,35 +741,3 @@ def format_roa(rows: list[dict]) -> str:
     lines.append(f"simulated: 3D diagram, noise off, {SIM_DURATION_S} s per run, bisection "
                  f"to {SIM_TOLERANCE_RAD} rad")
     return "\n".join(lines)
-
-
-def cli_roa(args) -> int:
-    params = DiabloParams()
-    if args.leg_length is not None:
-        check_leg_length_flag(args.leg_length, params)
-        legs = [float(args.leg_length)]
-    else:
-        legs = list(LEG_LENGTHS_M)
-    workers = getattr(args, "workers", None)
-    if workers is not None and not 1 <= workers <= 64:
-        from diablo_drake.yaml_io import ConfigError
-
-        raise ConfigError(f"--workers={workers}: allowed range [1, 64]")
-    from diablo_drake.progress import progress_for
-
-    # minutes per leg length: a line per SOS program and per 3D run, with the time left
-    with progress_for("roa", unit="steps", quiet=getattr(args, "quiet", False)) as p:
-        p.expect(len(legs) * roa_steps(), len(legs) * roa_work())
-        rows = [roa_report(L, params, progress=p, workers=workers) for L in legs]
-        p.finish()
-    if args.json:
-        if len(rows) == 1:
-            print(json.dumps(rows[0]))
-        else:  # the same keys, one list entry per leg length, and the full rows
-            keys = ("leg_length_m", "certified_pendulum_rad", "simulated_pendulum_rad", "rho")
-            out = {k: [r[k] for r in rows] for k in keys}
-            print(json.dumps(dict(out, method=rows[0]["method"], solver=rows[0]["solver"],
-                                  results=rows)))
-    else:
-        print(format_roa(rows))
-    return 0

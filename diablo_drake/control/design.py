@@ -15,6 +15,7 @@ import dataclasses as dc
 import numpy as np
 import scipy.linalg
 
+from diablo_drake.errors import InputError
 from diablo_drake.model import planar
 from diablo_drake.params import DiabloParams
 
@@ -22,7 +23,7 @@ STATE_NAMES = [*planar.STATE_NAMES, "int_gamma", "int_x"]
 INPUT_NAMES = list(planar.INPUT_NAMES)
 
 
-class DesignError(ValueError):
+class DesignError(InputError):
     """A design input is out of range or the design is impossible; the message says why."""
 
 

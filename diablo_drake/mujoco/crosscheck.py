@@ -13,9 +13,6 @@ reported, not compared (a speed, not a behaviour).
 from __future__ import annotations
 
 import dataclasses as dc
-import json
-import math
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -320,40 +317,3 @@ def format_markdown(report: dict) -> str:
         lines.append(f"| `{name}` | {drake} | {mujoco} | {diff} | {tol} | {mark} |")
     lines += ["", _mujoco_line(report) + "."]
     return "\n".join(lines)
-
-
-def cli_crosscheck(args) -> int:
-    """The subcommand: the table (or ``--json``, or ``--markdown``), the plot at ``--plot``."""
-    from diablo_drake.config import check_duration
-    from diablo_drake.scenarios.run import check_outputs
-    from diablo_drake.yaml_io import ConfigError
-
-    duration = None if args.duration is None else check_duration(args.duration)
-    resolve(args.scenario, duration)  # bad input before any run (and any folder made)
-    contact = None
-    if args.contact_time_constant is not None:
-        from diablo_drake.mujoco.model import MujocoContact
-
-        tc = args.contact_time_constant
-        if not (math.isfinite(tc) and 0.002 <= tc <= 1.0):
-            raise ConfigError(f"--contact-time-constant={tc}: allowed range [0.002, 1] s "
-                              "(MuJoCo needs at least two time steps)")
-        contact = MujocoContact(contact_solref=(tc, 1.0))
-    plot = args.plot
-    if plot is None:  # the default figure, in out/crosscheck/ (made here)
-        plot = Path("out") / "crosscheck" / f"{Path(args.scenario).stem}.png"
-        plot.parent.mkdir(parents=True, exist_ok=True)
-        plot = str(plot)
-    if plot == "none":
-        plot = None
-    if plot is not None:
-        check_outputs({"--plot": plot})
-    report = crosscheck(args.scenario, duration=duration, plot=plot, contact=contact)
-    if args.json:
-        print(json.dumps(report))
-    elif getattr(args, "markdown", False):
-        print(format_markdown(report))
-    else:
-        print(format_report(report))
-    sys.stdout.flush()
-    return 0

@@ -35,12 +35,13 @@ import numpy as np
 
 from diablo_drake.control.mixer import MIXER_INPUTS, mix
 from diablo_drake.control.modes import shaped_command
+from diablo_drake.errors import InputError
 from diablo_drake.hardware.motor import available_torque
 from diablo_drake.hardware.sensors import encoder_reading, imu_reading
 from diablo_drake.signals import ACTUATORS
 
 
-class UnsupportedConfigError(ValueError):
+class UnsupportedConfigError(InputError):
     """A config the MuJoCo loop cannot run (it needs the modes, faults, delays, ...)."""
 
 

@@ -267,32 +267,3 @@ def reproduce(out: str | Path, workers: int = 2, progress=None) -> list[dict]:
         plot_step_reflex(ordered["obstacle"].columns, out / "obstacle_reflex.png")
     write_report(rows, ordered, out)  # after the pictures: it links those present
     return rows
-
-
-def cli_reproduce(args) -> int:
-    if not isinstance(args.workers, int) or not 1 <= args.workers <= 64:
-        from diablo_drake.yaml_io import ConfigError
-
-        raise ConfigError(f"--workers={args.workers}: allowed range [1, 64]")
-    from diablo_drake.yaml_io import check_writable_dir
-
-    check_writable_dir("--out", args.out)  # before the runs, not after them
-    from diablo_drake.interrupts import Interrupted
-    from diablo_drake.progress import progress_for
-
-    try:
-        with progress_for("reproduce", unit="scenarios",
-                          quiet=getattr(args, "quiet", False)) as p:
-            rows = reproduce(args.out, args.workers, progress=p)
-            p.finish()
-    except Interrupted as err:  # the pool is shut down, its processes ended
-        print(f"diablo-drake reproduce: interrupted ({err}); no report written",
-              file=sys.stderr)
-        return err.code
-    width = max(len(r["key"]) for r in rows)
-    for r in rows:
-        print(f"{r['key']:<{width}s}  {'pass' if r['pass'] else 'FAIL'}  "
-              f"measured {r['measured']:.3f} {r['unit']}, margin {r['margin']:+.3f}")
-    print(f"{sum(r['pass'] for r in rows)} of {len(rows)} pass; report: "
-          f"{Path(args.out) / 'report.md'}")
-    return 0

@@ -7,29 +7,23 @@ the logged plant state and the metrics (:mod:`diablo_drake.scenarios.metrics`). 
 simulator throws (e.g. the contact solver fails after a fall) the run stops there and is
 reported as fallen at that time; any other exception is a software error and raises.
 
-:func:`cli_simulate` is the subcommand: a short human summary, or ``--json`` one object on
-stdout; ``--log`` CSV, ``--plot`` PNG, ``--html`` Meshcat replay. Exit code 0 for a run that
-completed (fallen or not: ``fell`` says which), 2 for bad input (one line on stderr), 1 for a
-software error (the traceback on stderr; with ``--json`` also ``{"error": ..., "fell": null}``).
+Writing the outputs: :func:`write_csv` (the log), :func:`format_summary` (the human
+summary), :func:`json_safe` (no NaN in JSON), :func:`check_outputs` (the output paths, before
+the run). The subcommand itself is :mod:`diablo_drake.cli.simulate`.
 """
 
 from __future__ import annotations
 
-import json
-import math
-import sys
-import warnings
 from pathlib import Path
 
 import numpy as np
 
 from diablo_drake.scenarios.config import (
     Scenario,
-    ScenarioWarning,
     check_duration,
     to_diagram_config,
 )
-from diablo_drake.simulation import DiabloSimulation, Log, SimulationResult, _one_line  # noqa: F401
+from diablo_drake.simulation import DiabloSimulation, Log, SimulationResult  # noqa: F401
 from diablo_drake.yaml_io import ConfigError, check_output_file
 
 
@@ -144,109 +138,3 @@ def _check_plot_format(path: str) -> None:
     if suffix not in formats:
         raise ConfigError(f"--plot={path}: unknown figure format .{suffix}; allowed "
                           f"{', '.join('.' + f for f in sorted(formats))}")
-
-
-def config_from_args(args, command: str):
-    """The config of a subcommand's SCENARIO, ``--params YAML`` and ``--set KEY=VALUE``
-    (in that order, each merged over the last), with its warnings on stderr."""
-    from diablo_drake.config import load_config, merge, parse_set
-
-    overrides = {}
-    params = getattr(args, "params", None)
-    if params:
-        from diablo_drake.config import _read_yaml
-
-        data = _read_yaml(Path(params))
-        if not isinstance(data, dict):
-            raise ConfigError(f"--params {params}: expected a mapping of DiabloConfig's "
-                              "fields")
-        overrides = data
-    overrides = merge(overrides, parse_set(getattr(args, "set", None)))
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", ScenarioWarning)
-        config = load_config(getattr(args, "scenario", None) or "balance", overrides or None)
-    for w in caught:
-        print(f"diablo-drake {command}: warning: {w.message}", file=sys.stderr)
-    return config
-
-
-def cli_simulate(args) -> int:
-    scenario = config_from_args(args, "simulate")
-    duration = None if args.duration is None else check_duration(args.duration)
-    inputs = [p for p in (scenario.source, getattr(args, "params", None))
-              if p and Path(p).is_file()]
-    check_outputs({f"--{flag}": getattr(args, flag) for flag in ("log", "plot", "html")},
-                  inputs)
-    meshcat = None
-    if getattr(args, "meshcat", False):
-        from diablo_drake.viewer import make_meshcat
-
-        meshcat = make_meshcat()  # prints its URL
-    rate = getattr(args, "realtime_rate", None)
-    if rate is not None and not (rate >= 0.0 and math.isfinite(rate)):
-        raise ConfigError(f"--realtime-rate={rate}: must be finite and >= 0")
-    from diablo_drake.progress import progress_for
-
-    end = scenario.duration_s if duration is None else duration
-    try:  # a bar or lines on stderr, for runs that take more than 10 s of wall time
-        with progress_for("simulate", total=end, unit="s",
-                          quiet=getattr(args, "quiet", False), after_s=10.0) as progress:
-            result = run_scenario(scenario, duration=duration, html=args.html,
-                                  meshcat=meshcat, progress=progress,
-                                  realtime_rate=(1.0 if rate is None else rate) if meshcat
-                                  else rate)
-    except Exception as err:  # a software error: not a fall, not bad input
-        import traceback
-
-        traceback.print_exc(file=sys.stderr)
-        if args.json:
-            print(json.dumps({"scenario": scenario.name, "error": _one_line(err),
-                              "fell": None}))
-        return 1
-    written, failed = {}, None
-    if args.html:
-        written["html"] = str(args.html)
-    try:  # checked before the run; should one fail now, --json still prints the metrics
-        if args.log:
-            write_csv(result, args.log)
-            written["log"] = str(args.log)
-        if args.plot:
-            from diablo_drake.scenarios.plot import plot_result
-
-            plot_result(result, args.plot)
-            written["plot"] = str(args.plot)
-    except OSError as err:
-        failed = err
-    if args.json:
-        print(json.dumps(json_safe(dict(result.metrics, outputs=written,
-                                      error=None if failed is None else _one_line(failed)))))
-    else:
-        print(format_summary(result.metrics))
-    out = sys.stderr if args.json else sys.stdout
-    for kind, path in written.items():
-        print(f"wrote {kind}: {path}", file=out)
-    if failed is not None:
-        raise failed  # one line, exit code 2 (cli.main)
-    if meshcat is not None:
-        _hold(meshcat, getattr(args, "hold", None))
-    return 0
-
-
-def _hold(meshcat, hold_s: float | None) -> None:
-    """Keep serving the Meshcat page (its recording can be scrubbed) for ``hold_s`` seconds,
-    or until Enter or Ctrl-C when stdin is a terminal."""
-    import time
-
-    print(f"the run's recording is in the Meshcat page ({meshcat.web_url()}: Open Controls, "
-          "Animations); ", end="", file=sys.stderr)
-    try:
-        if hold_s is None and sys.stdin.isatty():
-            print("press Enter (or Ctrl-C) to quit", file=sys.stderr)
-            input()
-        elif hold_s:
-            print(f"serving it for {hold_s:g} s (Ctrl-C to quit)", file=sys.stderr)
-            time.sleep(hold_s)
-        else:
-            print("exiting (use --hold S to keep it)", file=sys.stderr)
-    except (KeyboardInterrupt, EOFError):
-        pass

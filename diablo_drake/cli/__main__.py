@@ -1,0 +1,5 @@
+import sys
+
+from diablo_drake.cli import main
+
+sys.exit(main())

@@ -1,0 +1,182 @@
+"""``diablo-drake montecarlo SCENARIO --n N``: a campaign of randomised runs on
+``dask.distributed`` (:mod:`diablo_drake.analysis.montecarlo`), needing the optional extra
+``montecarlo``.
+
+The rows go to ``FILE.partial`` as they come; ``FILE`` and ``FILE.summary.json`` are written
+once all are in. An interrupted or lost campaign leaves ``FILE.partial`` and a summary with
+``complete: false``; ``--resume`` keeps those rows and runs the missing seeds.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+from pathlib import Path
+
+from diablo_drake.cli.options import (
+    UsageError,
+    add_subcommand,
+    config_flags,
+    config_from_args,
+    duration_flag,
+    quiet_flag,
+    scenario_arg,
+)
+from diablo_drake.interrupts import Interrupted, interrupts_raise
+from diablo_drake.progress import progress_for
+from diablo_drake.yaml_io import ConfigError, check_output_file
+
+
+def add_parser(sub) -> None:
+    mc = add_subcommand(sub, "montecarlo", "randomised runs of a scenario on dask.distributed")
+    scenario_arg(mc)
+    mc.add_argument("--n", type=int, required=True, metavar="N", help="number of runs")
+    mc.add_argument("--workers", type=int, default=None, metavar="W",
+                    help="local worker processes (default: one per core)")
+    mc.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                    help="an existing Dask scheduler, e.g. tcp://host:8786")
+    mc.add_argument("--out", default="montecarlo.csv", metavar="FILE",
+                    help="the table, .csv or .parquet (default montecarlo.csv); the summary "
+                         "goes to FILE.summary.json")
+    duration_flag(mc)
+    mc.add_argument("--first-seed", type=int, default=0, metavar="S",
+                    help="seeds S .. S+N-1 (default 0); --n 1 --first-seed S reruns one")
+    mc.add_argument("--resume", action="store_true",
+                    help="keep the rows of FILE.partial (or FILE) and run only the missing "
+                         "seeds")
+    mc.add_argument("--connect-timeout", type=float, default=30.0, metavar="S",
+                    help="with --scheduler: wait at most S seconds for a worker (default 30)")
+    quiet_flag(mc)
+    config_flags(mc)
+    mc.set_defaults(func=run)
+
+
+def run(args) -> int:
+    try:  # an optional dependency: the extra ``montecarlo``
+        import dask.distributed  # noqa: F401
+    except ImportError as err:
+        raise UsageError(f"needs dask.distributed ({err}): "
+                         "pip install 'diablo-drake[montecarlo]'") from None
+    from diablo_drake.analysis.montecarlo import (
+        CampaignLostError,
+        RowStream,
+        columns,
+        format_summary,
+        replace_atomically,
+        run_campaign,
+        summarize,
+        write_table,
+    )
+    from diablo_drake.scenarios.config import check_duration
+
+    if args.n < 1:
+        raise ConfigError(f"--n={args.n}: must be >= 1")
+    # Each worker is a process holding a whole diagram (~150 MB): more than a few per core
+    # only queues them and, past memory, kills them.
+    max_workers = 4 * (os.cpu_count() or 1)
+    if args.workers is not None and not 1 <= args.workers <= max_workers:
+        raise ConfigError(f"--workers={args.workers}: allowed range [1, {max_workers}] "
+                          f"(4 per core)")
+    if args.first_seed < 0 or args.first_seed + args.n > 2**32:
+        raise ConfigError(f"--first-seed={args.first_seed}: seeds must lie in [0, 2**32)")
+    out = Path(args.out)
+    check_output_file("--out", out)  # a folder or a read-only place: before the runs
+    if out.suffix == ".parquet":
+        try:
+            import pyarrow  # noqa: F401
+        except ImportError:
+            raise ConfigError(f"--out={out}: Parquet needs pyarrow (pip install pyarrow); "
+                              "or write .csv") from None
+    connect_timeout = args.connect_timeout
+    if not (math.isfinite(connect_timeout) and connect_timeout > 0):
+        raise ConfigError(f"--connect-timeout={connect_timeout}: must be a positive number "
+                          "of seconds")
+    scenario = config_from_args(args, "montecarlo")
+    duration = float(scenario.duration_s if args.duration is None
+                     else check_duration(args.duration))
+    seeds = range(args.first_seed, args.first_seed + args.n)
+    # The rows go to FILE.partial as they come; FILE (and its summary) only when all are in.
+    partial = out.with_name(out.name + ".partial")
+    summary_path = out.with_name(out.name + ".summary.json")
+    fieldnames = columns(duration)
+    done = resumed_rows(out, partial, fieldnames, duration, seeds) if args.resume else []
+    stream = RowStream(partial, fieldnames, done)
+
+    def incomplete(why: str) -> None:
+        so_far = sorted(stream.rows, key=lambda r: r["seed"])
+        write_summary(summary_path, summarize(so_far, scenario.name, duration), partial,
+                      complete=False)
+        print(f"diablo-drake montecarlo: {why}: {len(so_far)} of {args.n} runs kept in "
+              f"{partial} (summary: {summary_path}, complete: false); --resume runs the "
+              "others", file=sys.stderr)
+
+    try:
+        with interrupts_raise(), progress_for("montecarlo", total=args.n - len(done),
+                                              unit="runs", quiet=args.quiet) as p:
+            rows, summary = run_campaign(scenario, args.n, first_seed=args.first_seed,
+                                         duration_s=duration, workers=args.workers,
+                                         scheduler=args.scheduler, progress=p,
+                                         done_rows=done, on_row=stream.write,
+                                         connect_timeout_s=connect_timeout)
+    except Interrupted as err:
+        stream.close()
+        incomplete(f"interrupted ({err})")
+        return err.code
+    except CampaignLostError as err:
+        stream.close()
+        incomplete(str(err))
+        return 1
+    except BaseException:
+        stream.close()
+        if not stream.rows:
+            partial.unlink(missing_ok=True)  # e.g. no worker at --scheduler: nothing ran
+        else:
+            incomplete("stopped by an error")
+        raise
+    stream.close()
+    replace_atomically(out, lambda tmp: write_table(rows, tmp, parquet=out.suffix == ".parquet"))
+    write_summary(summary_path, summary, out, complete=True)
+    partial.unlink(missing_ok=True)
+    print(format_summary(summary, rows))
+    print(f"wrote table: {out}\nwrote summary: {summary_path}", file=sys.stderr)
+    # A software error in any run is a bug to look at, not a campaign result: exit 1 (the
+    # table and the summary are written all the same, with the errors in their column).
+    return 1 if summary["errors"] else 0
+
+
+def resumed_rows(out: Path, partial: Path, expected: list[str], duration: float,
+                 seeds: range) -> list[dict]:
+    """The rows of ``partial`` (or, without it, ``out``) whose seeds are in ``seeds``, checked
+    to be this campaign's: its columns, each row's draw for this ``--duration``."""
+    from diablo_drake.analysis.montecarlo import draw, read_rows
+
+    source = partial if partial.exists() else out
+    if not source.exists():
+        return []
+    fieldnames, rows = read_rows(source)
+    if fieldnames != expected:
+        raise ConfigError(f"--resume: {source} is not a table of this campaign (its columns "
+                          "differ)")
+    kept = {}
+    for r in rows:
+        if r["seed"] not in seeds or r["head_mass_scale"] is None:
+            continue  # another range; a run whose draw failed is run again
+        for key, value in draw(r["seed"], duration).columns().items():
+            if not math.isclose(r[key], value, rel_tol=1e-12, abs_tol=1e-15):
+                raise ConfigError(f"--resume: {source} row of seed {r['seed']} has {key}="
+                                  f"{r[key]!r}, not this campaign's {value!r} (another "
+                                  "--duration?)")
+        kept[r["seed"]] = r
+    return list(kept.values())
+
+
+def write_summary(path: Path, summary: dict, table: Path, complete: bool) -> None:
+    """The summary, with the table it describes and whether that table is complete, written
+    atomically to ``path``."""
+    from diablo_drake.analysis.montecarlo import replace_atomically
+
+    summary["table"] = str(table)
+    summary["complete"] = complete
+    replace_atomically(path, lambda tmp: tmp.write_text(json.dumps(summary, indent=2) + "\n"))
