@@ -23,8 +23,6 @@ HISTORY = [re.compile(p, re.I) for p in (
     r"\b(?:they|it|we) used to\b",
 )]
 
-#: Files another branch rewrites; they join the check once it lands.
-PENDING = {"diablo_drake/cli.py"}
 
 
 def _files():
@@ -40,8 +38,6 @@ def history_hits(files) -> list[str]:
     hits = []
     for path in files:
         name = path.relative_to(ROOT).as_posix()
-        if name in PENDING:
-            continue
         for number, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
             found = [m.group(0) for p in HISTORY for m in p.finditer(line)]
             if found:
