@@ -194,10 +194,12 @@ class _Truth:
         """The wheel axles' speed along the heading (m/s) and the head's yaw rate (rad/s)."""
         from pydrake.math import RollPitchYaw
 
+        from diablo_drake.scenarios.metrics import rpy_rates
+
         plant, head = self.plant, self.handles.head
         rpy = RollPitchYaw(plant.EvalBodyPoseInWorld(plant_context, head).rotation())
         w_W = plant.EvalBodySpatialVelocityInWorld(plant_context, head).rotational()
-        yaw_rate = rpy.CalcRpyDtFromAngularVelocityInParent(w_W)[2]
+        yaw_rate = rpy_rates(rpy, w_W)[2]
         v = sum(plant.EvalBodySpatialVelocityInWorld(plant_context, b).translational()
                 for b in self.wheels) / len(self.wheels)
         yaw = rpy.yaw_angle()

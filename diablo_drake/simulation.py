@@ -230,8 +230,10 @@ class DiabloSimulation:
 
         ``progress``: a :class:`diablo_drake.progress.Progress` told the simulated seconds.
         A software error inside the simulation raises (it is a bug, not a fall). If the
-        simulator fails after the robot fell (on the ground: tilted past the fall bound or
-        its head down), the run ends there and is reported as fallen (``result.failure``).
+        simulator fails after the robot had fallen (by the fall check on the states logged
+        before the failure: tilted past the fall bound, or its head or a roller on the ground
+        outside the seated modes), the run ends there and is reported as fallen
+        (``result.failure``).
         """
         duration = (self.config.duration_s if duration_s is None
                     else check_duration(duration_s, "DiabloSimulation.run", "duration_s"))
@@ -246,27 +248,24 @@ class DiabloSimulation:
                     self.simulator.AdvanceTo(min(end, self.context.get_time() + 0.5))
                     progress.update(self.context.get_time() - start)
         except (Exception, SystemExit) as err:  # Drake reports some failures as SystemExit
-            if not self._on_the_ground():
+            if not self._had_fallen():
                 raise
             self.failure = (float(self.context.get_time()), _one_line(err))
         wall = time.perf_counter() - t0
         return self.result(end, wall)
 
-    def _on_the_ground(self) -> bool:
-        """The fall check on the plant's state now (after a failed step)."""
+    def _had_fallen(self) -> bool:
+        """The fall check on the states the run logged (never the state the failing step
+        left): an exception is a fall only when the robot had already fallen before it."""
         from diablo_drake.scenarios import metrics as mx
 
-        state = self.plant.GetPositionsAndVelocities(
-            self.plant.GetMyContextFromRoot(self.context))
         logs = self._logs()
-        states = state[:, None]
-        times = np.array([self.context.get_time()])
-        if logs and logs["state"].data.shape[1]:
-            states = np.column_stack([logs["state"].data, state])
-            times = np.append(logs["state"].times, times)
+        if not logs or not logs["state"].data.shape[1]:
+            return False
         truth = mx.TruthEvaluator(self.plant, self.built.scene_graph, self.built.robot,
-                                  self.config.terrain).evaluate(states)
-        return bool(mx.fall_check(times, truth)[0])
+                                  self.config.terrain).evaluate(logs["state"].data)
+        return bool(mx.fall_check(logs["state"].times, truth,
+                                  seated=mx.seated(logs["command"].data))[0])
 
     def _logs(self) -> dict:
         logs = {}

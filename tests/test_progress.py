@@ -14,6 +14,7 @@ import pytest
 
 from diablo_drake import cli, progress
 from diablo_drake.analysis import delay_margin, roa
+from diablo_drake.analysis import roa_certificate as roa_cert
 from diablo_drake.progress import Progress, progress_for
 
 LINE = re.compile(r"^work: (\d+)/4 runs, step \d+ \((\d+ s) elapsed(, ~\d+ s left)?\)$")
@@ -178,12 +179,13 @@ def test_analyze_delay_margin_json_stays_clean(monkeypatch, capsys, quiet):
 
 
 def _fake_roa(monkeypatch):
-    def certify(leg_length_m, params=None, steps=roa.RHO_BISECTION_STEPS, progress=None,
+    def certify(leg_length_m, params=None, steps=roa_cert.RHO_BISECTION_STEPS, progress=None,
                 **_options):  # fast=...: the real one's paths, not the fake's concern
-        for _ in range(roa.certify_solves(steps)):
+        for _ in range(roa_cert.certify_solves(steps)):
             progress.advance(status="fake SOS")
         S = np.eye(8)
-        return roa.Certificate(leg_length_m, 0.04, 0.01, 0.09, S, 0.0, 0.2, None, "fake", 0.0)
+        return roa_cert.Certificate(leg_length_m, 0.04, 0.01, 0.09, S, 0.0, 0.2, None,
+                                       "fake", 0.0)
 
     monkeypatch.setattr(roa, "certify", certify)
     monkeypatch.setattr(roa, "survives", lambda leg, theta, pitch=0.0, supervisor=True,
@@ -205,7 +207,7 @@ def test_roa_progress_per_bisection_step(monkeypatch, capsys, quiet):
         assert mine == []
         return
     total = roa.roa_steps()
-    assert total == roa.certify_solves() + 6 * roa.bisection_runs()
+    assert total == roa_cert.certify_solves() + 6 * roa.bisection_runs()
     assert mine[-1].startswith(f"roa: {total}/{total} steps, done (")
     assert any("left)" in line for line in mine[:-1])  # the time left, while there is some
 

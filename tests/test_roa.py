@@ -8,6 +8,7 @@ import pytest
 
 from diablo_drake import cli
 from diablo_drake.analysis import roa
+from diablo_drake.analysis import roa_certificate as roa_cert
 from diablo_drake.control import design
 from diablo_drake.control.balance import BalanceLimits
 from diablo_drake.hardware.motor import TorqueEnvelope, available_torque
@@ -20,7 +21,8 @@ LEG = 0.20
 @pytest.fixture(scope="module")
 def model():
     result = design.design_balance(LEG)
-    return roa.polynomial_model(result), roa.limits(DiabloParams(), result.parameters)
+    return (roa_cert.polynomial_model(result),
+            roa_cert.limits(DiabloParams(), result.parameters))
 
 
 def _true_field(result, z, du):
@@ -30,18 +32,18 @@ def _true_field(result, z, du):
     return np.concatenate([z[3:6], qdd, [z[0], z[2]]])
 
 
-def _poly_field(m: roa.PolynomialModel, z, du):
-    y = z / roa.STATE_SCALE
+def _poly_field(m: roa_cert.PolynomialModel, z, du):
+    y = z / roa_cert.STATE_SCALE
     env = {m.y[i]: y[i] for i in range(8)}
     out = [m.drift[k].Evaluate(env) + sum(m.input_columns[j][k].Evaluate(env) * du[j]
                                           for j in range(2)) for k in range(8)]
-    return np.asarray(out) * roa.STATE_SCALE
+    return np.asarray(out) * roa_cert.STATE_SCALE
 
 
 def test_cubic_model_matches_the_exact_dynamics_to_fourth_order(model):
     m, _ = model
     rng = np.random.default_rng(0)
-    direction = rng.normal(size=8) * roa.STATE_SCALE
+    direction = rng.normal(size=8) * roa_cert.STATE_SCALE
     du = np.array([1.0, -2.0])
     errors = []
     for s in (0.2, 0.1):
@@ -52,7 +54,7 @@ def test_cubic_model_matches_the_exact_dynamics_to_fourth_order(model):
 
 def test_unsaturated_set_never_saturates(model):
     m, lim = model
-    rho = roa.unsaturated_rho(m, lim)
+    rho = roa_cert.unsaturated_rho(m, lim)
     rng = np.random.default_rng(1)
     L = np.linalg.cholesky(np.linalg.inv(m.S))
     worst = 0.0
@@ -71,8 +73,8 @@ def test_unsaturated_set_never_saturates(model):
 
 def test_unsaturated_sos_bound_holds_on_the_exact_dynamics(model):
     m, _ = model
-    rho = roa.unsaturated_sos_rho(m)
-    assert rho > roa.unsaturated_rho(*model)  # saturation, not the dynamics, limits first
+    rho = roa_cert.unsaturated_sos_rho(m)
+    assert rho > roa_cert.unsaturated_rho(*model)  # saturation, not the dynamics, limits first
     rng = np.random.default_rng(2)
     L = np.linalg.cholesky(np.linalg.inv(m.S))
     for _ in range(500):  # V' < 0 inside the set, exact model, no saturation
@@ -126,7 +128,7 @@ def simulate_2d(result, z0, duration_s=3.0, substeps=2):
 
 @pytest.fixture(scope="module")
 def certificate():
-    return roa.certify(LEG, steps=3)  # fewer bisection steps: a smaller set, as valid
+    return roa_cert.certify(LEG, steps=3)  # fewer bisection steps: a smaller set, as valid
 
 
 @pytest.mark.slow
@@ -175,9 +177,9 @@ def test_fast_sos_program_decides_as_the_original(model):
     """The reduced, split program (sos_feasible's default) certifies where the original
     single program does, and refuses where it refuses."""
     m, lim = model
-    lo, hi = roa.unsaturated_rho(m, lim), roa.unsaturated_sos_rho(m)
+    lo, hi = roa_cert.unsaturated_rho(m, lim), roa_cert.unsaturated_sos_rho(m)
     for rho in (lo, hi):
-        ok, H = roa.sos_feasible(m, lim, rho)
-        assert ok == roa.sos_feasible(m, lim, rho, fast=False)[0]
+        ok, H = roa_cert.sos_feasible(m, lim, rho)
+        assert ok == roa_cert.sos_feasible(m, lim, rho, fast=False)[0]
         assert (H is not None) == ok
-    assert roa.sos_feasible(m, lim, lo)[0] and not roa.sos_feasible(m, lim, hi)[0]
+    assert roa_cert.sos_feasible(m, lim, lo)[0] and not roa_cert.sos_feasible(m, lim, hi)[0]

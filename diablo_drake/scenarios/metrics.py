@@ -28,6 +28,33 @@ FALL_ANGLE_RAD = TILT_LIMIT_RAD  # |pitch| or |rod angle| beyond this: fallen
 CONTACT_CLEARANCE_M = 0.005  # head box, rollers or hip axes this close to the terrain: fallen
 ESTIMATION_SKIP_S = 0.5  # estimation errors are taken after the start-up transient
 SETTLE_WINDOW_S = 1.0  # the settled-pendulum window at the end of the run
+#: Drake's roll-pitch-yaw rates are singular at |pitch| = 90 deg (it refuses within 0.458 deg):
+#: within this margin the rates are the angular velocity's components instead (rpy_rates).
+GIMBAL_MARGIN_RAD = math.radians(1.0)
+
+
+def rpy_rates(rpy, w_W) -> np.ndarray:
+    """[roll, pitch, yaw] rates (rad/s) of ``rpy`` (a ``RollPitchYaw``) for the angular velocity
+    ``w_W`` in the world: the Euler-angle rates, except within ``GIMBAL_MARGIN_RAD`` of
+    |pitch| = 90 deg, where they are singular (a head pitched onto its nose): there the
+    components of ``w_W`` along the head's forward axis, the heading's lateral axis and the
+    vertical (what the rates tend to as the pitch goes to 0; bounded, and only a fallen
+    robot reaches that pitch)."""
+    pitch, yaw = rpy.pitch_angle(), rpy.yaw_angle()
+    if abs(math.cos(pitch)) > math.sin(GIMBAL_MARGIN_RAD):
+        return np.asarray(rpy.CalcRpyDtFromAngularVelocityInParent(w_W))
+    w = np.asarray(w_W, dtype=float)
+    forward = rpy.ToRotationMatrix().matrix()[:, 0]
+    lateral = np.array([-math.sin(yaw), math.cos(yaw), 0.0])
+    return np.array([forward @ w, lateral @ w, w[2]])
+
+
+def seated(command) -> np.ndarray:
+    """Per log sample, whether the command's mode lets the rollers touch (crawl, stand-up,
+    sit-down, recovery): ``command`` the command log's data (rows ``COMMAND``)."""
+    from diablo_drake.control.modes import SEATED_MODES
+
+    return np.isin(np.round(command[COMMAND["mode"]]), SEATED_MODES)
 
 
 def terrain_height(terrain: TerrainConfig, geometry, x, y):
@@ -98,7 +125,7 @@ class TruthEvaluator:
             X_WH = plant.EvalBodyPoseInWorld(ctx, h.head)
             rpy = RollPitchYaw(X_WH.rotation())
             w_W = plant.EvalBodySpatialVelocityInWorld(ctx, h.head).rotational()
-            rates = rpy.CalcRpyDtFromAngularVelocityInParent(w_W)
+            rates = rpy_rates(rpy, w_W)
             yaw = rpy.yaw_angle()
             out["roll"][k], out["pitch"][k], out["yaw"][k] = (
                 rpy.roll_angle(), rpy.pitch_angle(), yaw)
@@ -211,10 +238,7 @@ def compute_metrics(name, times, truth, torque, estimate, command, *, duration_s
     ``ACTUATORS``/``ESTIMATE``/``COMMAND``), sampled at ``times`` like ``truth``;
     ``status``: the supervisor's log, if any."""
     times = np.asarray(times)
-    from diablo_drake.control.modes import SEATED_MODES
-
-    seated = np.isin(np.round(command[COMMAND["mode"]]), SEATED_MODES)
-    fell, fell_time, reason = fall_check(times, truth, failure, seated)
+    fell, fell_time, reason = fall_check(times, truth, failure, seated(command))
     simulated = float(times[-1]) if len(times) else 0.0
     if failure is not None:
         simulated = float(failure[0])

@@ -1,0 +1,92 @@
+"""A bug is a bug and a fall is a fall: an exception inside the simulation raises unless the
+robot had already fallen in the states the run logged, whichever tick it comes at (on or off
+the 5 ms log grid, standing or seated); the metrics have no gimbal-lock singularity."""
+
+import math
+
+import numpy as np
+import pytest
+from pydrake.math import RollPitchYaw
+
+import diablo_drake as dd
+from diablo_drake.estimation.complementary import ComplementaryFilter
+from diablo_drake.scenarios import metrics as mx
+
+
+class InjectedBugError(RuntimeError):
+    """What the patched estimator law raises."""
+
+
+def _inject_bug_at(monkeypatch, tick: int) -> None:
+    """The estimator's law (it runs every tick, in every mode) raises at its ``tick``-th call
+    (the first is the initialisation's)."""
+    step = ComplementaryFilter.step
+    calls = [0]
+
+    def buggy(self, *args, **kwargs):
+        calls[0] += 1
+        if calls[0] == tick:
+            raise InjectedBugError(f"injected at call {tick}")
+        return step(self, *args, **kwargs)
+
+    monkeypatch.setattr(ComplementaryFilter, "step", buggy)
+
+
+# Ticks on the 5 ms log grid (5, 1000) and off it, at the start and after a second of balance.
+@pytest.mark.parametrize("tick", [2, 3, 5, 6, 7, 1000, 1001, 1002, 1003])
+def test_a_bug_while_standing_raises(monkeypatch, tick):
+    _inject_bug_at(monkeypatch, tick)
+    sim = dd.DiabloSimulation("balance")
+    with pytest.raises(InjectedBugError):
+        sim.run(tick * sim.config.dt_s + 0.02)
+
+
+@pytest.mark.parametrize("tick", [2, 5, 7, 501])
+def test_a_bug_while_seated_raises(monkeypatch, tick):
+    """Seated, the rollers touch the ground: that is not a fall, so the bug is not one."""
+    _inject_bug_at(monkeypatch, tick)
+    sim = dd.DiabloSimulation(dd.load_config("balance", {"initial": {"pose": "crawl"}}))
+    with pytest.raises(InjectedBugError):
+        sim.run(tick * sim.config.dt_s + 0.02)
+
+
+def test_a_bug_exits_1_from_the_command_line(monkeypatch, capsys):
+    """The CLI reports it as a software error (its traceback, exit 1), never as a fall."""
+    import json
+
+    from diablo_drake.cli import main
+
+    _inject_bug_at(monkeypatch, 7)
+    assert main(["simulate", "balance", "--duration", "0.05", "--json"]) == 1
+    captured = capsys.readouterr()
+    assert "InjectedBugError: injected at call 7" in captured.err
+    assert "Traceback" in captured.err
+    assert json.loads(captured.out)["fell"] is None
+
+
+def test_the_rates_match_drake_away_from_gimbal_lock_and_stay_finite_at_it():
+    w = np.array([0.1, -0.2, 0.3])
+    for pitch in (-1.5, -0.3, 0.0, 0.4, 1.5):
+        rpy = RollPitchYaw(0.2, pitch, -0.7)
+        np.testing.assert_allclose(mx.rpy_rates(rpy, w),
+                                   rpy.CalcRpyDtFromAngularVelocityInParent(w))
+    for pitch in (math.pi / 2, -math.pi / 2, math.pi / 2 - 1e-3):
+        rates = mx.rpy_rates(RollPitchYaw(0.2, pitch, -0.7), w)
+        assert np.all(np.isfinite(rates))
+        assert rates[2] == pytest.approx(w[2])  # the vertical component: the turn rate
+
+
+def test_a_fall_onto_the_nose_is_a_fall():
+    """A head pitched to 90 deg (where the Euler rates are singular) evaluates, and falls."""
+    from diablo_drake.model import robot
+
+    sim = dd.DiabloSimulation("balance")
+    plant = sim.plant
+    context = plant.CreateDefaultContext()
+    robot.standing_state(plant, context, sim.built.robot, pitch_rad=math.pi / 2)
+    state = plant.GetPositionsAndVelocities(context)
+    truth = mx.TruthEvaluator(plant, sim.built.scene_graph, sim.built.robot,
+                              sim.config.terrain).evaluate(np.column_stack([state, state]))
+    assert abs(truth["pitch"][0]) == pytest.approx(math.pi / 2, abs=1e-6)
+    fell, _, reason = mx.fall_check(np.array([0.0, 0.005]), truth)
+    assert fell and "pitch" in reason
