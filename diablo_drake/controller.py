@@ -289,6 +289,7 @@ def build_controller(config: DiabloConfig, controllers: dict | None = None):
         builder.Connect(stack_torque, switch.GetInputPort("command"))
         builder.ConnectInput("joints", supervisor.GetInputPort("joints"))
         builder.ConnectInput("imu", supervisor.GetInputPort("imu"))
+        builder.ConnectInput("command", supervisor.GetInputPort("operator_command"))
         stack_torque = switch.get_output_port()
         status = supervisor.GetOutputPort("status")
         systems["supervisor"] = supervisor

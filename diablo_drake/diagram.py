@@ -21,9 +21,10 @@ import numpy as np
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
-from diablo_drake.config import DiabloConfig, load_config
+from diablo_drake.config import CommandPoint, DiabloConfig, load_config
 from diablo_drake.control.commands import CommandSource
 from diablo_drake.controller import build_controller
+from diablo_drake.fields import spec_of
 from diablo_drake.model import robot
 from diablo_drake.signals import COMMAND
 from diablo_drake.station import build_station
@@ -173,6 +174,9 @@ def build_diablo_diagram(config: DiabloConfig | str | None = None, *, meshcat=No
                          station=station, controller=controller, visualizer=visualizer)
 
 
+_DEFAULT_CONFIG = DiabloConfig()  # the ranges command_vector checks a field against
+
+
 def command_vector(**fields) -> np.ndarray:
     """The ``command`` port's value (``COMMAND`` layout) from named fields.
 
@@ -180,6 +184,9 @@ def command_vector(**fields) -> np.ndarray:
     ``roll_rad``, ``split_rad``, and ``mode`` (a requested mode's name: ``balance``,
     ``crawl``, ``stand_up``, ``sit_down``, ``jump``). Left out: standing at 0.20 m, no
     request. Rates and accelerations of the references are zero (a constant command).
+    Each field is checked as a scenario's command breakpoint is (finite, in its range; the
+    leg length in the default balance design's); else :class:`~diablo_drake.yaml_io.ConfigError`
+    (a ``ValueError``) naming it.
     """
     from diablo_drake.config import REQUESTABLE_MODES
     from diablo_drake.control.modes import MODE
@@ -194,9 +201,9 @@ def command_vector(**fields) -> np.ndarray:
     mode = values.pop("mode")
     if mode is not None and mode not in REQUESTABLE_MODES:
         raise ValueError(f"command_vector: mode={mode!r}: allowed {list(REQUESTABLE_MODES)}")
-    for name, value in values.items():
-        if not np.isfinite(float(value)):
-            raise ValueError(f"command_vector: {name}={value!r}: must be finite")
+    point_fields = {f.name: f for f in dc.fields(CommandPoint)}
+    for name, value in values.items():  # the ranges of a YAML command, at the default design
+        spec_of(point_fields[name]).check("command_vector", name, value, root=_DEFAULT_CONFIG)
     out = np.zeros(COMMAND.size)
     out[COMMAND["speed"]] = values["speed_mps"]
     out[COMMAND["yaw_rate"]] = values["yaw_rate_radps"]

@@ -90,3 +90,48 @@ def test_a_fall_onto_the_nose_is_a_fall():
     assert abs(truth["pitch"][0]) == pytest.approx(math.pi / 2, abs=1e-6)
     fell, _, reason = mx.fall_check(np.array([0.0, 0.005]), truth)
     assert fell and "pitch" in reason
+
+
+# --------------------------------------------------------------------------------------------
+# Non-finite commands
+# --------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("field", ["speed", "yaw_rate", "leg_length", "pitch", "speed_accel"])
+def test_a_nan_on_the_command_port_sends_the_robot_to_safe_mode(field):
+    """Fed by any Drake system, a NaN field trips the supervisor (whatever the shaping makes
+    of it), and a NaN speed never drives the wheels."""
+    from diablo_drake.signals import COMMAND
+
+    sim = dd.DiabloSimulation("balance", export_command=True)
+    command = dd.command_vector()
+    command[COMMAND[field]] = float("nan")
+    sim.diagram.GetInputPort("command").FixValue(sim.context, command)
+    result = sim.run(1.0)
+    m = result.metrics
+    assert m["safe_mode_entered"] and m["safe_mode_reason"] == "operator command not finite"
+    assert m["safe_mode_time_s"] <= sim.config.supervisor.check_period + 1e-9
+    assert abs(result.truth["x"][-1]) < 0.1  # it sat down where it stood
+
+
+def test_the_speed_shaper_holds_on_a_non_finite_speed():
+    from diablo_drake.control.balance import BalanceSchedule
+    from diablo_drake.control.speed_shaper import SpeedShaper, SpeedShaping
+    from diablo_drake.signals import COMMAND
+
+    config = dd.load_config("balance")
+    shaper = SpeedShaper(SpeedShaping(), BalanceSchedule.from_params(config.params), 0.001)
+    command = dd.command_vector(speed_mps=1.0).tolist()
+    state = shaper.step(command, [0.5, 0.1])
+    command[COMMAND["speed"]] = float("nan")
+    assert shaper.step(command, state) == state
+
+
+@pytest.mark.parametrize("fields, named", [
+    ({"speed_mps": float("nan")}, "speed_mps=nan"),
+    ({"speed_mps": 1e300}, "speed_mps=1e+300: allowed range [-10, 10]"),
+    ({"leg_length_m": -5.0}, "leg_length_m=-5.0: allowed range [0.06, 0.2681]"),
+    ({"yaw_rate_radps": float("inf")}, "yaw_rate_radps=inf"),
+])
+def test_command_vector_checks_fields_as_yaml_commands(fields, named):
+    with pytest.raises(ValueError, match=r"^command_vector: ") as err:
+        dd.command_vector(**fields)
+    assert named in str(err.value)

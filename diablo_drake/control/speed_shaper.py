@@ -106,6 +106,8 @@ class SpeedShaper(LeafSystem):
         v, a = state
         if v == c[_SPEED] and a == 0.0 and c[_ACCEL] == 0.0:
             return state
+        if not (math.isfinite(c[_SPEED]) and math.isfinite(c[_ACCEL])):
+            return state  # a non-finite speed never drives: held (the supervisor trips)
         a_min, a_max, j_max = self.limits(c[_LEG])
         # The command's own acceleration, plus a pull on the speed error: linear (gain w)
         # near zero, and for large errors the acceleration from which the jerk limit can

@@ -9,7 +9,8 @@ plant's truth):
   beyond its command by ``max_pitch_error_rad`` / ``max_roll_error_rad``, or the head's
   lowest roller estimated within ``min_clearance_m`` of the ground (wheel radius + leg
   length x cos(rod) + the roller's height under the hips at this pitch);
-* **watchdog**: an estimate or torque command that is not finite, or an estimate or an IMU
+* **watchdog**: an estimate, torque command or operator command (the controller's
+  ``command`` input, before any shaping) that is not finite, or an estimate or an IMU
   frame repeated bit for bit for ``stale_s`` (a real sensor's noise never repeats a frame;
   off when the simulated sensors are noise-free, whose frames can repeat at rest).
 
@@ -58,6 +59,7 @@ REASONS = (
     "estimate stale",
     "imu stale",
     "torque command not finite",
+    "operator command not finite",
 )
 _CODE = {name: k for k, name in enumerate(REASONS)}
 
@@ -193,6 +195,7 @@ def SafetySupervisor_(T):
             - command
             - joints
             - imu
+            - operator_command (optional)
             output_ports:
             - status
             - torque_route
@@ -227,6 +230,10 @@ def SafetySupervisor_(T):
             self.command_port = self.DeclareVectorInputPort("command", COMMAND.size)
             self.joints_port = self.DeclareVectorInputPort("joints", JOINTS.size)
             self.imu_port = self.DeclareVectorInputPort("imu", IMU.size)
+            # The command as the controller received it: a NaN field must trip the checks
+            # even where shaping turns it into a finite one (the speed shaper's clamps read
+            # a NaN speed error as the largest deceleration). Unconnected: not checked.
+            self.operator_port = self.DeclareVectorInputPort("operator_command", COMMAND.size)
             self.status_state = self.DeclareDiscreteState(np.array([0.0, 0.0, -1.0]))
             self.watchdog_state = self.DeclareDiscreteState(np.zeros(_WATCHDOG_SIZE))
             self.state_groups = {self.status_state: StateGroup("status", STATUS),
@@ -302,6 +309,9 @@ def SafetySupervisor_(T):
                 return "estimate not finite"
             if not _finite(self.torque_port.Eval(context)):
                 return "torque command not finite"
+            if self.operator_port.HasValue(context) and \
+                    not _finite(self.operator_port.Eval(context)):
+                return "operator command not finite"
             if n_est >= cfg.stale_ticks:
                 return "estimate stale"
             if n_imu >= cfg.stale_ticks:
