@@ -40,13 +40,8 @@ from diablo_drake.control.balance import (
 )
 from diablo_drake.control.height import HeightController, HeightLaw
 from diablo_drake.control.mixer import Mixer
-from diablo_drake.control.modes import (
-    MODE_STATE,
-    CommandShaper,
-    ModeManager,
-    ModeTorque,
-    add_mode_switches,
-)
+from diablo_drake.control.mode_outputs import CommandShaper, ModeTorque, add_mode_switches
+from diablo_drake.control.modes import MODE_STATE, ModeManager
 from diablo_drake.control.roll import RollController, RollLaw
 from diablo_drake.control.speed_shaper import SpeedShaper
 from diablo_drake.control.split import SplitAngleController, SplitLaw

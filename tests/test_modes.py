@@ -10,16 +10,14 @@ import pytest
 from pydrake.autodiffutils import AutoDiffXd
 
 from diablo_drake.control.mixer import mix
+from diablo_drake.control.mode_outputs import CommandShaper, ModeTorque, shaped_command
 from diablo_drake.control.modes import (
     MODE,
     MODE_STATE,
     PHASE,
-    CommandShaper,
     ModeConfig,
     ModeManager,
-    ModeTorque,
     leg_forces,
-    shaped_command,
 )
 from diablo_drake.signals import ACTUATORS, COMMAND, ESTIMATE, IMU, JOINTS
 
@@ -258,7 +256,7 @@ def test_a_lifted_robot_stops_its_wheels(tmp_path):
 @pytest.mark.parametrize("mode, phase", [("balance", 0), ("crawl", 0), ("jump", "flight"),
                                          ("stand_up", 0)])
 def test_the_mode_switches_pass_what_the_shaper_and_mode_torque_give(mode, phase):
-    """The controller's C++ route (modes.add_mode_switches): in balance the Selector's
+    """The controller's C++ route (mode_outputs.add_mode_switches): in balance the Selector's
     command and the stack's torques, elsewhere the Python systems' outputs. The oracle is the
     Python systems' own outputs on the same context, in every mode (they are exact in
     balance too, where the switch does not evaluate them)."""

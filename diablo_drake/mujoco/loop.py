@@ -34,7 +34,7 @@ import time
 import numpy as np
 
 from diablo_drake.control.mixer import MIXER_INPUTS, mix
-from diablo_drake.control.modes import shaped_command
+from diablo_drake.control.mode_outputs import shaped_command
 from diablo_drake.errors import InputError
 from diablo_drake.hardware.motor import available_torque
 from diablo_drake.hardware.sensors import encoder_reading, imu_reading
