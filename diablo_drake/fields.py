@@ -212,6 +212,32 @@ def unit_of(field: dc.Field) -> str:
     return next((u for suffix, u in _UNITS if field.name.endswith(suffix)), "")
 
 
+# --------------------------------------------------------------------------------------------
+# Records: our dataclasses, and Drake's own config structs held in the tree
+# --------------------------------------------------------------------------------------------
+#: Drake's config structs (pydrake's ``__fields__``) the tree holds: per struct, the fields a
+#: file may set (name -> Spec) and those the build sets itself (name -> why).
+_STRUCTS: dict[type, tuple[dict, dict]] = {}
+
+
+def declare_struct(cls, settable: dict[str, Spec], derived: dict[str, str]) -> None:
+    """Let the tree hold Drake's config struct ``cls`` (e.g. ``MultibodyPlantConfig``): the
+    ``settable`` fields load, check and appear in the schema like our records' fields; the
+    ``derived`` ones are set by the build, and a file that sets one is told why."""
+    unknown = (set(settable) | set(derived)) - {f.name for f in cls.__fields__}
+    if unknown:
+        raise ValueError(f"{cls.__name__}: no fields {sorted(unknown)}")
+    _STRUCTS[cls] = (dict(settable), dict(derived))
+    for cache in (_yaml_fields, _hints, _yaml_names):
+        cache.cache_clear()
+
+
+def is_record(obj) -> bool:
+    """A dataclass or a declared Drake struct (class or instance)."""
+    cls = obj if isinstance(obj, type) else type(obj)
+    return dc.is_dataclass(cls) or cls in _STRUCTS
+
+
 def yaml_fields(record) -> tuple[dc.Field, ...]:
     """The fields of a record (class or instance) that YAML holds."""
     return _yaml_fields(record if isinstance(record, type) else type(record))
@@ -219,7 +245,17 @@ def yaml_fields(record) -> tuple[dc.Field, ...]:
 
 @functools.cache
 def _yaml_fields(cls) -> tuple[dc.Field, ...]:
-    return tuple(f for f in dc.fields(cls) if f.metadata.get("yaml", True))
+    if cls not in _STRUCTS:
+        return tuple(f for f in dc.fields(cls) if f.metadata.get("yaml", True))
+    settable, _ = _STRUCTS[cls]
+    default, out = cls(), []
+    for drake_field in cls.__fields__:
+        if drake_field.name in settable:  # a dataclass field in all but its class
+            f = dc.field(default=getattr(default, drake_field.name),
+                         metadata={"spec": settable[drake_field.name], "yaml": True})
+            f.name, f.type = drake_field.name, drake_field.type
+            out.append(f)
+    return tuple(out)
 
 
 def check(record, src: str = "", prefix: str = "", root=None) -> None:
@@ -239,11 +275,11 @@ def check(record, src: str = "", prefix: str = "", root=None) -> None:
                 and (value is None) != (getattr(record, declared.together) is None):
             _fail(src, f"{prefix.rstrip('.')}: set both {f.name} and {declared.together}, "
                        "or neither")
-        if dc.is_dataclass(value):
+        if is_record(value):
             check(value, src, name + ".", root)
         elif isinstance(value, list | tuple):
             for k, item in enumerate(value):
-                if dc.is_dataclass(item):
+                if is_record(item):
                     check(item, src, f"{name}[{k}].", root)
                 else:
                     _check_finite(src, f"{name}[{k}]", item)
@@ -289,7 +325,7 @@ def _build(schema, data, default):
     inner = _optional(schema)
     if inner is not None:
         return None if data is None else _build(inner, data, default)
-    if dc.is_dataclass(schema):
+    if is_record(schema):
         out = copy.deepcopy(default) if default is not None else schema()
         hints = _hints(schema)
         for key, value in data.items():
@@ -305,6 +341,8 @@ def _build(schema, data, default):
 
 @functools.cache
 def _hints(cls) -> dict:
+    if cls in _STRUCTS:
+        return {f.name: f.type for f in cls.__fields__}
     return typing.get_type_hints(cls)
 
 
@@ -327,14 +365,17 @@ def check_types(source, schema, data, where: str = "") -> None:
             check_types(source, inner, data, where)
         return
     label = where or "<top level>"
-    if dc.is_dataclass(schema):
+    if is_record(schema):
         names = _yaml_names(schema)
+        derived = _STRUCTS[schema][1] if schema in _STRUCTS else {}
         if not isinstance(data, dict):
             _fail(source, f"{label}: expected a mapping with keys {sorted(names)}, got "
                           f"{short(data)}")
         hints = _hints(schema)
         for key, value in data.items():
             name = f"{where}.{key}" if where else str(key)
+            if key in derived:
+                _fail(source, f"{name}: {derived[key]}")
             if key not in names:
                 _fail(source, f"unknown key {short(name)} (allowed at {label}: "
                               f"{', '.join(names)}){did_you_mean(key, names)}")

@@ -174,7 +174,8 @@ def build_station(config: DiabloConfig) -> StationParts:
     lin = config.linearization
     builder = DiagramBuilder()
     r = config.robot
-    plant_config = robot.make_plant_config(linearization=lin, time_step=dt)
+    plant_config = robot.make_plant_config(linearization=lin, time_step=dt,
+                                           base=config.plant)
     _, plant, scene_graph, handles = robot.build_plant(
         builder=builder, config=plant_config, finalize=False,
         terrain=config.terrain, **robot.head_options(r))

@@ -5,7 +5,6 @@ fine); a tree with one field made wrong is refused with one ConfigError line, ex
 Bounded: a few dozen examples, well under a minute."""
 
 import contextlib
-import dataclasses as dc
 import io
 import math
 import tempfile
@@ -21,7 +20,7 @@ from hypothesis import strategies as st
 from diablo_drake.cli import main
 from diablo_drake.config import DiabloConfig, ScenarioWarning, load_config, schema_fields
 from diablo_drake.diagram import LOG_PERIOD_S
-from diablo_drake.fields import Ref, spec_of
+from diablo_drake.fields import Ref, is_record, spec_of
 from diablo_drake.simulation import DiabloSimulation
 from diablo_drake.yaml_io import ConfigError
 
@@ -41,9 +40,9 @@ def _is_record(f) -> bool:
     args = [a for a in typing.get_args(t) if a is not type(None)]
     if args and typing.get_origin(t) is not list:
         t = args[0]
-    if typing.get_origin(t) is list and dc.is_dataclass(typing.get_args(t)[0]):
+    if typing.get_origin(t) is list and is_record(typing.get_args(t)[0]):
         return True
-    return dc.is_dataclass(t)
+    return is_record(t)
 
 
 LEAVES = [(name, f) for name, f in schema_fields() if _leaf(name, f)]

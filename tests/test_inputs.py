@@ -356,3 +356,35 @@ def test_mode_and_motor_numbers_exit_2_on_simulate(tmp_path, capsys, text, named
 ])
 def test_numbers_at_their_bounds_load(tmp_path, text):
     load_config(_file(tmp_path, text + "\n"))
+
+
+# --------------------------------------------------------------------------------------------
+# Drake's plant config, held in the tree
+# --------------------------------------------------------------------------------------------
+def test_the_plant_config_is_drakes_own_and_reaches_the_plant():
+    from pydrake.multibody.plant import MultibodyPlantConfig
+
+    from diablo_drake.simulation import DiabloSimulation
+
+    config = load_config("balance", {"plant": {"discrete_contact_approximation": "sap",
+                                               "sap_near_rigid_threshold": 0.5}})
+    assert isinstance(config.plant, MultibodyPlantConfig)
+    plant = DiabloSimulation(config).plant
+    assert plant.get_discrete_contact_approximation().name == "kSap"
+    assert plant.get_sap_near_rigid_threshold() == 0.5
+    assert plant.time_step() == config.dt_s  # the build's, from the controller period
+
+
+@pytest.mark.parametrize("plant, message", [
+    ("{time_step: 0.002}", "plant.time_step: set by the build: the plant steps at the "
+                           "controller period (set controllers.balance.dt_s)"),
+    ("{contact_model: hydroelastic}", "plant.contact_model: set by the build: point contact"),
+    ("{discrete_contact_approximation: tamsi}",
+     "plant.discrete_contact_approximation='tamsi': allowed ['lagged', 'similar', 'sap']"),
+    ("{sap_near_rigid_threshold: -1.0}",
+     "plant.sap_near_rigid_threshold=-1.0: allowed range [0, 100]"),
+])
+def test_the_plant_config_refuses_what_the_build_sets(tmp_path, plant, message):
+    with pytest.raises(ConfigError) as err:
+        load_config(_file(tmp_path, f"plant: {plant}\n"))
+    assert message in str(err.value) and "\n" not in str(err.value)

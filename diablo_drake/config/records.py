@@ -6,9 +6,11 @@ the tree itself is :class:`diablo_drake.config.tree.DiabloConfig`."""
 import dataclasses as dc
 import math
 
+from pydrake.multibody.plant import MultibodyPlantConfig
+
 from diablo_drake.control.balance import LeanPlanning
 from diablo_drake.control.speed_shaper import SpeedShaping
-from diablo_drake.fields import at, spec
+from diablo_drake.fields import Spec, at, declare_struct, spec
 from diablo_drake.hardware.sensors import SensorNoise
 from diablo_drake.model.terrain import TERRAIN_FRICTION
 from diablo_drake.params import MAX_DURATION_S, BalanceDesign, Motor
@@ -200,3 +202,36 @@ class ControllersConfig:
     # The planned lean (control/balance.py PlannedBalanceLaw): the speed command as the
     # design model's flat output, a reference the LQR can follow; off by default.
     lean_planning: LeanPlanning = dc.field(default_factory=LeanPlanning)
+
+
+# --------------------------------------------------------------------------------------------
+# Drake's plant config, held as it is (``plant:`` in a file)
+# --------------------------------------------------------------------------------------------
+#: The SAP-solved approximations: the legs' ball constraints need SAP (model/robot.py).
+CONTACT_APPROXIMATIONS = ("lagged", "similar", "sap")
+declare_struct(
+    MultibodyPlantConfig,
+    settable={
+        "discrete_contact_approximation": Spec(choices=CONTACT_APPROXIMATIONS,
+                                               note="all solved by SAP"),
+        # SAP's near-rigid regime (Drake's default 1): a constraint stiffer than this
+        # fraction of the time step's is treated as near-rigid.
+        "sap_near_rigid_threshold": Spec(lo=0.0, hi=100.0),
+    },
+    derived={
+        "time_step": "set by the build: the plant steps at the controller period "
+                     "(set controllers.balance.dt_s)",
+        "use_sampled_output_ports": "set by the build: off only in the linearisation's",
+        "contact_model": "set by the build: point contact (the tyres, rollers and terrain "
+                         "carry point-contact materials)",
+        "penetration_allowance": "not used: every contact geometry has its own stiffness",
+        "stiction_tolerance": "not used by SAP",
+        "contact_surface_representation": "not used by point contact",
+        "adjacent_bodies_collision_filters": "kept at Drake's default (true): the model "
+                                             "relies on it",
+    })
+
+
+def plant_config() -> MultibodyPlantConfig:
+    """The plant's settings a config starts from (``robot.make_plant_config``'s)."""
+    return MultibodyPlantConfig(contact_model="point", discrete_contact_approximation="lagged")

@@ -6,27 +6,24 @@ import types
 import typing
 
 from diablo_drake.config.tree import DiabloConfig
-from diablo_drake.fields import spec_of, unit_of, yaml_fields
+from diablo_drake.fields import is_record, spec_of, unit_of, yaml_fields
 
 
 def schema_rows(cls=DiabloConfig, prefix: str = "") -> list[tuple[str, str, str]]:
     """(dotted field, type, default) of every YAML field (a section: default "")."""
     rows = []
-    hints = typing.get_type_hints(cls)
     default = cls()
-    for f in dc.fields(cls):
-        if not f.metadata.get("yaml", True):
-            continue
-        t = hints[f.name]
+    for f in yaml_fields(cls):
+        t = _hint(cls, f)
         value = getattr(default, f.name)
         inner = [a for a in typing.get_args(t) if a is not type(None)]
         target = inner[0] if inner and typing.get_origin(t) in (typing.Union,
                                                                   types.UnionType) else t
         name = f"{prefix}{f.name}"
-        if dc.is_dataclass(target) and typing.get_origin(t) is not list:
+        if is_record(target) and typing.get_origin(t) is not list:
             rows.append((name, target.__name__ + (" or null" if target is not t else ""), ""))
             rows += schema_rows(target, name + ".")
-        elif typing.get_origin(t) is list and dc.is_dataclass(typing.get_args(t)[0]):
+        elif typing.get_origin(t) is list and is_record(typing.get_args(t)[0]):
             item = typing.get_args(t)[0]
             rows.append((name, f"list of {item.__name__}", "[]"))
             rows += schema_rows(item, name + "[].")
@@ -47,9 +44,8 @@ def _type_name(t) -> str:
 def schema_fields(cls=DiabloConfig, prefix: str = "") -> list[tuple[str, dc.Field]]:
     """(dotted name, field) of every YAML field, sections included, in the table's order."""
     out = []
-    hints = typing.get_type_hints(cls)
     for f in yaml_fields(cls):
-        t = hints[f.name]
+        t = _hint(cls, f)
         name = f"{prefix}{f.name}"
         out.append((name, f))
         target = _record(t)
@@ -64,7 +60,12 @@ def _record(t):
     args = [a for a in typing.get_args(t) if a is not type(None)]
     if typing.get_origin(t) in (typing.Union, types.UnionType, list) and len(args) == 1:
         t = args[0]
-    return t if dc.is_dataclass(t) else None
+    return t if is_record(t) else None
+
+
+def _hint(cls, f: dc.Field):
+    """A field's type (a Drake struct's fields carry theirs; our records' are resolved)."""
+    return f.type if not dc.is_dataclass(cls) else typing.get_type_hints(cls)[f.name]
 
 
 def allowed(name: str) -> str:

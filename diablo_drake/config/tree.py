@@ -14,6 +14,8 @@ import warnings
 from importlib import resources
 from pathlib import Path
 
+from pydrake.multibody.plant import MultibodyPlantConfig
+
 from diablo_drake.config.commands import _limits, command_limit_warnings, command_profile
 from diablo_drake.config.records import (
     MAX_PAYLOAD_KG,
@@ -27,12 +29,22 @@ from diablo_drake.config.records import (
     ScenarioWarning,
     Sensors,
     SplitWave,
+    plant_config,
 )
 from diablo_drake.control.commands import CommandProfile
 from diablo_drake.control.modes import ModeConfig
 from diablo_drake.control.supervisor import SupervisorConfig
 from diablo_drake.estimation.complementary import EstimatorConfig
-from diablo_drake.fields import check, check_types, did_you_mean, load, spec, spec_of
+from diablo_drake.fields import (
+    check,
+    check_types,
+    did_you_mean,
+    is_record,
+    load,
+    spec,
+    spec_of,
+    yaml_fields,
+)
 from diablo_drake.hardware.faults import Fault
 from diablo_drake.hardware.sensors import SensorNoise
 from diablo_drake.model.terrain import TerrainConfig
@@ -62,6 +74,8 @@ class DiabloConfig:
     sensors: Sensors = dc.field(default_factory=Sensors)
     faults: list[Fault] = dc.field(default_factory=list)
     robot: RobotConfig = dc.field(default_factory=RobotConfig)
+    # Drake's own plant config (its contact solver's settings); the build sets the step.
+    plant: MultibodyPlantConfig = dc.field(default_factory=plant_config)
     estimator: EstimatorConfig = dc.field(default_factory=EstimatorConfig)
     controllers: ControllersConfig = dc.field(default_factory=ControllersConfig)
     supervisor: SupervisorConfig | None = spec(default_factory=SupervisorConfig,
@@ -190,9 +204,8 @@ def _read_yaml(path: Path):
 def to_dict(config: DiabloConfig) -> dict:
     """The YAML-visible fields as plain data (what a file holding this config says)."""
     def walk(obj):
-        if dc.is_dataclass(obj):
-            return {f.name: walk(getattr(obj, f.name)) for f in dc.fields(obj)
-                    if f.metadata.get("yaml", True)}
+        if is_record(obj):
+            return {f.name: walk(getattr(obj, f.name)) for f in yaml_fields(obj)}
         if isinstance(obj, list | tuple):
             return [walk(v) for v in obj]
         return obj

@@ -16,6 +16,7 @@ Joints, bodies and actuators are looked up by name (:data:`SIDES` x ``hip``, ``k
 # No `from __future__ import annotations`: the config loader (diablo_drake.fields.load)
 # reads this module's config dataclasses' real types.
 
+import copy
 import dataclasses as dc
 import importlib.resources
 import math
@@ -63,24 +64,29 @@ _GEOMETRY = Geometry()
 # Plant configuration
 # --------------------------------------------------------------------------------------------
 def make_plant_config(*, linearization: bool = False, time_step: float = 1e-3,
-                      contact_approximation: str = "lagged") -> MultibodyPlantConfig:
+                      contact_approximation: str = "lagged",
+                      base: MultibodyPlantConfig | None = None) -> MultibodyPlantConfig:
     """Discrete plant, point contact, SAP solver (``lagged``, ``similar`` or ``sap``: all are
     solved by SAP, the only solver that takes the legs' ball constraints).
 
+    ``base``: a config's ``plant`` (its contact solver's settings, ``contact_approximation``
+    then ignored), with the step, the contact model and the sampled ports set here.
     ``linearization=True`` turns the sampled output ports off so ``Linearize`` and
     ``FirstOrderTaylorApproximation`` work (keep a separate build for simulation).
     """
+    if base is not None:
+        contact_approximation = base.discrete_contact_approximation
     if contact_approximation not in ("lagged", "similar", "sap"):
         raise ValueError(f"contact_approximation={contact_approximation!r}: allowed "
                          "'lagged', 'similar', 'sap' (SAP-solved; needed by the constraints)")
     if not time_step > 0:
         raise ValueError(f"time_step={time_step}: must be > 0 (constraints need a discrete plant)")
-    return MultibodyPlantConfig(
-        time_step=time_step,
-        contact_model="point",
-        discrete_contact_approximation=contact_approximation,
-        use_sampled_output_ports=not linearization,
-    )
+    config = copy.deepcopy(base) if base is not None else MultibodyPlantConfig()
+    config.time_step = time_step
+    config.contact_model = "point"
+    config.discrete_contact_approximation = contact_approximation
+    config.use_sampled_output_ports = not linearization
+    return config
 
 
 def make_scene_graph_config() -> SceneGraphConfig:
