@@ -13,8 +13,11 @@ Joints, bodies and actuators are looked up by name (:data:`SIDES` x ``hip``, ``k
 ``knee_passive``, ``wheel``, ``coupler``); never by index.
 """
 
-# No `from __future__ import annotations`: the config loader (diablo_drake.fields.load)
-# reads this module's config dataclasses' real types.
+# Size: about 530 lines, above the package's ~450. Adding the robot (the legs' loop
+# constraints, actuators, rollers, handles), setting its poses on the loop manifold and
+# reading them back are one set of conventions (the sign of every sagittal joint, the
+# knee_passive = -knee and coupler = knee closure, the wheel-on-ground offsets); the setters
+# and readers are each other's tests. The terrain is model/terrain.py.
 
 import copy
 import dataclasses as dc
