@@ -204,11 +204,13 @@ def trees(draw):
                 value = _realise(name, value[1], tree)
             _set(tree, name, value)
     commands = []
-    times = sorted(draw(st.lists(st.floats(0.001, 0.3), max_size=3, unique=True)))
+    # whole milliseconds: breakpoints are at least the 1 ms controller period apart
+    times = sorted(k / 1000 for k in draw(st.lists(st.integers(1, 300), max_size=3,
+                                                   unique=True)))
     fields = ("speed_mps", "yaw_rate_radps", "leg_length_m", "pitch_rad", "roll_rad",
               "split_rad", "mode")
     for t in [0.0, *times]:
-        point = {"t": round(t, 3)}
+        point = {"t": t}
         for field in draw(st.lists(st.sampled_from(fields), max_size=2, unique=True)):
             name = f"commands[].{field}"
             value = draw(_strategy(name))
