@@ -10,7 +10,11 @@
 The pieces: :class:`DiabloConfig` (one typed config tree; scenario files are YAML of it),
 :func:`MakeDiabloStation` (the robot's side), :func:`MakeDiabloController` (the controller's
 side), :func:`build_diablo_diagram` (both, wired, with the scenario's command source or an
-exported ``command`` input), :func:`command_vector` and :class:`DiabloSimulation`.
+exported ``command`` input), :func:`command_vector` and :class:`DiabloSimulation`. Your own
+controller: :class:`ControlLaw` (reading :data:`ESTIMATE`, :data:`COMMAND`; the design
+helpers :func:`balance_design`, :func:`balance_gains`, :func:`balance_trim`,
+:func:`robot_geometry`), registered with :class:`ControllerSpec` (``controllers=``) or
+:func:`register_controller` (``docs/custom-controller.md``).
 Names are imported on first use (``import diablo_drake`` stays fast for the CLI).
 """
 
@@ -25,6 +29,15 @@ _EXPORTS = {
     "MakeDiabloController": "diablo_drake.controller",
     "ControllerSpec": "diablo_drake.controller",
     "default_controllers": "diablo_drake.controller",
+    "register_controller": "diablo_drake.controller",
+    "ControlLaw": "diablo_drake.control.law",
+    "ESTIMATE": "diablo_drake.control.law",
+    "COMMAND": "diablo_drake.control.law",
+    "ACTUATORS": "diablo_drake.control.law",
+    "balance_design": "diablo_drake.control.law",
+    "balance_gains": "diablo_drake.control.law",
+    "balance_trim": "diablo_drake.control.law",
+    "robot_geometry": "diablo_drake.control.law",
     "build_diablo_diagram": "diablo_drake.diagram",
     "DiabloDiagram": "diablo_drake.diagram",
     "command_vector": "diablo_drake.diagram",

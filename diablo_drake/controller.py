@@ -30,7 +30,15 @@ import numpy as np
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, PassThrough
 
-from diablo_drake.config import NOMINAL_LEG_LENGTH_M, DiabloConfig
+from diablo_drake.config import (
+    NOMINAL_LEG_LENGTH_M,
+    ControllersConfig,
+    DiabloConfig,
+    HeightGains,
+    RollGains,
+    SplitGains,
+    YawGains,
+)
 from diablo_drake.control.antisymmetric import AntisymmetricSchedule, design_antisymmetric
 from diablo_drake.control.balance import (
     BalanceController,
@@ -39,7 +47,7 @@ from diablo_drake.control.balance import (
     PlannedBalanceLaw,
 )
 from diablo_drake.control.height import HeightController, HeightLaw
-from diablo_drake.control.mixer import Mixer
+from diablo_drake.control.mixer import PRESETS, Mixer, Route
 from diablo_drake.control.modes import (
     MODE_STATE,
     CommandShaper,
@@ -53,7 +61,7 @@ from diablo_drake.control.split import SplitAngleController, SplitLaw
 from diablo_drake.control.supervisor import STATUS, add_supervisor
 from diablo_drake.control.yaw import YawController, YawLaw
 from diablo_drake.estimation.complementary import StateEstimator
-from diablo_drake.params import Geometry
+from diablo_drake.params import BalanceDesign, Geometry
 from diablo_drake.signals import ACTUATORS, COMMAND
 from diablo_drake.systems import held_controller_system, skip_witness_lookup
 
@@ -82,19 +90,91 @@ def _lumped():
 # --------------------------------------------------------------------------------------------
 @dc.dataclass(frozen=True)
 class ControllerSpec:
-    """One controller of the stack.
+    """One controller of the stack: its law, what its output drives, where its gains live.
 
-    ``make_law(config) -> law``: the law object (see ``held_controller_system``: ``dt_s``,
-    ``output_name``, ``output_size``, ``memory_size``, ``output_fields``,
-    ``memory_fields``, ``step``; optionally ``coordinates`` and ``initial_memory``).
-    ``mixer_input``: the
-    :class:`~diablo_drake.control.mixer.Mixer` input its output feeds (``balance_torque``,
-    ``leg_force``, ``leg_force_delta``, ``wheel_torque_delta``, ``rod_torque_delta``), or
-    None. ``system``: the held system class (default: a generic one)."""
+    ``make_law(config) -> law``: the law for a :class:`~diablo_drake.config.DiabloConfig`,
+    an object of the :class:`~diablo_drake.control.law.ControlLaw` protocol (what it reads,
+    holds and returns, and how it is linearised: ``docs/custom-controller.md``). A law with
+    a ``config`` record reads its gains at ``config.controllers.<name>``.
+
+    ``drives``: what the output drives, summed by the mixer with the other controllers':
+    for each output field a ``{target: coefficient}`` map, keyed by field name (a dict) or
+    one map per entry in the output's order (a sequence). Targets are the virtual efforts
+    per side (``rod_torque_left``, ``leg_force_right``, ``wheel_torque_left``, ...:
+    :data:`~diablo_drake.control.law.EFFORTS`), mapped to the motors by the leg Jacobian,
+    or the six motors themselves (``left_hip``, ..., ``right_wheel``: ``ACTUATORS``).
+
+    ``mixer_input``: instead of ``drives``, the declaration of a built-in controller by
+    name, so that a law replacing it drives what it drove: ``balance_torque``
+    ([tau_H, tau_w]), ``leg_force`` and ``leg_force_delta`` ([left, right]),
+    ``wheel_torque_delta`` ([dtau]) or ``rod_torque_delta`` ([Delta]). With neither, the
+    controller drives nothing: it runs, is logged and is linearised.
+
+    ``config``: the dataclass of its gains at ``controllers.<name>``, fields declared with
+    ``diablo_drake.fields.spec`` (loaded and range-checked like the built-in gains once the
+    controller is registered: :func:`register_controller`). ``system``: the held system
+    class (default :data:`LawController`)."""
 
     make_law: Callable
-    mixer_input: str | None
+    mixer_input: str | None = None
     system: Callable | None = None
+    drives: object = None
+    config: type | None = None
+
+    def __post_init__(self):
+        if self.mixer_input is not None and self.drives is not None:
+            raise ValueError("ControllerSpec: give drives or mixer_input, not both")
+        if self.mixer_input is not None and self.mixer_input not in PRESETS:
+            raise ValueError(f"ControllerSpec: mixer_input={self.mixer_input!r}: allowed "
+                             f"{list(PRESETS)} (or drives=)")
+        if self.config is not None and not (isinstance(self.config, type)
+                                            and dc.is_dataclass(self.config)):
+            raise ValueError(f"ControllerSpec: config={self.config!r}: expected a dataclass")
+
+    def route(self, name: str, law) -> Route | None:
+        """The mixer input of ``law`` (this spec's, registered as ``name``), or None if it
+        drives nothing."""
+        try:
+            if self.mixer_input is not None:
+                return Route.declared(self.mixer_input, PRESETS[self.mixer_input],
+                                      law.output_fields)
+            if self.drives is not None:
+                return Route.declared(name, self.drives, law.output_fields)
+        except ValueError as err:
+            raise ValueError(f"controllers[{name!r}]: {err}") from None
+        return None
+
+
+def mixer_routes(specs: dict, laws: dict) -> dict[str, Route]:
+    """The mixer's routes of the controllers that drive something, by controller name, in
+    the specs' order (the order their efforts are summed in)."""
+    routes = {}
+    for name, spec in specs.items():
+        route = spec.route(name, laws[name])
+        if route is None:
+            continue
+        taken = next((other for other, r in routes.items() if r.port == route.port), None)
+        if taken is not None:
+            what = "mixer_input" if spec.mixer_input is not None else "name"
+            raise ValueError(f"controllers[{name!r}].{what}={route.port!r}: controller "
+                             f"{taken!r} already feeds that mixer input")
+        routes[name] = route
+    return routes
+
+
+def _check_config(name: str, spec: ControllerSpec, config: DiabloConfig) -> None:
+    """A controller with a config record finds it at ``config.controllers.<name>``."""
+    if spec.config is None:
+        return
+    if name not in ControllersConfig.registered_types() \
+            and name not in {f.name for f in dc.fields(ControllersConfig)}:
+        raise ValueError(f"controllers[{name!r}] keeps its gains at controllers.{name} "
+                         f"({spec.config.__name__}): register it first "
+                         f"(register_controller({name!r}, spec)), then load the config")
+    held = getattr(config.controllers, name)
+    if not isinstance(held, spec.config):
+        raise ValueError(f"controllers.{name} holds a {type(held).__name__}, the controller "
+                         f"reads a {spec.config.__name__}")
 
 
 LawController_ = held_controller_system("LawController")
@@ -152,15 +232,53 @@ def _split_law(config: DiabloConfig):
                     schedule=_schedule(config), dt_s=config.dt_s)
 
 
-def default_controllers() -> dict[str, ControllerSpec]:
+def builtin_controllers() -> dict[str, ControllerSpec]:
     """The paper's five controllers, by name (the system is ``NAME_controller``)."""
     return {
-        "balance": ControllerSpec(_balance_law, "balance_torque", BalanceController),
-        "height": ControllerSpec(_height_law, "leg_force", HeightController),
-        "roll": ControllerSpec(_roll_law, "leg_force_delta", RollController),
-        "yaw": ControllerSpec(_yaw_law, "wheel_torque_delta", YawController),
-        "split": ControllerSpec(_split_law, "rod_torque_delta", SplitAngleController),
+        "balance": ControllerSpec(_balance_law, "balance_torque", BalanceController,
+                                  config=BalanceDesign),
+        "height": ControllerSpec(_height_law, "leg_force", HeightController,
+                                 config=HeightGains),
+        "roll": ControllerSpec(_roll_law, "leg_force_delta", RollController,
+                               config=RollGains),
+        "yaw": ControllerSpec(_yaw_law, "wheel_torque_delta", YawController,
+                              config=YawGains),
+        "split": ControllerSpec(_split_law, "rod_torque_delta", SplitAngleController,
+                                config=SplitGains),
     }
+
+
+_REGISTERED: dict[str, ControllerSpec] = {}
+
+
+def register_controller(name: str, spec: ControllerSpec) -> None:
+    """Add a controller to every stack built from now on (:func:`default_controllers`), its
+    system ``NAME_controller``; its ``spec.config`` record becomes the config key
+    ``controllers.NAME`` (load configs that set it after this call). A built-in controller
+    is replaced per build instead: ``specs = default_controllers(); specs["balance"] = ...;
+    controllers=specs``."""
+    if name in builtin_controllers():
+        raise ValueError(f"register_controller: {name!r} is a built-in controller; replace "
+                         "it through controllers= (default_controllers() with that entry "
+                         "changed)")
+    if not isinstance(spec, ControllerSpec):
+        raise TypeError(f"register_controller({name!r}): expected a ControllerSpec, got "
+                        f"{type(spec).__name__}")
+    if spec.config is not None:
+        ControllersConfig.register(name, spec.config)
+    _REGISTERED[name] = spec
+
+
+def unregister_controller(name: str) -> None:
+    """Undo :func:`register_controller` (stacks built afterwards leave it out)."""
+    if _REGISTERED.pop(name, None) is not None:
+        ControllersConfig.unregister(name)
+
+
+def default_controllers() -> dict[str, ControllerSpec]:
+    """The paper's five controllers, then the registered ones (:func:`register_controller`),
+    by name (the system is ``NAME_controller``)."""
+    return {**builtin_controllers(), **_REGISTERED}
 
 
 # --------------------------------------------------------------------------------------------
@@ -199,7 +317,11 @@ def build_controller(config: DiabloConfig, controllers: dict | None = None):
     # The command every controller reads: the input's speed limited to what the balance
     # can follow (control/speed_shaper.py), then the modes' shaping.
     modes = None if config.linearization else config.modes
-    mixer = builder.AddNamedSystem("mixer", Mixer(geometry))
+    for name, spec in specs.items():
+        _check_config(name, spec, config)
+    laws = {name: spec.make_law(config) for name, spec in specs.items()}
+    routes = mixer_routes(specs, laws)
+    mixer = builder.AddNamedSystem("mixer", Mixer(geometry, tuple(routes.values())))
     builder.Connect(estimate, mixer.GetInputPort("estimate"))
     systems["mixer"] = mixer
     shaping = config.controllers.speed_shaping
@@ -244,27 +366,16 @@ def build_controller(config: DiabloConfig, controllers: dict | None = None):
         sink = builder.AddNamedSystem("torque_unused", PassThrough(ACTUATORS.size))
         builder.ExportInput(sink.get_input_port(), "torque")
 
-    wired = set()
     for name, spec in specs.items():
-        law = spec.make_law(config)
+        law = laws[name]
         system_class = spec.system or LawController
         system = builder.AddNamedSystem(f"{name}_controller", system_class(law))
         builder.Connect(estimate, system.GetInputPort("estimate"))
         builder.Connect(shaped, system.GetInputPort("command"))
         systems[name] = system
-        if spec.mixer_input is not None:
-            if spec.mixer_input in wired:
-                raise ValueError(f"controllers[{name!r}].mixer_input={spec.mixer_input!r}: "
-                                 "another controller already feeds it")
+        if name in routes:
             builder.Connect(system.GetOutputPort(law.output_name),
-                            mixer.GetInputPort(spec.mixer_input))
-            wired.add(spec.mixer_input)
-    for k in range(mixer.num_input_ports()):  # a mixer input nobody feeds adds nothing
-        port = mixer.get_input_port(k)
-        if port.get_name() not in wired and port.get_name() != "estimate":
-            zero = builder.AddNamedSystem(f"no_{port.get_name()}",
-                                          ConstantVectorSource(np.zeros(port.size())))
-            builder.Connect(zero.get_output_port(), port)
+                            mixer.GetInputPort(routes[name].port))
 
     stack_torque = mixer.GetOutputPort("torque_command")
     if modes is not None:
@@ -328,4 +439,5 @@ def MakeDiabloController(config: DiabloConfig, controllers: dict | None = None):
 
 
 __all__ = ["ControllerSpec", "LawController", "MakeDiabloController", "build_controller",
-           "default_controllers", "nominal_mass_kg"]
+           "builtin_controllers", "default_controllers", "mixer_routes", "nominal_mass_kg",
+           "register_controller", "unregister_controller"]

@@ -13,6 +13,11 @@ or ``lo=at("controllers.balance.leg_length_min_m")`` (a path from the tree's roo
 tie fields together in other ways (two fields set together, sorted breakpoints) are a record's
 ``check_rules(prefix)`` method, which returns the message of the first broken rule or None.
 The unit of a field with no ``unit=`` is read off its name's suffix (``_m``, ``_radps``, ...).
+
+A record that derives from :class:`OpenRecord` also takes records *registered* under names
+it does not declare (``ControllersConfig.register("my_law", MyGains)`` makes
+``controllers.my_law`` a key of the tree): they are loaded, type-checked and range-checked
+as a declared field of that record type would be.
 """
 
 import copy
@@ -222,6 +227,91 @@ def _yaml_fields(cls) -> tuple[dc.Field, ...]:
     return tuple(f for f in dc.fields(cls) if f.metadata.get("yaml", True))
 
 
+# --------------------------------------------------------------------------------------------
+# Open records: names registered at run time, checked like declared fields
+# --------------------------------------------------------------------------------------------
+class OpenRecord:
+    """A record (a dataclass deriving from this) that also holds records registered under
+    names of their own: ``Record.register(name, record_type)``.
+
+    A registered name is a key of the record for :func:`load`, :func:`check_types` and
+    :func:`check` (a field of type ``record_type``, its ranges checked like any other) and an
+    attribute of every instance (``record.name``: the type's defaults until data sets it).
+    Registering a name the record declares is allowed with that field's own type only (it
+    names what is there)."""
+
+    _registry: typing.ClassVar[dict]
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        cls._registry = {}
+
+    @classmethod
+    def register(cls, name: str, record_type: type) -> None:
+        """Accept ``name`` as a key holding a ``record_type`` (a dataclass of specs)."""
+        if not (isinstance(record_type, type) and dc.is_dataclass(record_type)):
+            raise TypeError(f"{cls.__name__}.register({name!r}): {record_type!r} is not a "
+                            "dataclass")
+        if not (isinstance(name, str) and name.isidentifier()) or name.startswith("_"):
+            raise ValueError(f"{cls.__name__}.register: name={name!r}: expected an identifier "
+                             "not starting with _")
+        if name in _yaml_names(cls):
+            declared = _hints(cls)[name]
+            if declared is not record_type:
+                raise ValueError(f"{cls.__name__}.{name} holds a {declared.__name__}, not a "
+                                 f"{record_type.__name__}")
+            return
+        if hasattr(cls, name):
+            raise ValueError(f"{cls.__name__}.register: {name!r} is an attribute of the "
+                             "record")
+        known = cls._registry.get(name)
+        if known is not None and known is not record_type:
+            raise ValueError(f"{cls.__name__}.register: {name!r} holds a {known.__name__} "
+                             f"already, not a {record_type.__name__}")
+        cls._registry[name] = record_type
+
+    @classmethod
+    def unregister(cls, name: str) -> None:
+        """Forget a registered name (a declared field stays)."""
+        cls._registry.pop(name, None)
+
+    @classmethod
+    def registered_types(cls) -> dict[str, type]:
+        """The registered names and their record types, in registration order."""
+        return dict(cls._registry)
+
+    def __getattr__(self, name):  # only for names not found the ordinary way
+        record_type = None if name.startswith("_") else type(self)._registry.get(name)
+        if record_type is None:
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+        value = record_type()
+        self.__dict__[name] = value
+        return value
+
+
+def record_items(record) -> list[tuple[str, object]]:
+    """(name, value) of every YAML entry of a record instance: its YAML fields, then (an
+    :class:`OpenRecord`) its registered records."""
+    items = [(f.name, getattr(record, f.name)) for f in yaml_fields(record)]
+    if isinstance(record, OpenRecord):
+        items += [(name, getattr(record, name)) for name in type(record)._registry]
+    return items
+
+
+def _field_type(cls, key):
+    hints = _hints(cls)
+    if key in hints:
+        return hints[key]
+    return cls._registry[key]
+
+
+def _allowed_names(cls) -> tuple[str, ...]:
+    names = _yaml_names(cls)
+    if issubclass(cls, OpenRecord):
+        names += tuple(cls._registry)
+    return names
+
+
 def check(record, src: str = "", prefix: str = "", root=None) -> None:
     """Raise :class:`ConfigError` for the first field of ``record`` (and the records it holds,
     depth first, in declaration order) that its :class:`Spec` or its record's
@@ -249,6 +339,9 @@ def check(record, src: str = "", prefix: str = "", root=None) -> None:
                     _check_finite(src, f"{name}[{k}]", item)
         else:
             _check_finite(src, name, value)
+    if isinstance(record, OpenRecord):
+        for name in type(record)._registry:
+            check(getattr(record, name), src, f"{prefix}{name}.", root)
     rules = getattr(record, "check_rules", None)
     message = rules(prefix) if rules is not None else None
     if message:
@@ -291,9 +384,8 @@ def _build(schema, data, default):
         return None if data is None else _build(inner, data, default)
     if dc.is_dataclass(schema):
         out = copy.deepcopy(default) if default is not None else schema()
-        hints = _hints(schema)
         for key, value in data.items():
-            setattr(out, key, _build(hints[key], value, getattr(out, key)))
+            setattr(out, key, _build(_field_type(schema, key), value, getattr(out, key)))
         return out
     if typing.get_origin(schema) is list:
         (item,) = typing.get_args(schema)
@@ -328,17 +420,16 @@ def check_types(source, schema, data, where: str = "") -> None:
         return
     label = where or "<top level>"
     if dc.is_dataclass(schema):
-        names = _yaml_names(schema)
+        names = _allowed_names(schema)
         if not isinstance(data, dict):
             _fail(source, f"{label}: expected a mapping with keys {sorted(names)}, got "
                           f"{short(data)}")
-        hints = _hints(schema)
         for key, value in data.items():
             name = f"{where}.{key}" if where else str(key)
             if key not in names:
                 _fail(source, f"unknown key {short(name)} (allowed at {label}: "
                               f"{', '.join(names)}){did_you_mean(key, names)}")
-            check_types(source, hints[key], value, name)
+            check_types(source, _field_type(schema, key), value, name)
     elif typing.get_origin(schema) is list:
         if not isinstance(data, list):
             _fail(source, f"{label}={short(data)}: expected a list")

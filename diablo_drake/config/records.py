@@ -8,7 +8,7 @@ import math
 
 from diablo_drake.control.balance import LeanPlanning
 from diablo_drake.control.speed_shaper import SpeedShaping
-from diablo_drake.fields import at, spec
+from diablo_drake.fields import OpenRecord, at, spec
 from diablo_drake.hardware.sensors import SensorNoise
 from diablo_drake.model.terrain import TERRAIN_FRICTION
 from diablo_drake.params import MAX_DURATION_S, BalanceDesign, Motor
@@ -187,7 +187,11 @@ class SplitGains:
 
 
 @dc.dataclass
-class ControllersConfig:
+class ControllersConfig(OpenRecord):
+    """Every controller's gains, at ``controllers.<name>``. A controller registered with a
+    config record (``diablo_drake.controller.register_controller``, its
+    ``ControllerSpec.config``) adds its own key here, loaded and checked like these."""
+
     # The balance LQR: Q, R, the controller period dt_s (every held system runs at it),
     # the leg-length range and the gain schedule's fit.
     balance: BalanceDesign = dc.field(default_factory=BalanceDesign)

@@ -32,7 +32,15 @@ from diablo_drake.control.commands import CommandProfile
 from diablo_drake.control.modes import ModeConfig
 from diablo_drake.control.supervisor import SupervisorConfig
 from diablo_drake.estimation.complementary import EstimatorConfig
-from diablo_drake.fields import check, check_types, did_you_mean, load, spec, spec_of
+from diablo_drake.fields import (
+    check,
+    check_types,
+    did_you_mean,
+    load,
+    record_items,
+    spec,
+    spec_of,
+)
 from diablo_drake.hardware.faults import Fault
 from diablo_drake.hardware.sensors import SensorNoise
 from diablo_drake.model.terrain import TerrainConfig
@@ -188,11 +196,11 @@ def _read_yaml(path: Path):
 
 
 def to_dict(config: DiabloConfig) -> dict:
-    """The YAML-visible fields as plain data (what a file holding this config says)."""
+    """The YAML-visible fields as plain data (what a file holding this config says),
+    registered records included (:class:`~diablo_drake.fields.OpenRecord`)."""
     def walk(obj):
         if dc.is_dataclass(obj):
-            return {f.name: walk(getattr(obj, f.name)) for f in dc.fields(obj)
-                    if f.metadata.get("yaml", True)}
+            return {name: walk(value) for name, value in record_items(obj)}
         if isinstance(obj, list | tuple):
             return [walk(v) for v in obj]
         return obj

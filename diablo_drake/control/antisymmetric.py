@@ -29,7 +29,7 @@ import math
 import numpy as np
 
 from diablo_drake.control.design import discretize_zoh, dlqr
-from diablo_drake.control.mixer import mix
+from diablo_drake.control.mixer import motor_map, preset_route
 from diablo_drake.model import planar
 from diablo_drake.signals import ESTIMATE
 from diablo_drake.systems import value_of
@@ -86,13 +86,13 @@ def antisymmetric_model(leg_length_m: float = 0.2) -> AntisymmetricModel:
 
     M_plant = plant.CalcMassMatrix(context)
     B_plant = plant.MakeActuationMatrix()
-    # The mixer's map of [dtau, Delta] to the six motors, in plant actuator order.
+    # The mixer's map of [dtau, Delta] to the six motors, in plant actuator order: what the
+    # yaw and split controllers declare they drive (their presets; neither drives a leg
+    # force, so the knee does not enter).
     to_plant = robot.actuation_matrix(plant, handles)
     estimate = np.zeros(ESTIMATE.size)
-    U = np.column_stack([
-        mix([0, 0], [0, 0], [0, 0], [1.0], [0.0], estimate, p.L),
-        mix([0, 0], [0, 0], [0, 0], [0.0], [1.0], estimate, p.L),
-    ])
+    U = np.column_stack([motor_map(preset_route(name), estimate, p.L)
+                         for name in ("wheel_torque_delta", "rod_torque_delta")])
     _, b, _, _ = planar.linearize_second_order(p)
     return AntisymmetricModel(
         leg_length_m=float(leg_length_m),

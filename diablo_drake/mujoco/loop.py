@@ -33,7 +33,7 @@ import time
 
 import numpy as np
 
-from diablo_drake.control.mixer import MIXER_INPUTS, mix
+from diablo_drake.control.mixer import sum_efforts, to_motors
 from diablo_drake.control.modes import shaped_command
 from diablo_drake.errors import InputError
 from diablo_drake.hardware.motor import available_torque
@@ -144,13 +144,14 @@ class MujocoLoop:
         :class:`~diablo_drake.mujoco.model.MujocoContact` (default parameters).
     controllers:
         The registered controllers (:func:`diablo_drake.controller.default_controllers`);
-        their ``make_law`` makes the laws, their ``mixer_input`` wires them.
+        their ``make_law`` makes the laws, what they declare they drive wires them (the
+        Drake mixer's routes, :func:`diablo_drake.controller.mixer_routes`).
     """
 
     def __init__(self, config, contact=None, controllers=None):
         import mujoco
 
-        from diablo_drake.controller import default_controllers
+        from diablo_drake.controller import default_controllers, mixer_routes
         from diablo_drake.estimation.complementary import ComplementaryFilter
         from diablo_drake.hardware.motor import TorqueEnvelope
         from diablo_drake.hardware.noise import NoiseStream
@@ -188,18 +189,12 @@ class MujocoLoop:
         self.geometry = Geometry()
 
         specs = default_controllers() if controllers is None else dict(controllers)
-        self.laws, self.wiring = {}, {}
-        for name, spec in specs.items():
-            self.laws[name] = HeldLaw(spec.make_law(config))
-            if spec.mixer_input is not None:
-                if spec.mixer_input not in dict(MIXER_INPUTS):
-                    raise ValueError(f"controllers[{name!r}].mixer_input="
-                                     f"{spec.mixer_input!r}: the mixer's inputs are "
-                                     f"{[n for n, _ in MIXER_INPUTS]}")
-                if spec.mixer_input in self.wiring.values():
-                    raise ValueError(f"controllers[{name!r}].mixer_input="
-                                     f"{spec.mixer_input!r}: another controller feeds it")
-                self.wiring[name] = spec.mixer_input
+        laws = {name: spec.make_law(config) for name, spec in specs.items()}
+        self.laws = {name: HeldLaw(law) for name, law in laws.items()}
+        # what each law drives, as the Drake diagram's mixer sums it (its routes)
+        routes = mixer_routes(specs, laws)
+        self._driving = tuple(self.laws[name] for name in routes)
+        self._terms = tuple(route.terms for route in routes.values())
         self.filter = ComplementaryFilter(dc.replace(config.estimator, dt_s=dt), self.geometry)
         shaping = config.controllers.speed_shaping
         self.shaper = None
@@ -275,11 +270,8 @@ class MujocoLoop:
         return [float(v) for v in shaped]
 
     def _torque(self) -> list:
-        inputs = {name: [0.0] * size for name, size in MIXER_INPUTS}
-        for name, mixer_input in self.wiring.items():
-            inputs[mixer_input] = self.laws[name].output
-        command = mix(*(inputs[name] for name, _ in MIXER_INPUTS), self.estimate,
-                      self.geometry.thigh_length_m).tolist()
+        command = to_motors(sum_efforts([law.output for law in self._driving], self._terms),
+                            self.estimate, self.geometry.thigh_length_m)
         qvel = self.data.qvel
         return [float(available_torque(tau, float(qvel[i]), env))
                 for tau, i, env in zip(command, self._dof, self.envelopes, strict=True)]
