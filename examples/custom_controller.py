@@ -1,14 +1,14 @@
 """Replace the balance law by your own, through the controller's registration, and compare.
 
-The controllers are registered by name (``diablo_drake.controller.default_controllers()``:
-name -> ``ControllerSpec(make_law, mixer_input, system)``). A law is a plain object with
-``dt_s``, ``output_name``, ``output_size``, ``memory_size``, ``output_fields``,
-``memory_fields`` and ``step(estimate, command, memory) -> (output, memory)``; the stack
-wraps it as a held, AutoDiff-capable Drake system, so a custom law can be simulated *and*
-linearised like the built-in one.
+Written with the documented names only (``docs/custom-controller.md``): a law subclasses
+``diablo_drake.ControlLaw`` (``dt_s``, ``output_name``, ``output_fields``,
+``memory_fields`` and ``step(estimate, command, memory) -> (output, memory)``), reads the
+``ESTIMATE`` and ``COMMAND`` fields by name, and is registered with a ``ControllerSpec``
+(``make_law``, what its output drives). The stack wraps it as a held, AutoDiff-capable
+Drake system, so a custom law is simulated *and* linearised like the built-in one.
 
 Here: a fixed-gain LQR (one design at the standing leg length, no gain schedule, no
-acceleration feed-forward), designed with ``diablo_drake.control.design`` with the default
+acceleration feed-forward), designed with ``diablo_drake.balance_design`` with the default
 Q and with the speed error weighted 16x harder. The three (the built-in law first) run the
 same drive (stand, then ramp to 0.5 m/s) and their speed tracking and the 3D closed loop's
 spectral radius are compared: the re-weighted Q tracks better than the default Q, and the
@@ -27,34 +27,37 @@ from typing import ClassVar
 
 import numpy as np
 
-from diablo_drake import DiabloSimulation, load_config
-from diablo_drake.control import design
-from diablo_drake.controller import ControllerSpec, default_controllers
-from diablo_drake.params import DiabloParams
-from diablo_drake.signals import COMMAND, ESTIMATE
-from diablo_drake.systems import Coordinate, as_array, clamp, value_of
+from diablo_drake import (
+    COMMAND,
+    ESTIMATE,
+    ControlLaw,
+    ControllerSpec,
+    DiabloSimulation,
+    balance_design,
+    default_controllers,
+    load_config,
+)
+from diablo_drake.control import Coordinate, as_array, clamp, value_of
 
 E = ESTIMATE.i  # names -> indices of the estimate the law reads
 C = COMMAND.i
 
 
 @dc.dataclass(frozen=True)
-class FixedGainLQR:
+class FixedGainLQR(ControlLaw):
     """u = u_trim + K (X_d - X) on the design model's 8 states, one K for all leg lengths.
 
     Memory: int(pitch - pitch_d), int(x - x_d) and the position reference x_d, which
-    integrates the speed command. Written with ``clamp``/``as_array`` so that it also runs
-    on AutoDiffXd (``DiabloSimulation.linearize``)."""
+    integrates the speed command. Written with ``clamp``/``as_array``/``value_of`` so that
+    it also runs on AutoDiffXd (``DiabloSimulation.linearize``)."""
 
-    K: np.ndarray  # (2, 8)
+    K: np.ndarray  # (2, 8), columns in diablo_drake.control.BALANCE_STATE order
     theta_trim: float  # rod lean that puts the CoM over the wheels, rad
     tau_H_trim: float  # hip torque that holds the head level, N m
     dt_s: float
     max_torque_nm: float = 34.0  # two motors at stall
     max_position_error_m: float = 0.3
     output_name: ClassVar[str] = "torque"
-    output_size: ClassVar[int] = 2
-    memory_size: ClassVar[int] = 3
     output_fields: ClassVar[tuple] = ("tau_H", "tau_w")
     memory_fields: ClassVar[tuple] = ("int_pitch", "int_x", "x_d")
     # Optional, for the closed-loop analysis: x_d is read only as x_d - x, so shifting
@@ -88,12 +91,11 @@ class FixedGainLQR:
 
 def make_fixed_gain_lqr(config, speed_weight: float = 16.0) -> FixedGainLQR:
     """The law for a config: re-weighted Q, designed at the standing leg length."""
-    params = DiabloParams(motor=config.robot.motor, balance=config.controllers.balance)
-    Q = np.diag(params.balance.Q_diag)
-    Q[5, 5] *= speed_weight  # x_dot: the speed error
-    result = design.design_balance(0.20, params, Q=Q)
-    return FixedGainLQR(K=result.K, theta_trim=float(result.trim.q[1]),
-                        tau_H_trim=float(result.trim.u[0]), dt_s=result.dt_s)
+    Q = np.diag(config.controllers.balance.Q_diag)
+    Q[5, 5] *= speed_weight  # the speed error
+    gains = balance_design(config, 0.20, Q=Q)
+    return FixedGainLQR(K=gains.K, theta_trim=gains.theta_trim_rad,
+                        tau_H_trim=gains.tau_H_trim_nm, dt_s=gains.dt_s)
 
 
 def drive_config(duration_s: float):
@@ -115,6 +117,8 @@ def main(argv=None) -> int:
     runs = {"built-in (scheduled LQR)": None}
     for label, weight in (("fixed-gain, default Q", 1.0), ("fixed-gain, speed x16", 16.0)):
         specs = default_controllers()  # name -> ControllerSpec; replace the balance entry
+        # the law drives what the built-in balance law drives ([tau_H, tau_w] into the
+        # rods and wheels); drives={...} would declare a map of its own
         specs["balance"] = ControllerSpec(
             functools.partial(make_fixed_gain_lqr, speed_weight=weight),
             mixer_input="balance_torque")
