@@ -15,16 +15,18 @@ separate LeafSystems; each controller is a plain law object wrapped once as a he
 AutoDiff-capable system (:func:`diablo_drake.systems.held_controller_system`).
 
 Controllers are *registered*: :func:`default_controllers` returns the five as
-:class:`ControllerSpec` entries, by name. Replace one (``specs["balance"] = ...``) or add
-one, and pass ``controllers=specs``; an added controller with ``mixer_input=None`` runs and
-is logged/linearised but drives nothing.
+:class:`ControllerSpec` entries, by name, then those added by :func:`register_controller`.
+Replace one (``specs["balance"] = ...``) or add one, and pass ``controllers=specs``. Each
+spec declares what its output drives (``drives``, or a built-in's ``mixer_input``); the
+mixer sums the declarations in the specs' order and maps once to the motors. A controller
+that declares nothing runs and is logged/linearised but drives nothing
+(``docs/custom-controller.md``).
 """
 
 from __future__ import annotations
 
 import dataclasses as dc
 import functools
-from collections.abc import Callable
 
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
@@ -32,7 +34,6 @@ from pydrake.systems.primitives import ConstantVectorSource, PassThrough
 
 from diablo_drake.config import (
     NOMINAL_LEG_LENGTH_M,
-    ControllersConfig,
     DiabloConfig,
     HeightGains,
     RollGains,
@@ -47,7 +48,7 @@ from diablo_drake.control.balance import (
     PlannedBalanceLaw,
 )
 from diablo_drake.control.height import HeightController, HeightLaw
-from diablo_drake.control.mixer import PRESETS, Mixer, Route
+from diablo_drake.control.mixer import Mixer
 from diablo_drake.control.modes import (
     MODE_STATE,
     CommandShaper,
@@ -56,6 +57,15 @@ from diablo_drake.control.modes import (
     add_mode_switches,
 )
 from diablo_drake.control.roll import RollController, RollLaw
+from diablo_drake.control.spec import (
+    BUILTIN_CONTROLLERS,
+    ControllerSpec,
+    check_config,
+    mixer_routes,
+    register_controller,
+    registered_controllers,
+    unregister_controller,
+)
 from diablo_drake.control.speed_shaper import SpeedShaper
 from diablo_drake.control.split import SplitAngleController, SplitLaw
 from diablo_drake.control.supervisor import STATUS, add_supervisor
@@ -88,95 +98,6 @@ def _lumped():
 # --------------------------------------------------------------------------------------------
 # Registration
 # --------------------------------------------------------------------------------------------
-@dc.dataclass(frozen=True)
-class ControllerSpec:
-    """One controller of the stack: its law, what its output drives, where its gains live.
-
-    ``make_law(config) -> law``: the law for a :class:`~diablo_drake.config.DiabloConfig`,
-    an object of the :class:`~diablo_drake.control.law.ControlLaw` protocol (what it reads,
-    holds and returns, and how it is linearised: ``docs/custom-controller.md``). A law with
-    a ``config`` record reads its gains at ``config.controllers.<name>``.
-
-    ``drives``: what the output drives, summed by the mixer with the other controllers':
-    for each output field a ``{target: coefficient}`` map, keyed by field name (a dict) or
-    one map per entry in the output's order (a sequence). Targets are the virtual efforts
-    per side (``rod_torque_left``, ``leg_force_right``, ``wheel_torque_left``, ...:
-    :data:`~diablo_drake.control.law.EFFORTS`), mapped to the motors by the leg Jacobian,
-    or the six motors themselves (``left_hip``, ..., ``right_wheel``: ``ACTUATORS``).
-
-    ``mixer_input``: instead of ``drives``, the declaration of a built-in controller by
-    name, so that a law replacing it drives what it drove: ``balance_torque``
-    ([tau_H, tau_w]), ``leg_force`` and ``leg_force_delta`` ([left, right]),
-    ``wheel_torque_delta`` ([dtau]) or ``rod_torque_delta`` ([Delta]). With neither, the
-    controller drives nothing: it runs, is logged and is linearised.
-
-    ``config``: the dataclass of its gains at ``controllers.<name>``, fields declared with
-    ``diablo_drake.fields.spec`` (loaded and range-checked like the built-in gains once the
-    controller is registered: :func:`register_controller`). ``system``: the held system
-    class (default :data:`LawController`)."""
-
-    make_law: Callable
-    mixer_input: str | None = None
-    system: Callable | None = None
-    drives: object = None
-    config: type | None = None
-
-    def __post_init__(self):
-        if self.mixer_input is not None and self.drives is not None:
-            raise ValueError("ControllerSpec: give drives or mixer_input, not both")
-        if self.mixer_input is not None and self.mixer_input not in PRESETS:
-            raise ValueError(f"ControllerSpec: mixer_input={self.mixer_input!r}: allowed "
-                             f"{list(PRESETS)} (or drives=)")
-        if self.config is not None and not (isinstance(self.config, type)
-                                            and dc.is_dataclass(self.config)):
-            raise ValueError(f"ControllerSpec: config={self.config!r}: expected a dataclass")
-
-    def route(self, name: str, law) -> Route | None:
-        """The mixer input of ``law`` (this spec's, registered as ``name``), or None if it
-        drives nothing."""
-        try:
-            if self.mixer_input is not None:
-                return Route.declared(self.mixer_input, PRESETS[self.mixer_input],
-                                      law.output_fields)
-            if self.drives is not None:
-                return Route.declared(name, self.drives, law.output_fields)
-        except ValueError as err:
-            raise ValueError(f"controllers[{name!r}]: {err}") from None
-        return None
-
-
-def mixer_routes(specs: dict, laws: dict) -> dict[str, Route]:
-    """The mixer's routes of the controllers that drive something, by controller name, in
-    the specs' order (the order their efforts are summed in)."""
-    routes = {}
-    for name, spec in specs.items():
-        route = spec.route(name, laws[name])
-        if route is None:
-            continue
-        taken = next((other for other, r in routes.items() if r.port == route.port), None)
-        if taken is not None:
-            what = "mixer_input" if spec.mixer_input is not None else "name"
-            raise ValueError(f"controllers[{name!r}].{what}={route.port!r}: controller "
-                             f"{taken!r} already feeds that mixer input")
-        routes[name] = route
-    return routes
-
-
-def _check_config(name: str, spec: ControllerSpec, config: DiabloConfig) -> None:
-    """A controller with a config record finds it at ``config.controllers.<name>``."""
-    if spec.config is None:
-        return
-    if name not in ControllersConfig.registered_types() \
-            and name not in {f.name for f in dc.fields(ControllersConfig)}:
-        raise ValueError(f"controllers[{name!r}] keeps its gains at controllers.{name} "
-                         f"({spec.config.__name__}): register it first "
-                         f"(register_controller({name!r}, spec)), then load the config")
-    held = getattr(config.controllers, name)
-    if not isinstance(held, spec.config):
-        raise ValueError(f"controllers.{name} holds a {type(held).__name__}, the controller "
-                         f"reads a {spec.config.__name__}")
-
-
 LawController_ = held_controller_system("LawController")
 LawController = LawController_[None]
 
@@ -234,7 +155,7 @@ def _split_law(config: DiabloConfig):
 
 def builtin_controllers() -> dict[str, ControllerSpec]:
     """The paper's five controllers, by name (the system is ``NAME_controller``)."""
-    return {
+    specs = {
         "balance": ControllerSpec(_balance_law, "balance_torque", BalanceController,
                                   config=BalanceDesign),
         "height": ControllerSpec(_height_law, "leg_force", HeightController,
@@ -246,39 +167,14 @@ def builtin_controllers() -> dict[str, ControllerSpec]:
         "split": ControllerSpec(_split_law, "rod_torque_delta", SplitAngleController,
                                 config=SplitGains),
     }
-
-
-_REGISTERED: dict[str, ControllerSpec] = {}
-
-
-def register_controller(name: str, spec: ControllerSpec) -> None:
-    """Add a controller to every stack built from now on (:func:`default_controllers`), its
-    system ``NAME_controller``; its ``spec.config`` record becomes the config key
-    ``controllers.NAME`` (load configs that set it after this call). A built-in controller
-    is replaced per build instead: ``specs = default_controllers(); specs["balance"] = ...;
-    controllers=specs``."""
-    if name in builtin_controllers():
-        raise ValueError(f"register_controller: {name!r} is a built-in controller; replace "
-                         "it through controllers= (default_controllers() with that entry "
-                         "changed)")
-    if not isinstance(spec, ControllerSpec):
-        raise TypeError(f"register_controller({name!r}): expected a ControllerSpec, got "
-                        f"{type(spec).__name__}")
-    if spec.config is not None:
-        ControllersConfig.register(name, spec.config)
-    _REGISTERED[name] = spec
-
-
-def unregister_controller(name: str) -> None:
-    """Undo :func:`register_controller` (stacks built afterwards leave it out)."""
-    if _REGISTERED.pop(name, None) is not None:
-        ControllersConfig.unregister(name)
+    assert tuple(specs) == BUILTIN_CONTROLLERS
+    return specs
 
 
 def default_controllers() -> dict[str, ControllerSpec]:
     """The paper's five controllers, then the registered ones (:func:`register_controller`),
     by name (the system is ``NAME_controller``)."""
-    return {**builtin_controllers(), **_REGISTERED}
+    return {**builtin_controllers(), **registered_controllers()}
 
 
 # --------------------------------------------------------------------------------------------
@@ -318,7 +214,7 @@ def build_controller(config: DiabloConfig, controllers: dict | None = None):
     # can follow (control/speed_shaper.py), then the modes' shaping.
     modes = None if config.linearization else config.modes
     for name, spec in specs.items():
-        _check_config(name, spec, config)
+        check_config(name, spec, config)
     laws = {name: spec.make_law(config) for name, spec in specs.items()}
     routes = mixer_routes(specs, laws)
     mixer = builder.AddNamedSystem("mixer", Mixer(geometry, tuple(routes.values())))
@@ -426,8 +322,20 @@ def build_controller(config: DiabloConfig, controllers: dict | None = None):
 
 
 def MakeDiabloController(config: DiabloConfig, controllers: dict | None = None):
-    """The controller diagram: inputs ``imu``, ``joints``, ``command``, ``torque``; outputs
-    ``torque_command``, ``estimate``, ``mode``, ``status``, ``shaped_command``.
+    """The controller diagram: inputs ``imu`` (``IMU`` layout), ``joints`` (``JOINTS``),
+    ``command`` (``COMMAND``: :func:`diablo_drake.command_vector`), ``torque`` (the
+    motors' measured torques, ``ACTUATORS``); outputs ``torque_command`` (N m,
+    ``ACTUATORS``), ``estimate`` (``ESTIMATE``), ``mode``, ``status`` (the supervisor's),
+    ``shaped_command`` (``COMMAND``, as the controllers read it).
+
+    Wiring it to :func:`~diablo_drake.MakeDiabloStation` (what ``build_diablo_diagram``
+    does)::
+
+        station imu             -> controller imu
+        station joints          -> controller joints
+        station measured_torque -> controller torque     (not the station's ``torque``)
+        controller torque_command -> station torque_command
+        a command source        -> controller command    (e.g. a ConstantVectorSource)
 
     ``torque_command`` passes the stack's command as it is between the supervisor's checks
     (every ``supervisor.check_period_s``): a command that is not finite goes out until the

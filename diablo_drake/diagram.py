@@ -143,20 +143,12 @@ def build_diablo_diagram(config: DiabloConfig | str | None = None, *, meshcat=No
             loggers[name].set_name(f"{name}_log")
     visualizer = None
     if meshcat is not None and not lin:
-        from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams
-        from pydrake.multibody.meshcat import ContactVisualizer, ContactVisualizerParams
+        from diablo_drake.viewer import add_meshcat
 
-        visualizer = MeshcatVisualizer.AddToBuilder(
-            builder, station.GetOutputPort("query_object"), meshcat,
-            MeshcatVisualizerParams(publish_period=1 / 30))
-        ContactVisualizer.AddToBuilder(
-            builder, station.GetOutputPort("contact_results"),
-            station.GetOutputPort("query_object"), meshcat,
-            ContactVisualizerParams(publish_period=1 / 30, newtons_per_meter=600.0))
-        from diablo_drake.viewer import add_follower
-
-        systems["camera_follower"] = add_follower(
-            builder, station, meshcat, station_parts.robot.head.index(), visualizer)
+        visualizer, systems["camera_follower"] = add_meshcat(
+            builder, station.GetOutputPort("query_object"),
+            station.GetOutputPort("contact_results"), station, meshcat,
+            station_parts.robot.head.index())
     for name, port in outputs.items():
         builder.ExportOutput(port, name)
     builder.ExportOutput(station.GetOutputPort("query_object"), "query_object")

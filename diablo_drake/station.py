@@ -17,7 +17,8 @@ controller, a visualiser or a test needs::
 ``torque_command`` is the six motor commands (N m, ``ACTUATORS`` order) before the motors'
 torque-speed envelope; ``applied_spatial_force`` (optional) adds forces on bodies to the
 config's pushes. The plant's default state is the config's initial pose at rest, so a plain
-``Simulator`` starts there.
+``Simulator`` starts there. :func:`base_state` reads the base's position, attitude and
+forward speed from a context.
 """
 
 from __future__ import annotations
@@ -99,6 +100,7 @@ class StationParts:
     systems: dict
     actuated_positions: list  # plant state indices of the six motors (ACTUATORS order)
     actuated_velocities: list
+    visualizer: object = None  # the MeshcatVisualizer inside, with ``meshcat=``
 
 
 def _add_payload(plant, handles, mass_kg):
@@ -168,8 +170,9 @@ def imu_bias(config: DiabloConfig, seed: int | None = None) -> np.ndarray:
     return draw_imu_bias(noise, np.random.default_rng(config.seed if seed is None else seed))
 
 
-def build_station(config: DiabloConfig) -> StationParts:
-    """The station diagram and its parts (see the module docstring)."""
+def build_station(config: DiabloConfig, meshcat=None) -> StationParts:
+    """The station diagram and its parts (see the module docstring); with a ``meshcat``
+    (not in the linearisation build) the visualiser inside (:func:`MakeDiabloStation`)."""
     dt = config.dt_s
     lin = config.linearization
     builder = DiagramBuilder()
@@ -283,26 +286,91 @@ def build_station(config: DiabloConfig) -> StationParts:
     builder.ExportOutput(scene_graph.get_query_output_port(), "query_object")
     builder.ExportOutput(plant.get_contact_results_output_port(), "contact_results")
     builder.ExportOutput(plant.get_body_poses_output_port(), "body_poses")
+    visualizer = None
+    if meshcat is not None and not lin:
+        from diablo_drake.viewer import add_meshcat
+
+        visualizer, systems["camera_follower"] = add_meshcat(
+            builder, scene_graph.get_query_output_port(),
+            plant.get_contact_results_output_port(), plant, meshcat, handles.head.index())
     diagram = builder.Build()
     diagram.set_name("station")
     skip_witness_lookup(diagram)
     systems.update(plant=plant, scene_graph=scene_graph)
     return StationParts(diagram, plant, scene_graph, handles, systems, list(pos_idx),
-                        list(vel_idx))
+                        list(vel_idx), visualizer)
 
 
-def MakeDiabloStation(config: DiabloConfig, builder: DiagramBuilder):
+def MakeDiabloStation(config: DiabloConfig, builder: DiagramBuilder, meshcat=None):
     """Add the robot's side (plant, scene graph, sensors, motor envelope, faults, delay,
     pushes, payload) to ``builder`` as one Diagram named ``station``, and return it.
 
-    Inputs ``torque_command`` (6, ``ACTUATORS`` order, N m) and ``applied_spatial_force``
-    (optional); outputs ``imu``, ``joints``, ``plant_state``, ``torque``,
-    ``measured_torque``, ``query_object``,
-    ``contact_results``, ``body_poses``. Inner systems by name:
-    ``station.GetSubsystemByName("plant")``.
+    Inputs: ``torque_command`` (6, ``ACTUATORS`` order, N m, before the motors' envelope)
+    and ``applied_spatial_force`` (optional). Outputs: ``imu`` (``IMU`` layout), ``joints``
+    (``JOINTS``), ``plant_state`` (the plant's [q; v]), ``torque`` (what the motors apply
+    in the next step, ``ACTUATORS``), ``measured_torque`` (what the last step applied, as
+    the drivers report it), ``query_object``, ``contact_results``, ``body_poses``.
+
+    Wiring it to :func:`~diablo_drake.MakeDiabloController` (what ``build_diablo_diagram``
+    does)::
+
+        station imu             -> controller imu
+        station joints          -> controller joints
+        station measured_torque -> controller torque     (not the station's ``torque``)
+        controller torque_command -> station torque_command
+
+    and a ``command`` source into the controller (``command_vector``). ``meshcat``: a
+    ``pydrake.geometry.Meshcat`` to draw the robot in, the visualiser added inside the
+    station (a ``MeshcatVisualizer``, contact forces as arrows, a camera following the
+    base; as manipulation's ``MakeHardwareStation(scenario, meshcat)``). Inner systems by
+    name: ``station.GetSubsystemByName("plant")``; :func:`base_state` reads the base from a
+    context.
     """
-    parts = build_station(config)
+    parts = build_station(config, meshcat=meshcat)
     return builder.AddSystem(parts.diagram)
 
 
-__all__ = ["MakeDiabloStation", "StationParts", "build_station"]
+@dc.dataclass(frozen=True)
+class BaseState:
+    """The robot's base (the head body, the floating base) at one instant.
+
+    ``position`` (m, world): the head frame's origin, midway between the hip axes.
+    ``roll``, ``pitch``, ``yaw`` (rad): the head's attitude as roll-pitch-yaw angles about
+    the world's x, y, z (+ pitch noses down, + yaw turns left). ``forward_speed`` (m/s):
+    the wheel axle midpoint's velocity along the heading (what the speed command tracks;
+    the metrics' ``speed``). ``yaw_rate`` (rad/s): d yaw / dt."""
+
+    position: np.ndarray
+    roll: float
+    pitch: float
+    yaw: float
+    forward_speed: float
+    yaw_rate: float
+
+
+def base_state(system, context=None) -> BaseState:
+    """The :class:`BaseState` in ``context``.
+
+    ``system``: the station (what :func:`MakeDiabloStation` returns), a ``DiabloDiagram`` or
+    a ``DiabloSimulation``; ``context``: the root context of the diagram it is in (default,
+    for a ``DiabloSimulation``: its own)."""
+    from pydrake.math import RollPitchYaw
+
+    if context is None:
+        context = system.context
+
+    plant = getattr(system, "plant", None) or system.GetSubsystemByName("plant")
+    c = plant.GetMyContextFromRoot(context)
+    head = plant.GetBodyByName("head")
+    X_WH = plant.EvalBodyPoseInWorld(c, head)
+    rpy = RollPitchYaw(X_WH.rotation())
+    rates = rpy.CalcRpyDtFromAngularVelocityInParent(
+        plant.EvalBodySpatialVelocityInWorld(c, head).rotational())
+    v = sum(plant.EvalBodySpatialVelocityInWorld(c, plant.GetBodyByName(f"{s}_wheel"))
+            .translational() for s in SIDES) / len(SIDES)
+    yaw = rpy.yaw_angle()
+    return BaseState(X_WH.translation().copy(), rpy.roll_angle(), rpy.pitch_angle(), yaw,
+                     float(v[0] * np.cos(yaw) + v[1] * np.sin(yaw)), float(rates[2]))
+
+
+__all__ = ["BaseState", "MakeDiabloStation", "StationParts", "base_state", "build_station"]

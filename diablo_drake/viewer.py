@@ -122,3 +122,19 @@ def add_follower(builder, station, meshcat, body_index, visualizer=None):
         "camera_follower", CameraFollower(meshcat, body_index, visualizer))
     builder.Connect(station.GetOutputPort("body_poses"), follower.get_input_port())
     return follower
+
+
+def add_meshcat(builder, query_object, contact_results, body_poses, meshcat, body_index):
+    """Add what draws the robot in ``meshcat`` to ``builder``: a ``MeshcatVisualizer``
+    (``query_object`` port), a ``ContactVisualizer`` (contact forces as arrows, from
+    ``contact_results``) at 30 Hz, and the :class:`CameraFollower` of ``body_index`` (a
+    system with a ``body_poses`` output). Returns ``(visualizer, follower)``."""
+    from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams
+    from pydrake.multibody.meshcat import ContactVisualizer, ContactVisualizerParams
+
+    visualizer = MeshcatVisualizer.AddToBuilder(
+        builder, query_object, meshcat, MeshcatVisualizerParams(publish_period=1 / 30))
+    ContactVisualizer.AddToBuilder(
+        builder, contact_results, query_object, meshcat,
+        ContactVisualizerParams(publish_period=1 / 30, newtons_per_meter=600.0))
+    return visualizer, add_follower(builder, body_poses, meshcat, body_index, visualizer)
