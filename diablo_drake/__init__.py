@@ -26,6 +26,7 @@ _EXPORTS = {
     "ScenarioWarning": "diablo_drake.config",
     "list_scenarios": "diablo_drake.config",
     "MakeDiabloStation": "diablo_drake.station",
+    "base_state": "diablo_drake.station",
     "MakeDiabloController": "diablo_drake.controller",
     "ControllerSpec": "diablo_drake.controller",
     "default_controllers": "diablo_drake.controller",

@@ -191,11 +191,20 @@ def test_readme_quick_start_runs(tmp_path, monkeypatch):
 
 
 def test_readme_wire_it_yourself_runs(tmp_path, monkeypatch):
+    """Station, controller, a command source, a logger and a Simulator in at most 25
+    lines; the robot drives off at the commanded speed, upright."""
     text = (ROOT / "README.md").read_text()
     match = re.search(r"## Wire it yourself.*?```python\n(.*?)```", text, re.S)
     assert match, "README has a plain-Drake block"
+    code = match.group(1)
+    assert len(code.strip().splitlines()) <= 25
     monkeypatch.chdir(tmp_path)
-    exec(compile(match.group(1), "README wire it yourself", "exec"), {})
+    ns = {}
+    exec(compile(code, "README wire it yourself", "exec"), ns)
+    state = ns["state"]
+    assert abs(state.forward_speed - 0.5) < 0.1 and abs(state.pitch) < 0.1
+    assert state.position[0] > 0.8
+    assert ns["logger"].FindLog(ns["simulator"].get_context()).data().shape[1] >= 300
 
 
 def test_config_doc_schema_is_current():
@@ -245,3 +254,65 @@ def test_simulation_with_exported_command_starts_standing():
     sim.command_port().FixValue(sim.context, dd.command_vector(speed_mps=0.3))
     r = sim.run(1.5)
     assert r.truth["speed"][-1] > 0.15
+
+
+def test_base_state_is_the_plants_own_pose_and_speed():
+    """base_state after a turning drive, against the plant's state vector read directly:
+    the floating base's quaternion as roll-pitch-yaw by scipy, its position, the yaw rate
+    from the world angular velocity by the Euler-angle kinematics, and the forward speed of
+    the wheels' midpoint from their translational Jacobians."""
+    from pydrake.multibody.tree import JacobianWrtVariable
+    from scipy.spatial.transform import Rotation
+
+    cfg = dd.load_config("balance", {"commands": [{"t": 0.0, "speed_mps": 0.4,
+                                                   "yaw_rate_radps": 0.6}]})
+    sim = dd.DiabloSimulation(cfg)
+    sim.run(1.5)
+    state = dd.base_state(sim)
+    plant, joint = sim.plant, sim.built.robot.base_joint
+    c = plant.GetMyContextFromRoot(sim.context)
+    q, v = plant.GetPositions(c), plant.GetVelocities(c)
+    i, k = joint.position_start(), joint.velocity_start()
+    w, x, y, z = q[i:i + 4]
+    yaw, pitch, roll = Rotation.from_quat([x, y, z, w]).as_euler("ZYX")
+    np.testing.assert_allclose([state.roll, state.pitch, state.yaw], [roll, pitch, yaw],
+                               atol=1e-12)
+    np.testing.assert_allclose(state.position, q[i + 4:i + 7], atol=1e-12)
+    w_B = Rotation.from_quat([x, y, z, w]).inv().apply(v[k:k + 3])  # body rates
+    yaw_rate = (np.sin(roll) * w_B[1] + np.cos(roll) * w_B[2]) / np.cos(pitch)
+    assert state.yaw_rate == pytest.approx(yaw_rate, abs=1e-12)
+    assert 0.3 < yaw_rate < 0.9
+    world = plant.world_frame()
+    v_mid = np.mean([plant.CalcJacobianTranslationalVelocity(
+        c, JacobianWrtVariable.kV, plant.GetBodyByName(f"{s}_wheel").body_frame(),
+        np.zeros(3), world, world) @ v for s in ("left", "right")], axis=0)
+    speed = v_mid[0] * np.cos(yaw) + v_mid[1] * np.sin(yaw)
+    assert state.forward_speed == pytest.approx(speed, abs=1e-12)
+    assert 0.25 < speed < 0.55
+    # the same through the station and a root context, as a plain-Drake user has them
+    station_state = dd.base_state(sim.built.station, sim.context)
+    assert station_state.forward_speed == state.forward_speed
+
+
+def test_station_draws_itself_in_a_meshcat():
+    from pydrake.geometry import Meshcat, MeshcatParams
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import ConstantVectorSource
+
+    try:
+        meshcat = Meshcat(MeshcatParams(host="localhost", port=0))
+    except (RuntimeError, SystemExit) as err:
+        pytest.skip(f"Meshcat could not start: {err}")
+    cfg = dd.load_config("balance")
+    builder = DiagramBuilder()
+    station = dd.MakeDiabloStation(cfg, builder, meshcat=meshcat)
+    zero = builder.AddSystem(ConstantVectorSource(np.zeros(6)))
+    builder.Connect(zero.get_output_port(), station.GetInputPort("torque_command"))
+    simulator = Simulator(builder.Build())
+    simulator.AdvanceTo(0.05)
+    assert meshcat.HasPath("/drake/visualizer/diablo")
+    assert station.GetSubsystemByName("camera_follower")
+    # without meshcat: the same station as before, no visualiser inside
+    plain = dd.MakeDiabloStation(cfg, DiagramBuilder())
+    assert not plain.HasSubsystemNamed("camera_follower")
