@@ -190,7 +190,8 @@ def test_the_mujoco_loop_sums_the_same_declarations(damper):
 
     loop = MujocoLoop(_config())
     assert "wheel_damper" in loop.laws and len(loop._terms) == 6
-    # the same torque from the same held outputs as the Drake mixer's
+    # the same torque from the same held outputs as the Drake mixer's, and the same as
+    # the mixer's definition (the loops of sum_efforts and to_motors), bit for bit
     from diablo_drake.control.mixer import Mixer, sum_efforts, to_motors
 
     sim = dd.DiabloSimulation(_config())
@@ -206,9 +207,10 @@ def test_the_mujoco_loop_sums_the_same_declarations(damper):
     loop.estimate = rng.normal(size=dd.ESTIMATE.size).tolist()
     mixer.GetInputPort("estimate").FixValue(context, loop.estimate)
     assert isinstance(mixer, Mixer)
-    before_the_envelope = to_motors(sum_efforts(outputs, loop._terms), loop.estimate,
-                                    loop.geometry.thigh_length_m)
+    L = loop.geometry.thigh_length_m
+    before_the_envelope = loop._mix(outputs, loop.estimate, L)
     np.testing.assert_array_equal(mixer.get_output_port().Eval(context), before_the_envelope)
+    assert before_the_envelope == to_motors(sum_efforts(outputs, loop._terms), loop.estimate, L)
 
 
 # --------------------------------------------------------------------------------------------
@@ -261,3 +263,38 @@ def test_declarations_are_checked():
     specs = dict(dd.default_controllers(), wheel_damper=SPEC)
     with pytest.raises(ValueError, match=r"register it first \(register_controller"):
         dd.MakeDiabloController(dd.load_config("balance"), specs)
+
+
+def test_the_written_out_sum_is_the_loops_bit_for_bit():
+    """The mixer's straight-line form (control/mixer.py: compiled) against its definition,
+    the loops of sum_efforts and to_motors, on random declarations (targets in any order,
+    several routes on one target, the motors directly) and random values; and in
+    AutoDiffXd, the derivative of each torque is the declared map's column."""
+    from pydrake.autodiffutils import AutoDiffXd
+
+    from diablo_drake.control.mixer import TARGETS, Route, compiled, sum_efforts, to_motors
+
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        routes = []
+        for r in range(rng.integers(1, 6)):
+            size = int(rng.integers(1, 4))
+            drives = [{str(t): float(rng.choice([1.0, -1.0, 0.5, rng.normal()]))
+                       for t in rng.choice(TARGETS, size=rng.integers(1, 4), replace=False)}
+                      for _ in range(size)]
+            routes.append(Route.declared(f"r{r}", drives, [f"f{i}" for i in range(size)]))
+        terms = tuple(route.terms for route in routes)
+        outputs = [rng.normal(size=route.size).tolist() for route in routes]
+        estimate = rng.normal(size=dd.ESTIMATE.size).tolist()
+        assert compiled(terms)(outputs, estimate, 0.14) == to_motors(
+            sum_efforts(outputs, terms), estimate, 0.14)
+    # AutoDiffXd: d torque / d output entry
+    route = routes[0]
+    ad = [[AutoDiffXd(v, np.eye(route.size)[i]) for i, v in enumerate(outputs[0])]]
+    knees = [AutoDiffXd(v, np.zeros(route.size)) for v in estimate]
+    torque = compiled((route.terms,))(ad, knees, 0.14)
+    from diablo_drake.control.mixer import motor_map
+
+    gradient = [t.derivatives() if isinstance(t, AutoDiffXd) else np.zeros(route.size)
+                for t in torque]  # a motor nothing drives is a plain 0.0
+    np.testing.assert_allclose(gradient, motor_map(route, estimate, 0.14), atol=1e-14)

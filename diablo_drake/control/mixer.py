@@ -27,6 +27,7 @@ rounding of the one sum (``mix``) whatever controllers are registered.
 from __future__ import annotations
 
 import dataclasses as dc
+import functools
 import math
 from collections.abc import Mapping
 
@@ -160,10 +161,40 @@ def to_motors(acc, estimate, link_length: float) -> list:
     return out
 
 
+@functools.lru_cache(maxsize=64)
+def compiled(terms: tuple):
+    """``f(outputs, estimate, link_length) -> six motor torques`` (a list, ``ACTUATORS``
+    order) for the routes' ``terms`` (a tuple of each route's terms): :func:`sum_efforts`
+    then :func:`to_motors`, written out as straight-line Python for these terms (the mixer
+    runs every tick: a loop over the terms costs it twice as much). The same sums in the
+    same order as the loop, so the same rounding: the terms' coefficients are written by
+    their exact ``repr``."""
+    sums = {}
+    for r, route_terms in enumerate(terms):
+        for i, j, c in route_terms:
+            v = f"o{r}[{i}]" if c == 1.0 else f"({c!r}) * o{r}[{i}]"
+            sums[j] = v if j not in sums else f"({sums[j]}) + {v}"
+    out = [""] * ACTUATORS.size
+    for i_knee, i_hip, i_knee_out, i_wheel, i_T, i_F, i_W in _SIDES:
+        T, F = f"({sums.get(i_T, '0.0')})", f"({sums.get(i_F, '0.0')})"
+        out[i_hip] = T
+        out[i_knee_out] = f"0.5 * {T} - link_length * sin(0.5 * e[{i_knee}]) * {F}"
+        out[i_wheel] = f"({sums.get(i_W, '0.0')})"
+    for j, k in _MOTORS:
+        if j in sums:
+            out[k] = f"({out[k]}) + ({sums[j]})"
+    source = (f"def _mix(outputs, e, link_length):\n"
+              f"    ({''.join(f'o{r}, ' for r in range(len(terms)))}) = outputs\n"
+              f"    sin = _math_sin if isinstance(e[0], float) else _np_sin\n"
+              f"    return [{', '.join(out)}]\n")
+    namespace = {"_math_sin": math.sin, "_np_sin": np.sin}
+    exec(compile(source, "<mixer routes>", "exec"), namespace)  # the text is ours, above
+    return namespace["_mix"]
+
+
 def mix_routes(outputs, routes, estimate, link_length: float) -> np.ndarray:
     """Six motor torques in ``ACTUATORS`` order from the routes' ``outputs`` (lists)."""
-    return as_array(to_motors(sum_efforts(outputs, [r.terms for r in routes]), estimate,
-                              link_length))
+    return as_array(compiled(tuple(r.terms for r in routes))(outputs, estimate, link_length))
 
 
 def mix(balance, leg_force, leg_force_delta, wheel_delta, rod_delta, estimate,
@@ -211,7 +242,7 @@ def Mixer_(T):
             LeafSystem_[T].__init__(self, converter)
             self.geometry = geometry or Geometry()
             self.routes = PRESET_ROUTES if routes is None else tuple(routes)
-            self._terms = tuple(r.terms for r in self.routes)
+            self._mix = compiled(tuple(r.terms for r in self.routes))
             self.law_ports = [self.DeclareVectorInputPort(r.port, r.size)
                               for r in self.routes]
             self.estimate_port = self.DeclareVectorInputPort("estimate", ESTIMATE.size)
@@ -222,11 +253,9 @@ def Mixer_(T):
 
         def _calc(self, context, output):
             # Lists of Python floats (or AutoDiffXd): cheaper scalar work than numpy scalars.
-            acc = sum_efforts([port.Eval(context).tolist() for port in self.law_ports],
-                              self._terms)
-            output.SetFromVector(as_array(to_motors(
-                acc, self.estimate_port.Eval(context).tolist(),
-                self.geometry.thigh_length_m)))
+            output.SetFromVector(as_array(self._mix(
+                [port.Eval(context).tolist() for port in self.law_ports],
+                self.estimate_port.Eval(context).tolist(), self.geometry.thigh_length_m)))
 
     return Impl
 

@@ -33,7 +33,7 @@ import time
 
 import numpy as np
 
-from diablo_drake.control.mixer import sum_efforts, to_motors
+from diablo_drake.control.mixer import compiled
 from diablo_drake.control.modes import shaped_command
 from diablo_drake.errors import InputError
 from diablo_drake.hardware.motor import available_torque
@@ -195,6 +195,7 @@ class MujocoLoop:
         routes = mixer_routes(specs, laws)
         self._driving = tuple(self.laws[name] for name in routes)
         self._terms = tuple(route.terms for route in routes.values())
+        self._mix = compiled(self._terms)
         self.filter = ComplementaryFilter(dc.replace(config.estimator, dt_s=dt), self.geometry)
         shaping = config.controllers.speed_shaping
         self.shaper = None
@@ -270,8 +271,8 @@ class MujocoLoop:
         return [float(v) for v in shaped]
 
     def _torque(self) -> list:
-        command = to_motors(sum_efforts([law.output for law in self._driving], self._terms),
-                            self.estimate, self.geometry.thigh_length_m)
+        command = self._mix([law.output for law in self._driving], self.estimate,
+                            self.geometry.thigh_length_m)
         qvel = self.data.qvel
         return [float(available_torque(tau, float(qvel[i]), env))
                 for tau, i, env in zip(command, self._dof, self.envelopes, strict=True)]
