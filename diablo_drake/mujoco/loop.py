@@ -8,9 +8,10 @@ One tick ``k`` (``t = k dt``) does what the Drake diagram does at that time, in 
 2. The sensor models: ``hardware/sensors.py``'s (encoders quantised to 16384 counts/rev,
    driver rates and IMU with the same seeded white noise, ``hardware/noise.py``'s
    ``(seed, stream, sample)`` stream, and the run's IMU bias, ``station.imu_bias``).
-3. The torque for the step from x(k): the mixer (``control/mixer.py: mix``) of the
-   controllers' held outputs and the held estimate, through the motors' envelope at the
-   true joint rates (``hardware/motor.py``), as Drake's plant reads them in its step at k.
+3. The torque for the step from x(k): the mixer (``control/mixer.py: compiled``) of what
+   the controllers' held outputs drive and the held estimate, through the motors' envelope
+   at the true joint rates (``hardware/motor.py``), as Drake's plant reads them in its step
+   at k.
 4. The held updates, all from the values held before them (Drake's discrete updates at one
    time are simultaneous): the estimator (:class:`~diablo_drake.estimation.complementary.
    ComplementaryFilter`) on this tick's readings, the five laws on the held estimate and
