@@ -15,22 +15,31 @@ separate LeafSystems; each controller is a plain law object wrapped once as a he
 AutoDiff-capable system (:func:`diablo_drake.systems.held_controller_system`).
 
 Controllers are *registered*: :func:`default_controllers` returns the five as
-:class:`ControllerSpec` entries, by name. Replace one (``specs["balance"] = ...``) or add
-one, and pass ``controllers=specs``; an added controller with ``mixer_input=None`` runs and
-is logged/linearised but drives nothing.
+:class:`ControllerSpec` entries, by name, then those added by :func:`register_controller`.
+Replace one (``specs["balance"] = ...``) or add one, and pass ``controllers=specs``. Each
+spec declares what its output drives (``drives``, or a built-in's ``mixer_input``); the
+mixer sums the declarations in the specs' order and maps once to the motors. A controller
+that declares nothing runs and is logged/linearised but drives nothing
+(``docs/custom-controller.md``).
 """
 
 from __future__ import annotations
 
 import dataclasses as dc
 import functools
-from collections.abc import Callable
 
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, PassThrough
 
-from diablo_drake.config import NOMINAL_LEG_LENGTH_M, DiabloConfig
+from diablo_drake.config import (
+    NOMINAL_LEG_LENGTH_M,
+    DiabloConfig,
+    HeightGains,
+    RollGains,
+    SplitGains,
+    YawGains,
+)
 from diablo_drake.control.antisymmetric import AntisymmetricSchedule, design_antisymmetric
 from diablo_drake.control.balance import (
     BalanceController,
@@ -43,12 +52,21 @@ from diablo_drake.control.mixer import Mixer
 from diablo_drake.control.mode_outputs import CommandShaper, ModeTorque, add_mode_switches
 from diablo_drake.control.modes import MODE_STATE, ModeManager
 from diablo_drake.control.roll import RollController, RollLaw
+from diablo_drake.control.spec import (
+    BUILTIN_CONTROLLERS,
+    ControllerSpec,
+    check_config,
+    mixer_routes,
+    register_controller,
+    registered_controllers,
+    unregister_controller,
+)
 from diablo_drake.control.speed_shaper import SpeedShaper
 from diablo_drake.control.split import SplitAngleController, SplitLaw
 from diablo_drake.control.supervisor import STATUS, add_supervisor
 from diablo_drake.control.yaw import YawController, YawLaw
 from diablo_drake.estimation.complementary import StateEstimator
-from diablo_drake.params import Geometry
+from diablo_drake.params import BalanceDesign, Geometry
 from diablo_drake.signals import ACTUATORS, COMMAND
 from diablo_drake.systems import held_controller_system, skip_witness_lookup
 
@@ -75,23 +93,6 @@ def _lumped():
 # --------------------------------------------------------------------------------------------
 # Registration
 # --------------------------------------------------------------------------------------------
-@dc.dataclass(frozen=True)
-class ControllerSpec:
-    """One controller of the stack.
-
-    ``make_law(config) -> law``: the law object (see ``held_controller_system``: ``dt_s``,
-    ``output_name``, ``output_size``, ``memory_size``, ``output_fields``,
-    ``memory_fields``, ``step``; optionally ``coordinates`` and ``initial_memory``).
-    ``mixer_input``: the
-    :class:`~diablo_drake.control.mixer.Mixer` input its output feeds (``balance_torque``,
-    ``leg_force``, ``leg_force_delta``, ``wheel_torque_delta``, ``rod_torque_delta``), or
-    None. ``system``: the held system class (default: a generic one)."""
-
-    make_law: Callable
-    mixer_input: str | None
-    system: Callable | None = None
-
-
 LawController_ = held_controller_system("LawController")
 LawController = LawController_[None]
 
@@ -147,15 +148,28 @@ def _split_law(config: DiabloConfig):
                     schedule=_schedule(config), dt_s=config.dt_s)
 
 
-def default_controllers() -> dict[str, ControllerSpec]:
+def builtin_controllers() -> dict[str, ControllerSpec]:
     """The paper's five controllers, by name (the system is ``NAME_controller``)."""
-    return {
-        "balance": ControllerSpec(_balance_law, "balance_torque", BalanceController),
-        "height": ControllerSpec(_height_law, "leg_force", HeightController),
-        "roll": ControllerSpec(_roll_law, "leg_force_delta", RollController),
-        "yaw": ControllerSpec(_yaw_law, "wheel_torque_delta", YawController),
-        "split": ControllerSpec(_split_law, "rod_torque_delta", SplitAngleController),
+    specs = {
+        "balance": ControllerSpec(_balance_law, "balance_torque", BalanceController,
+                                  config=BalanceDesign),
+        "height": ControllerSpec(_height_law, "leg_force", HeightController,
+                                 config=HeightGains),
+        "roll": ControllerSpec(_roll_law, "leg_force_delta", RollController,
+                               config=RollGains),
+        "yaw": ControllerSpec(_yaw_law, "wheel_torque_delta", YawController,
+                              config=YawGains),
+        "split": ControllerSpec(_split_law, "rod_torque_delta", SplitAngleController,
+                                config=SplitGains),
     }
+    assert tuple(specs) == BUILTIN_CONTROLLERS
+    return specs
+
+
+def default_controllers() -> dict[str, ControllerSpec]:
+    """The paper's five controllers, then the registered ones (:func:`register_controller`),
+    by name (the system is ``NAME_controller``)."""
+    return {**builtin_controllers(), **registered_controllers()}
 
 
 # --------------------------------------------------------------------------------------------
@@ -194,7 +208,11 @@ def build_controller(config: DiabloConfig, controllers: dict | None = None):
     # The command every controller reads: the input's speed limited to what the balance
     # can follow (control/speed_shaper.py), then the modes' shaping.
     modes = None if config.linearization else config.modes
-    mixer = builder.AddNamedSystem("mixer", Mixer(geometry))
+    for name, spec in specs.items():
+        check_config(name, spec, config)
+    laws = {name: spec.make_law(config) for name, spec in specs.items()}
+    routes = mixer_routes(specs, laws)
+    mixer = builder.AddNamedSystem("mixer", Mixer(geometry, tuple(routes.values())))
     builder.Connect(estimate, mixer.GetInputPort("estimate"))
     systems["mixer"] = mixer
     shaping = config.controllers.speed_shaping
@@ -239,27 +257,16 @@ def build_controller(config: DiabloConfig, controllers: dict | None = None):
         sink = builder.AddNamedSystem("torque_unused", PassThrough(ACTUATORS.size))
         builder.ExportInput(sink.get_input_port(), "torque")
 
-    wired = set()
     for name, spec in specs.items():
-        law = spec.make_law(config)
+        law = laws[name]
         system_class = spec.system or LawController
         system = builder.AddNamedSystem(f"{name}_controller", system_class(law))
         builder.Connect(estimate, system.GetInputPort("estimate"))
         builder.Connect(shaped, system.GetInputPort("command"))
         systems[name] = system
-        if spec.mixer_input is not None:
-            if spec.mixer_input in wired:
-                raise ValueError(f"controllers[{name!r}].mixer_input={spec.mixer_input!r}: "
-                                 "another controller already feeds it")
+        if name in routes:
             builder.Connect(system.GetOutputPort(law.output_name),
-                            mixer.GetInputPort(spec.mixer_input))
-            wired.add(spec.mixer_input)
-    for k in range(mixer.num_input_ports()):  # a mixer input nobody feeds adds nothing
-        port = mixer.get_input_port(k)
-        if port.get_name() not in wired and port.get_name() != "estimate":
-            zero = builder.AddNamedSystem(f"no_{port.get_name()}",
-                                          ConstantVectorSource(np.zeros(port.size())))
-            builder.Connect(zero.get_output_port(), port)
+                            mixer.GetInputPort(routes[name].port))
 
     stack_torque = mixer.GetOutputPort("torque_command")
     if modes is not None:
@@ -311,8 +318,20 @@ def build_controller(config: DiabloConfig, controllers: dict | None = None):
 
 
 def MakeDiabloController(config: DiabloConfig, controllers: dict | None = None):
-    """The controller diagram: inputs ``imu``, ``joints``, ``command``, ``torque``; outputs
-    ``torque_command``, ``estimate``, ``mode``, ``status``, ``shaped_command``.
+    """The controller diagram: inputs ``imu`` (``IMU`` layout), ``joints`` (``JOINTS``),
+    ``command`` (``COMMAND``: :func:`diablo_drake.command_vector`), ``torque`` (the
+    motors' measured torques, ``ACTUATORS``); outputs ``torque_command`` (N m,
+    ``ACTUATORS``), ``estimate`` (``ESTIMATE``), ``mode``, ``status`` (the supervisor's),
+    ``shaped_command`` (``COMMAND``, as the controllers read it).
+
+    Wiring it to :func:`~diablo_drake.MakeDiabloStation` (what ``build_diablo_diagram``
+    does)::
+
+        station imu             -> controller imu
+        station joints          -> controller joints
+        station measured_torque -> controller torque     (not the station's ``torque``)
+        controller torque_command -> station torque_command
+        a command source        -> controller command    (e.g. a ConstantVectorSource)
 
     ``torque_command`` passes the stack's command as it is between the supervisor's checks
     (every ``supervisor.check_period_s``): a command that is not finite goes out until the
@@ -324,4 +343,5 @@ def MakeDiabloController(config: DiabloConfig, controllers: dict | None = None):
 
 
 __all__ = ["ControllerSpec", "LawController", "MakeDiabloController", "build_controller",
-           "default_controllers", "nominal_mass_kg"]
+           "builtin_controllers", "default_controllers", "mixer_routes", "nominal_mass_kg",
+           "register_controller", "unregister_controller"]

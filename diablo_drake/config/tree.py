@@ -41,9 +41,9 @@ from diablo_drake.fields import (
     did_you_mean,
     is_record,
     load,
+    record_items,
     spec,
     spec_of,
-    yaml_fields,
 )
 from diablo_drake.hardware.faults import Fault
 from diablo_drake.hardware.sensors import SensorNoise
@@ -202,10 +202,11 @@ def _read_yaml(path: Path):
 
 
 def to_dict(config: DiabloConfig) -> dict:
-    """The YAML-visible fields as plain data (what a file holding this config says)."""
+    """The YAML-visible fields as plain data (what a file holding this config says),
+    registered records included (:class:`~diablo_drake.fields.OpenRecord`)."""
     def walk(obj):
         if is_record(obj):
-            return {f.name: walk(getattr(obj, f.name)) for f in yaml_fields(obj)}
+            return {name: walk(value) for name, value in record_items(obj)}
         if isinstance(obj, list | tuple):
             return [walk(v) for v in obj]
         return obj

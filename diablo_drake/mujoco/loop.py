@@ -8,9 +8,10 @@ One tick ``k`` (``t = k dt``) does what the Drake diagram does at that time, in 
 2. The sensor models: ``hardware/sensors.py``'s (encoders quantised to 16384 counts/rev,
    driver rates and IMU with the same seeded white noise, ``hardware/noise.py``'s
    ``(seed, stream, sample)`` stream, and the run's IMU bias, ``station.imu_bias``).
-3. The torque for the step from x(k): the mixer (``control/mixer.py: mix``) of the
-   controllers' held outputs and the held estimate, through the motors' envelope at the
-   true joint rates (``hardware/motor.py``), as Drake's plant reads them in its step at k.
+3. The torque for the step from x(k): the mixer (``control/mixer.py: compiled``) of what
+   the controllers' held outputs drive and the held estimate, through the motors' envelope
+   at the true joint rates (``hardware/motor.py``), as Drake's plant reads them in its step
+   at k.
 4. The held updates, all from the values held before them (Drake's discrete updates at one
    time are simultaneous): the estimator (:class:`~diablo_drake.estimation.complementary.
    ComplementaryFilter`) on this tick's readings, the five laws on the held estimate and
@@ -33,7 +34,7 @@ import time
 
 import numpy as np
 
-from diablo_drake.control.mixer import MIXER_INPUTS, mix
+from diablo_drake.control.mixer import compiled
 from diablo_drake.control.mode_outputs import shaped_command
 from diablo_drake.errors import InputError
 from diablo_drake.hardware.motor import available_torque
@@ -144,13 +145,14 @@ class MujocoLoop:
         :class:`~diablo_drake.mujoco.model.MujocoContact` (default parameters).
     controllers:
         The registered controllers (:func:`diablo_drake.controller.default_controllers`);
-        their ``make_law`` makes the laws, their ``mixer_input`` wires them.
+        their ``make_law`` makes the laws, what they declare they drive wires them (the
+        Drake mixer's routes, :func:`diablo_drake.controller.mixer_routes`).
     """
 
     def __init__(self, config, contact=None, controllers=None):
         import mujoco
 
-        from diablo_drake.controller import default_controllers
+        from diablo_drake.controller import default_controllers, mixer_routes
         from diablo_drake.estimation.complementary import ComplementaryFilter
         from diablo_drake.hardware.motor import TorqueEnvelope
         from diablo_drake.hardware.noise import NoiseStream
@@ -188,18 +190,13 @@ class MujocoLoop:
         self.geometry = Geometry()
 
         specs = default_controllers() if controllers is None else dict(controllers)
-        self.laws, self.wiring = {}, {}
-        for name, spec in specs.items():
-            self.laws[name] = HeldLaw(spec.make_law(config))
-            if spec.mixer_input is not None:
-                if spec.mixer_input not in dict(MIXER_INPUTS):
-                    raise ValueError(f"controllers[{name!r}].mixer_input="
-                                     f"{spec.mixer_input!r}: the mixer's inputs are "
-                                     f"{[n for n, _ in MIXER_INPUTS]}")
-                if spec.mixer_input in self.wiring.values():
-                    raise ValueError(f"controllers[{name!r}].mixer_input="
-                                     f"{spec.mixer_input!r}: another controller feeds it")
-                self.wiring[name] = spec.mixer_input
+        laws = {name: spec.make_law(config) for name, spec in specs.items()}
+        self.laws = {name: HeldLaw(law) for name, law in laws.items()}
+        # what each law drives, as the Drake diagram's mixer sums it (its routes)
+        routes = mixer_routes(specs, laws)
+        self._driving = tuple(self.laws[name] for name in routes)
+        self._terms = tuple(route.terms for route in routes.values())
+        self._mix = compiled(self._terms)
         self.filter = ComplementaryFilter(dc.replace(config.estimator, dt_s=dt), self.geometry)
         shaping = config.controllers.speed_shaping
         self.shaper = None
@@ -275,11 +272,8 @@ class MujocoLoop:
         return [float(v) for v in shaped]
 
     def _torque(self) -> list:
-        inputs = {name: [0.0] * size for name, size in MIXER_INPUTS}
-        for name, mixer_input in self.wiring.items():
-            inputs[mixer_input] = self.laws[name].output
-        command = mix(*(inputs[name] for name, _ in MIXER_INPUTS), self.estimate,
-                      self.geometry.thigh_length_m).tolist()
+        command = self._mix([law.output for law in self._driving], self.estimate,
+                            self.geometry.thigh_length_m)
         qvel = self.data.qvel
         return [float(available_torque(tau, float(qvel[i]), env))
                 for tau, i, env in zip(command, self._dof, self.envelopes, strict=True)]
