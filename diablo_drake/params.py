@@ -143,7 +143,7 @@ class BalanceDesign:
     R_diag: list[float] = spec([1 / 34.0**2, 1 / 34.0**2], size=2, lo=1e-12, hi=1e9)
     # Leg lengths the balance design covers: 0.06 m (lowest with the rollers 2 cm clear of
     # the ground at level head) up to standing (Table I). The knee reaches 0.0376 m (crawl).
-    leg_length_min_m: float = spec(0.06, lo=0.04, hi=0.2681)
+    leg_length_min_m: float = spec(0.06, lo=0.04, hi=0.2681, hi_open=True)  # below the max
     # at most the knee's straight-most limit (Geometry.knee_angle_standing_rad)
     leg_length_max_m: float = spec(0.2681, lo=sibling("leg_length_min_m"), hi=0.2681,
                                    lo_open=True, note="the knee's straight-most limit")
