@@ -52,7 +52,7 @@ from diablo_drake.control.speed_shaper import SpeedShaper
 from diablo_drake.control.split import SplitAngleController, SplitLaw
 from diablo_drake.control.supervisor import STATUS, add_supervisor
 from diablo_drake.control.yaw import YawController, YawLaw
-from diablo_drake.estimation.complementary import StateEstimator
+from diablo_drake.estimation.complementary import OPTIONAL_INPUTS, StateEstimator
 from diablo_drake.params import Geometry
 from diablo_drake.signals import ACTUATORS, COMMAND
 from diablo_drake.systems import held_controller_system, skip_witness_lookup
@@ -166,9 +166,11 @@ def default_controllers() -> dict[str, ControllerSpec]:
 # --------------------------------------------------------------------------------------------
 # The diagram
 # --------------------------------------------------------------------------------------------
-def make_estimator(config: DiabloConfig, geometry: Geometry):
-    """The estimator as the controller runs it (at the controller period)."""
-    return StateEstimator(dc.replace(config.estimator, dt_s=config.dt_s), geometry)
+def make_estimator(config: DiabloConfig, geometry: Geometry, inputs=()):
+    """The estimator as the controller runs it (at the controller period); ``inputs``: the
+    optional estimator inputs a registered sensor feeds (``heading``)."""
+    return StateEstimator(dc.replace(config.estimator, dt_s=config.dt_s), geometry,
+                          inputs=tuple(inputs))
 
 
 def make_mode_manager(config: DiabloConfig, geometry: Geometry):
@@ -183,16 +185,22 @@ def make_mode_manager(config: DiabloConfig, geometry: Geometry):
     return manager, modes
 
 
-def build_controller(config: DiabloConfig, controllers: dict | None = None):
-    """The controller diagram and its systems by name (see the module docstring)."""
+def build_controller(config: DiabloConfig, controllers: dict | None = None,
+                     sensors: dict | None = None):
+    """The controller diagram and its systems by name (see the module docstring);
+    ``sensors``: the station's registered sensors (a ``SensorSpec`` by name), whose outputs
+    named as an optional estimator input (``OPTIONAL_INPUTS``: ``heading``) become
+    controller inputs of that name."""
     specs = default_controllers() if controllers is None else dict(controllers)
     dt = config.dt_s
     geometry = Geometry()
     builder = DiagramBuilder()
     systems = {}
-    estimator = builder.AddNamedSystem("estimator", make_estimator(config, geometry))
-    builder.ExportInput(estimator.GetInputPort("imu"), "imu")
-    builder.ExportInput(estimator.GetInputPort("joints"), "joints")
+    optional = [spec.output for spec in (sensors or {}).values()
+                if spec.output in OPTIONAL_INPUTS]
+    estimator = builder.AddNamedSystem("estimator", make_estimator(config, geometry, optional))
+    for port in ("imu", "joints", *optional):
+        builder.ExportInput(estimator.GetInputPort(port), port)
     estimate = estimator.GetOutputPort("estimate")
     systems["estimator"] = estimator
 
@@ -314,9 +322,11 @@ def build_controller(config: DiabloConfig, controllers: dict | None = None):
     return diagram, systems
 
 
-def MakeDiabloController(config: DiabloConfig, controllers: dict | None = None):
-    """The controller diagram: inputs ``imu``, ``joints``, ``command``, ``torque``; outputs
-    ``torque_command``, ``estimate``, ``mode``, ``status``, ``shaped_command``.
+def MakeDiabloController(config: DiabloConfig, controllers: dict | None = None,
+                        sensors: dict | None = None):
+    """The controller diagram: inputs ``imu``, ``joints``, ``command``, ``torque`` (and
+    ``heading`` when a registered sensor has that output: ``sensors``, as the station's);
+    outputs ``torque_command``, ``estimate``, ``mode``, ``status``, ``shaped_command``.
 
     ``torque_command`` passes the stack's command as it is between the supervisor's checks
     (every ``supervisor.check_period_s``): a command that is not finite goes out until the
@@ -324,7 +334,7 @@ def MakeDiabloController(config: DiabloConfig, controllers: dict | None = None):
     one's own should do the same (:func:`diablo_drake.hardware.motor.available_torque`).
 
     ``controllers``: the registered controllers (default :func:`default_controllers`)."""
-    return build_controller(config, controllers)[0]
+    return build_controller(config, controllers, sensors)[0]
 
 
 __all__ = ["ControllerSpec", "LawController", "MakeDiabloController", "build_controller",

@@ -53,6 +53,7 @@ class DiabloDiagram:
     station: object = None
     controller: object = None
     visualizer: object = None
+    sensors: dict = dc.field(default_factory=dict)  # the registered sensors (name -> spec)
 
     def __repr__(self) -> str:
         ports = [self.diagram.get_input_port(i).get_name()
@@ -66,7 +67,7 @@ class DiabloDiagram:
 def build_diablo_diagram(config: DiabloConfig | str | None = None, *, meshcat=None,
                          export_command: bool = False, controllers: dict | None = None,
                          builder: DiagramBuilder | None = None,
-                         command_source=None) -> DiabloDiagram:
+                         command_source=None, sensors: dict | None = None) -> DiabloDiagram:
     """Station + controller + the config's command source, wired.
 
     Parameters
@@ -83,6 +84,9 @@ def build_diablo_diagram(config: DiabloConfig | str | None = None, *, meshcat=No
         that teleop, a planner or a test drives the robot.
     controllers:
         The registered controllers (:func:`diablo_drake.controller.default_controllers`).
+    sensors:
+        The registered sensors (:func:`diablo_drake.hardware.registry.default_sensors`);
+        a sensor's output feeds the controller's input of the same name, if it has one.
     command_source:
         A system with a ``command`` output port (``COMMAND`` layout) to drive the
         controller instead of the scenario's commands (e.g.
@@ -100,12 +104,15 @@ def build_diablo_diagram(config: DiabloConfig | str | None = None, *, meshcat=No
     lin = config.linearization
     own_builder = builder is None
     builder = DiagramBuilder() if own_builder else builder
-    station_parts = build_station(config)
+    station_parts = build_station(config, sensors)
     station = builder.AddSystem(station_parts.diagram)
-    controller_diagram, controller_systems = build_controller(config, controllers)
+    controller_diagram, controller_systems = build_controller(config, controllers,
+                                                              station_parts.sensors)
     controller = builder.AddSystem(controller_diagram)
-    for port in ("imu", "joints"):
-        builder.Connect(station.GetOutputPort(port), controller.GetInputPort(port))
+    for spec in station_parts.sensors.values():  # imu, joints, and the optional ones read
+        if controller.HasInputPort(spec.output):
+            builder.Connect(station.GetOutputPort(spec.output),
+                            controller.GetInputPort(spec.output))
     builder.Connect(station.GetOutputPort("measured_torque"), controller.GetInputPort("torque"))
     builder.Connect(controller.GetOutputPort("torque_command"),
                     station.GetInputPort("torque_command"))
@@ -170,7 +177,8 @@ def build_diablo_diagram(config: DiabloConfig | str | None = None, *, meshcat=No
     return DiabloDiagram(diagram, station_parts.plant, station_parts.scene_graph,
                          station_parts.robot, systems, loggers, config,
                          station_parts.actuated_positions, station_parts.actuated_velocities,
-                         station=station, controller=controller, visualizer=visualizer)
+                         station=station, controller=controller, visualizer=visualizer,
+                         sensors=station_parts.sensors)
 
 
 def command_vector(**fields) -> np.ndarray:

@@ -43,6 +43,10 @@ IMU = Layout("gyro_x", "gyro_y", "gyro_z", "accel_x", "accel_y", "accel_z")
 GYRO = tuple(IMU[f"gyro_{axis}"] for axis in "xyz")
 ACCEL = tuple(IMU[f"accel_{axis}"] for axis in "xyz")
 
+# A heading sensor's reading (rad, about world +z, wrapped to [-pi, pi)): the estimator's
+# optional ``heading`` input (hardware/compass.py).
+HEADING = Layout("heading")
+
 # What the estimator knows. The first six are the paper's 2D state [gamma, theta, x, ...].
 ESTIMATE = Layout(
     "pitch", "pendulum", "x", "pitch_rate", "pendulum_rate", "speed",

@@ -107,17 +107,22 @@ class DiabloSimulation:
         The registered controllers (:func:`diablo_drake.controller.default_controllers`).
     command_source:
         A system with a ``command`` output driving the controller (teleop, a planner).
+    sensors:
+        The registered sensors (:func:`diablo_drake.hardware.registry.default_sensors`);
+        :meth:`reset` reseeds every one.
 
     Attributes: ``config``, ``built`` (the :class:`~diablo_drake.diagram.DiabloDiagram`),
     ``diagram``, ``plant``, ``simulator``, ``context``.
     """
 
     def __init__(self, config="balance", *, meshcat=None, export_command: bool = False,
-                 controllers: dict | None = None, command_source=None):
+                 controllers: dict | None = None, command_source=None,
+                 sensors: dict | None = None):
         if not isinstance(config, DiabloConfig):
             config = load_config(config)
         self._options = dict(meshcat=meshcat, export_command=export_command,
-                             controllers=controllers, command_source=command_source)
+                             controllers=controllers, command_source=command_source,
+                             sensors=sensors)
         self._build(config)
         self.reset()
 
@@ -177,8 +182,10 @@ class DiabloSimulation:
     def reset(self, seed: int | None = None, initial: dict | None = None) -> None:
         """Back to t = 0 at rest in the config's initial pose (or ``initial``'s: the YAML's
         ``initial`` fields, with ``pose: trim`` or ``crawl``), with the noise of ``seed``
-        (default the config's), logs cleared, and the systems initialised."""
-        from diablo_drake.station import imu_bias, initial_positions
+        (default the config's: every registered sensor's noise stream and biases), logs
+        cleared, and the systems initialised."""
+        from diablo_drake.hardware.registry import reseed_sensors
+        from diablo_drake.station import initial_positions
 
         if initial is not None:
             new = self.config.replace({"initial": dict(initial)})
@@ -193,18 +200,12 @@ class DiabloSimulation:
         # outputs (an abstract state) at the last step's values, and the IMU's first
         # reading would then be the old run's acceleration.
         self.context.SetTimeStateAndParametersFrom(self.diagram.CreateDefaultContext())
-        systems = self.built.systems
         if seed is not None:
             if isinstance(seed, bool) or not isinstance(seed, int | np.integer) \
                     or not 0 <= int(seed) < 2**32:
                 raise ValueError(f"reset: seed={seed!r}: allowed range [0, {2**32 - 1}]")
-            for name in ("encoders", "imu"):  # each draws its own seeded noise stream
-                sensor = systems[name]
-                if sensor.seed_index is not None:
-                    sensor.set_seed(sensor.GetMyMutableContextFromRoot(self.context), int(seed))
-            imu = systems["imu"]
-            imu.set_bias(imu.GetMyMutableContextFromRoot(self.context),
-                         imu_bias(self.config, int(seed)))
+            reseed_sensors(self.built.sensors, self.built.systems, self.context, self.config,
+                           int(seed))
             self.seed = int(seed)
         else:
             self.seed = int(self.config.seed)

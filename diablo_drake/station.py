@@ -7,6 +7,7 @@ controller, a visualiser or a test needs::
 
     torque_command ─┐                    ┌─ imu            (IMU layout, after faults/delay)
     applied_spatial_force ─┤  station  ├─ joints         (JOINTS layout, after faults/delay)
+                                         ├─ (each further registered sensor's output)
                                          ├─ plant_state    (the plant's q, v)
                                          ├─ torque         (applied, ACTUATORS order)
                                          ├─ measured_torque (the last step's, ACTUATORS)
@@ -17,7 +18,9 @@ controller, a visualiser or a test needs::
 ``torque_command`` is the six motor commands (N m, ``ACTUATORS`` order) before the motors'
 torque-speed envelope; ``applied_spatial_force`` (optional) adds forces on bodies to the
 config's pushes. The plant's default state is the config's initial pose at rest, so a plain
-``Simulator`` starts there.
+``Simulator`` starts there. The sensors are registered (``sensors``:
+:func:`diablo_drake.hardware.registry.default_sensors` by default); every one of them goes
+through the sensor faults and the sensor delay.
 """
 
 from __future__ import annotations
@@ -32,20 +35,24 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.multibody.tree import SpatialInertia, UnitInertia
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import MatrixGain
-from pydrake.systems.sensors import Accelerometer, Gyroscope
 
 from diablo_drake.config import DiabloConfig
 from diablo_drake.hardware.delay import SensorDelay
 from diablo_drake.hardware.faults import MOTOR_KINDS, SENSOR_KINDS, MotorFaults, SensorFaults
 from diablo_drake.hardware.motor import MotorModel
-from diablo_drake.hardware.sensors import ImuSensor, JointEncoders, draw_imu_bias
+from diablo_drake.hardware.registry import (  # noqa: F401 (imu_bias, the streams: names of this module)
+    ENCODER_NOISE_STREAM,
+    IMU_NOISE_STREAM,
+    SensorBuild,
+    build_sensor,
+    check_sensors,
+    default_sensors,
+    imu_bias,
+)
 from diablo_drake.model import robot
 from diablo_drake.model.terrain import TERRAIN_FRICTION
 from diablo_drake.signals import SIDES
 from diablo_drake.systems import skip_witness_lookup
-
-# Noise streams: the same seed drives both sources, apart.
-ENCODER_NOISE_STREAM, IMU_NOISE_STREAM = 1, 2
 
 
 class PushSource(LeafSystem):
@@ -99,6 +106,7 @@ class StationParts:
     systems: dict
     actuated_positions: list  # plant state indices of the six motors (ACTUATORS order)
     actuated_velocities: list
+    sensors: dict = dc.field(default_factory=dict)  # the registered sensors (name -> spec)
 
 
 def _add_payload(plant, handles, mass_kg):
@@ -158,18 +166,11 @@ def initial_positions(config: DiabloConfig, plant, handles) -> np.ndarray:
     return plant.GetPositions(context)
 
 
-def imu_bias(config: DiabloConfig, seed: int | None = None) -> np.ndarray:
-    """The run's IMU biases: the config's, or drawn from the seed (zero with noise off)."""
-    noise = config.noise
-    if not noise.enabled:
-        return np.zeros(6)
-    if config.sensors.imu_bias is not None:
-        return np.asarray(config.sensors.imu_bias, dtype=float)
-    return draw_imu_bias(noise, np.random.default_rng(config.seed if seed is None else seed))
-
-
-def build_station(config: DiabloConfig) -> StationParts:
-    """The station diagram and its parts (see the module docstring)."""
+def build_station(config: DiabloConfig, sensors: dict | None = None) -> StationParts:
+    """The station diagram and its parts (see the module docstring); ``sensors``: the
+    registered sensors (default :func:`~diablo_drake.hardware.registry.default_sensors`)."""
+    sensors = default_sensors() if sensors is None else dict(sensors)
+    check_sensors(sensors)
     dt = config.dt_s
     lin = config.linearization
     builder = DiagramBuilder()
@@ -187,50 +188,30 @@ def build_station(config: DiabloConfig) -> StationParts:
     plant.SetDefaultPositions(initial_positions(config, plant, handles))
 
     pos_idx, vel_idx = robot.actuated_state_indices(plant, handles)
-    noise = config.noise
     systems = {}
 
-    def own_noise(stream):  # each sensor draws its own seeded stream (no system per stream)
-        return (dt, int(config.seed), stream) if noise.enabled else None
+    # Sensors: each registered one, then all of them through the faults and the delay.
+    build = SensorBuild(config, builder, plant, handles, list(pos_idx), list(vel_idx),
+                        systems)
+    outputs, channels = {}, []
+    for name, spec in sensors.items():
+        system = build_sensor(build, name, spec)
+        systems[name] = system
+        outputs[spec.output] = system.GetOutputPort(spec.output)
+        channels.append(spec.channels(name))
 
-    # Sensors.
-    encoders = builder.AddNamedSystem(
-        "encoders", JointEncoders(pos_idx, vel_idx, plant.num_multibody_states(), noise,
-                                  own_noise(ENCODER_NOISE_STREAM)))
-    builder.Connect(plant.get_state_output_port(), encoders.GetInputPort("plant_state"))
-    X_HI = handles.imu.GetFixedPoseInBodyFrame()
-    gyro = builder.AddNamedSystem("gyroscope", Gyroscope(handles.head, X_HI))
-    accel = builder.AddNamedSystem(
-        "accelerometer",
-        Accelerometer(handles.head, X_HI, plant.gravity_field().gravity_vector()))
-    for sensor in (gyro, accel):
-        builder.Connect(plant.get_body_poses_output_port(), sensor.get_body_poses_input_port())
-        builder.Connect(plant.get_body_spatial_velocities_output_port(),
-                        sensor.get_body_velocities_input_port())
-    builder.Connect(plant.get_body_spatial_accelerations_output_port(),
-                    accel.get_body_accelerations_input_port())
-    imu = builder.AddNamedSystem("imu", ImuSensor(noise, imu_bias(config),
-                                                  own_noise(IMU_NOISE_STREAM)))
-    builder.Connect(gyro.get_measurement_output_port(), imu.GetInputPort("angular_velocity"))
-    builder.Connect(accel.get_measurement_output_port(), imu.GetInputPort("specific_force"))
-    systems.update(encoders=encoders, gyroscope=gyro, accelerometer=accel, imu=imu)
-
-    imu_out, joints_out = imu.GetOutputPort("imu"), encoders.GetOutputPort("joints")
     faults = tuple(config.faults)
+    stages = []
     if any(f.kind in SENSOR_KINDS for f in faults):
-        sensor_faults = builder.AddNamedSystem("sensor_faults", SensorFaults(faults, dt))
-        builder.Connect(imu_out, sensor_faults.GetInputPort("imu"))
-        builder.Connect(joints_out, sensor_faults.GetInputPort("joints"))
-        imu_out = sensor_faults.GetOutputPort("imu")
-        joints_out = sensor_faults.GetOutputPort("joints")
-        systems["sensor_faults"] = sensor_faults
+        stages.append(("sensor_faults", SensorFaults(faults, dt, channels)))
     if config.sensors.delay_s > 0.0:
-        delay = builder.AddNamedSystem("sensor_delay",
-                                       SensorDelay(config.sensors.delay_s, dt))
-        builder.Connect(imu_out, delay.GetInputPort("imu"))
-        builder.Connect(joints_out, delay.GetInputPort("joints"))
-        imu_out, joints_out = delay.GetOutputPort("imu"), delay.GetOutputPort("joints")
-        systems["sensor_delay"] = delay
+        stages.append(("sensor_delay", SensorDelay(config.sensors.delay_s, dt, channels)))
+    for stage_name, stage in stages:
+        stage = builder.AddNamedSystem(stage_name, stage)
+        for port, out in outputs.items():
+            builder.Connect(out, stage.GetInputPort(port))
+        outputs = {port: stage.GetOutputPort(port) for port in outputs}
+        systems[stage_name] = stage
 
     # Motors -> plant, by actuator name.
     motors = builder.AddNamedSystem(
@@ -275,8 +256,8 @@ def build_station(config: DiabloConfig) -> StationParts:
         builder.Connect(pushes.get_output_port(), plant.get_applied_spatial_force_input_port())
         systems["pushes"] = pushes
 
-    builder.ExportOutput(imu_out, "imu")
-    builder.ExportOutput(joints_out, "joints")
+    for port, out in outputs.items():
+        builder.ExportOutput(out, port)
     builder.ExportOutput(plant.get_state_output_port(), "plant_state")
     builder.ExportOutput(torque, "torque")
     builder.ExportOutput(measured.get_output_port(), "measured_torque")
@@ -288,10 +269,11 @@ def build_station(config: DiabloConfig) -> StationParts:
     skip_witness_lookup(diagram)
     systems.update(plant=plant, scene_graph=scene_graph)
     return StationParts(diagram, plant, scene_graph, handles, systems, list(pos_idx),
-                        list(vel_idx))
+                        list(vel_idx), sensors)
 
 
-def MakeDiabloStation(config: DiabloConfig, builder: DiagramBuilder):
+def MakeDiabloStation(config: DiabloConfig, builder: DiagramBuilder, *,
+                      sensors: dict | None = None):
     """Add the robot's side (plant, scene graph, sensors, motor envelope, faults, delay,
     pushes, payload) to ``builder`` as one Diagram named ``station``, and return it.
 
@@ -299,9 +281,11 @@ def MakeDiabloStation(config: DiabloConfig, builder: DiagramBuilder):
     (optional); outputs ``imu``, ``joints``, ``plant_state``, ``torque``,
     ``measured_torque``, ``query_object``,
     ``contact_results``, ``body_poses``. Inner systems by name:
-    ``station.GetSubsystemByName("plant")``.
+    ``station.GetSubsystemByName("plant")``. ``sensors``: the registered sensors (default
+    :func:`~diablo_drake.hardware.registry.default_sensors`); each one's output port is a
+    station output too (``docs/sensors.md``).
     """
-    parts = build_station(config)
+    parts = build_station(config, sensors)
     return builder.AddSystem(parts.diagram)
 
 

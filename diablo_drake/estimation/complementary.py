@@ -8,6 +8,11 @@ corrected by the head's horizontal acceleration, which the wheels and leg encode
 to 2 m/s does not read as a pitch. Pitch and roll follow from u (yaw-pitch-roll angles),
 their rates from the gyro by the Euler-angle kinematics; yaw integrates the yaw rate.
 
+Heading (optional ``heading`` input, a compass: :mod:`diablo_drake.hardware.compass`): the
+gyro's yaw is pulled toward the compass's heading less its boot-time reading, with gain
+dt / tau_h (``heading_time_constant_s``). The estimate's yaw still reads zero at start, and a
+constant compass bias cancels.
+
 Legs: rod angle theta = pitch + hip + knee / 2, leg length 2 L cos(knee / 2); position and
 speed from the wheels, x = R (pitch + hip + wheel), averaged over the two legs (see
 :mod:`diablo_drake.model.kinematics`).
@@ -25,14 +30,19 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 
 from diablo_drake.fields import spec
 from diablo_drake.params import GRAVITY, Geometry
-from diablo_drake.signals import ACCEL, ESTIMATE, GYRO, IMU, JOINTS, SIDES
+from diablo_drake.signals import ACCEL, ESTIMATE, GYRO, HEADING, IMU, JOINTS, SIDES
 from diablo_drake.systems import SCALARS, Coordinate, SidePair, StateGroup, as_array, value_of
 
 # Internal filter state: up vector (3), yaw, x offset (x reads 0 at start), the hip's
-# previous forward speed, filtered forward acceleration, the gyro's z bias.
-_UP, _YAW, _X0, _V_PREV, _A_FWD, _BIAS_Z = slice(0, 3), 3, 4, 5, 6, 7
-_FILTER_SIZE = 8
+# previous forward speed, filtered forward acceleration, the gyro's z bias; with a heading
+# input, the heading read at boot (what the estimate's zero yaw is).
+_UP, _YAW, _X0, _V_PREV, _A_FWD, _BIAS_Z, _HEADING0 = slice(0, 3), 3, 4, 5, 6, 7, 8
 FILTER_FIELDS = ("up_x", "up_y", "up_z", "yaw", "x0", "v_prev", "a_fwd", "gyro_bias_z")
+HEADING_FILTER_FIELDS = (*FILTER_FIELDS, "heading0")
+#: The estimator's optional inputs (a registered sensor with that output feeds one), with
+#: their layouts.
+OPTIONAL_INPUTS = {"heading": HEADING}
+_TWO_PI = 2.0 * math.pi
 
 # The held states as the closed-loop analysis names them (systems.StateGroup): what mode
 # labels say, and the parity under the robot's left/right mirror.
@@ -43,6 +53,10 @@ FILTER_GROUP = StateGroup("filter", FILTER_FIELDS, {
     "v_prev": Coordinate("estimator accel filter", 1),
     "a_fwd": Coordinate("estimator accel filter", 1),
     "gyro_bias_z": Coordinate("estimator gyro bias", -1)})
+# With a heading input: heading0 is constant after boot; turning the robot with it is the
+# heading symmetry the compass leaves (docs/sensors.md).
+HEADING_FILTER_GROUP = StateGroup("filter", HEADING_FILTER_FIELDS, {
+    **FILTER_GROUP.coordinates, "heading0": Coordinate("estimator heading reference", -1)})
 _SIGNAL_GROUPS = {"pitch": ("pitch", "pitch_rate"), "mean pendulum": ("pendulum", "pendulum_rate"),
                   "x": ("x", "speed"), "roll": ("roll", "roll_rate"),
                   "yaw": ("yaw", "yaw_rate"), "split": ("split", "split_rate")}
@@ -88,6 +102,15 @@ class EstimatorConfig:
     still_speed_mps: float = spec(0.05, lo=0.0, hi=10.0, lo_open=True)
     # |each body rate (less bias)| and the odometry yaw rate
     still_rate_radps: float = spec(0.1, lo=0.0, hi=10.0, lo_open=True)
+    # The heading correction's time constant, read only with a heading input (a compass
+    # registered: hardware/compass.py). 2 s: far below the yaw loop's bandwidth (the yaw
+    # LQR's closed-loop poles are at several rad/s, so the loop sees the correction as a slow
+    # drift of its reference), long enough to average the compass's white noise (0.03 rad
+    # per 1 kHz sample leaves 0.03 sqrt(dt / (2 tau)) = 5e-4 rad on the yaw) and the magnetic
+    # disturbances of a real floor over about a metre at 0.5 m/s, short enough that the gyro
+    # drift it removes (0.15 rad/min = 0.0025 rad/s driving straight-2ms) leaves a steady
+    # error of drift x tau = 0.005 rad.
+    heading_time_constant_s: float = spec(2.0, lo=0.0, hi=1e6, lo_open=True)
 
     def rolling_radius(self, geometry: Geometry) -> float:
         return geometry.wheel_radius_m - self.tyre_deflection_m
@@ -123,22 +146,25 @@ class ComplementaryFilter:
     or AutoDiffXd objects with ``autodiff=True`` (then numpy's sin and cos). ``initializing``:
     the boot-time calibration from one set of readings taken at rest (attitude from the
     accelerometer alone, yaw and x at zero; ``filter_state`` and ``previous`` are not read).
-    :meth:`start` is that step from zeros.
+    :meth:`start` is that step from zeros. ``heading=True``: the filter state has
+    ``HEADING_FILTER_FIELDS`` and ``step`` takes a ``heading`` reading (``HEADING`` layout).
     """
 
     def __init__(self, config: EstimatorConfig = None, geometry: Geometry = None,
-                 autodiff: bool = False):
+                 autodiff: bool = False, heading: bool = False):
         self.config = config or EstimatorConfig()
         self.geometry = geometry or Geometry()
+        self.heading = bool(heading)
+        self.filter_fields = HEADING_FILTER_FIELDS if heading else FILTER_FIELDS
         # Scalar maths: the math module's sin and cos for doubles (several times faster on
         # a Python float than numpy's, and they round the same: checked bit for bit),
         # numpy's for AutoDiffXd. tan and arctan2 stay numpy's: math's round differently.
         self._sin, self._cos = (np.sin, np.cos) if autodiff else (math.sin, math.cos)
 
-    def start(self, imu, joints):
+    def start(self, imu, joints, heading=None):
         """(estimate, filter_state) of the boot-time calibration from these readings."""
-        return self.step(imu, joints, [0.0] * _FILTER_SIZE, [0.0] * ESTIMATE.size,
-                         initializing=True)
+        return self.step(imu, joints, [0.0] * len(self.filter_fields), [0.0] * ESTIMATE.size,
+                         initializing=True, heading=heading)
 
     def _legs(self, pitch, pitch_rate, joints):
         """Per side: (rod angle, its rate, leg length, knee, leg rate, wheel travel,
@@ -162,9 +188,10 @@ class ComplementaryFilter:
             ))
         return out
 
-    def step(self, imu, joints, f, prev, initializing: bool):
+    def step(self, imu, joints, f, prev, initializing: bool, heading=None):
         """One update (see the class docstring): ``f`` the filter state, ``prev`` the
-        previous estimate; returns the new estimate and filter state, as lists."""
+        previous estimate, ``heading`` the compass's reading (with ``heading=True``);
+        returns the new estimate and filter state, as lists."""
         # Lists of Python floats (AutoDiffXd objects when T is AutoDiffXd): scalar
         # arithmetic on them is several times cheaper than on numpy scalars, and rounds
         # the same.
@@ -220,6 +247,8 @@ class ComplementaryFilter:
         roll_rate = gx + np.tan(pitch) * (sr * gy + cr * gz)
         yaw_rate = (sr * gy + cr * gz) / cp
         yaw = 0.0 * yaw_rate if initializing else f[_YAW] + dt * yaw_rate
+        if self.heading:
+            yaw, heading0 = self._correct_yaw(yaw, heading[0], f, initializing)
 
         left, right = self._legs(pitch, pitch_rate, joints)
         x_raw = 0.5 * (left[5] + right[5])
@@ -249,7 +278,20 @@ class ComplementaryFilter:
         for leg, index in zip((left, right), _LEG_INDEX, strict=True):
             for k, i in enumerate(index):  # _LEG_KEYS: the first five of a leg's tuple
                 estimate[i] = leg[k]
-        return estimate, [up[0], up[1], up[2], yaw, x0, v_hip, a_fwd_new, bias_z]
+        filter_state = [up[0], up[1], up[2], yaw, x0, v_hip, a_fwd_new, bias_z]
+        if self.heading:
+            filter_state.append(heading0)
+        return estimate, filter_state
+
+    def _correct_yaw(self, yaw, heading, f, initializing):
+        """(yaw, heading0): the gyro's yaw pulled toward the heading less its boot reading
+        (the difference wrapped to [-pi, pi)); at boot, yaw 0 and the reading kept."""
+        if initializing:
+            return yaw, heading
+        heading0 = f[_HEADING0]
+        error = heading - heading0 - yaw
+        error = error - _TWO_PI * math.floor(value_of(error) / _TWO_PI + 0.5)
+        return yaw + (self.config.dt_s / self.config.heading_time_constant_s) * error, heading0
 
     def _refine_bias(self, bias_z, rates, left, right, initializing):
         """The gyro's z bias, moved toward the reading less the wheels' yaw rate while
@@ -286,22 +328,31 @@ def StateEstimator_(T):
             output_ports:
             - estimate
 
-        ``imu``: ``IMU`` layout; ``joints``: ``JOINTS`` layout; ``estimate``: ``ESTIMATE``
+        ``imu``: ``IMU`` layout; ``joints``: ``JOINTS`` layout; ``heading`` (only with
+        ``inputs=("heading",)``): ``HEADING`` layout, a compass; ``estimate``: ``ESTIMATE``
         layout, held between updates. It starts itself from its first readings (an
         initialization event; :meth:`prime` does the same from given readings). The
         per-tick logic is its ``law``, a :class:`ComplementaryFilter`.
         """
 
         def _construct(self, config: EstimatorConfig = None, geometry: Geometry = None,
-                       converter=None):
+                       inputs=(), converter=None):
             LeafSystem_[T].__init__(self, converter)
             self.config = config or EstimatorConfig()
             self.geometry = geometry or Geometry()
+            self.inputs = tuple(inputs)
+            unknown = sorted(set(self.inputs) - set(OPTIONAL_INPUTS))
+            if unknown:
+                raise ValueError(f"StateEstimator: inputs={unknown}: allowed "
+                                 f"{list(OPTIONAL_INPUTS)}")
+            heading = "heading" in self.inputs
             self.law = ComplementaryFilter(self.config, self.geometry,
-                                           autodiff=T is not float)
+                                           autodiff=T is not float, heading=heading)
             self.imu_port = self.DeclareVectorInputPort("imu", IMU.size)
             self.joints_port = self.DeclareVectorInputPort("joints", JOINTS.size)
-            self.filter_state = self.DeclareDiscreteState(_FILTER_SIZE)
+            self.heading_port = (self.DeclareVectorInputPort("heading", HEADING.size)
+                                 if heading else None)
+            self.filter_state = self.DeclareDiscreteState(len(self.law.filter_fields))
             self.estimate_state = self.DeclareDiscreteState(ESTIMATE.size)
             self.DeclarePeriodicDiscreteUpdateEvent(self.config.dt_s, 0.0, self._update)
             # Boot-time calibration from the first readings. An unrestricted update: Drake's
@@ -309,18 +360,22 @@ def StateEstimator_(T):
             # controllers read this estimate (systems.held_controller_system).
             self.DeclareInitializationUnrestrictedUpdateEvent(self._initialize)
             self.DeclareStateOutputPort("estimate", self.estimate_state)
-            self.state_groups = {self.filter_state: FILTER_GROUP,
-                                 self.estimate_state: ESTIMATE_GROUP}
+            self.state_groups = {
+                self.filter_state: HEADING_FILTER_GROUP if heading else FILTER_GROUP,
+                self.estimate_state: ESTIMATE_GROUP}
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(self, other.config, other.geometry, converter=converter)
+            Impl._construct(self, other.config, other.geometry, other.inputs,
+                            converter=converter)
 
-        def prime(self, context, imu, joints):
+        def prime(self, context, imu, joints, heading=None):
             """Start the filter from one set of readings taken at rest (its boot-time
             calibration): attitude from the accelerometer alone, yaw and x at zero."""
             scratch = self.CreateDefaultContext()
             self.imu_port.FixValue(scratch, imu)
             self.joints_port.FixValue(scratch, joints)
+            if self.heading_port is not None:
+                self.heading_port.FixValue(scratch, heading)
             values = scratch.get_discrete_state().Clone()
             self._step(scratch, values, initializing=True)
             context.SetDiscreteState(values)
@@ -337,7 +392,8 @@ def StateEstimator_(T):
                 self.imu_port.Eval(context).tolist(), self.joints_port.Eval(context).tolist(),
                 context.get_discrete_state(self.filter_state).CopyToVector().tolist(),
                 context.get_discrete_state(self.estimate_state).CopyToVector().tolist(),
-                initializing)
+                initializing,
+                None if self.heading_port is None else self.heading_port.Eval(context).tolist())
             discrete_state.set_value(self.estimate_state, as_array(estimate))
             discrete_state.set_value(self.filter_state, as_array(f))
 

@@ -73,7 +73,7 @@ def encoder_reading(angles, rates, noise: SensorNoise, samples) -> list:
         w + sigma * e for w, e in zip(rates, samples, strict=True)]
 
 
-def _declare_noise(system, T, size: int, enabled: bool, noise_stream):
+def declare_noise(system, T, size: int, enabled: bool, noise_stream):
     """The ``noise`` input port, or the system's own stream and its seed parameter (neither
     with the noise off). Returns a function ``(context) -> list`` of this tick's unit
     samples."""
@@ -94,7 +94,7 @@ def _declare_noise(system, T, size: int, enabled: bool, noise_stream):
     return draw
 
 
-def _set_seed(system, context, seed: int) -> None:
+def set_noise_seed(system, context, seed: int) -> None:
     if system.seed_index is None:
         raise ValueError(f"{system.get_name()}: it draws no noise of its own (noise off, or "
                          "its 'noise' input port: seed that port's source)")
@@ -132,7 +132,7 @@ def JointEncoders_(T):
             self._velocities = np.array(self.velocity_indices, dtype=int)
             self.state_port = self.DeclareVectorInputPort("plant_state", state_size)
             self.noise_stream = noise_stream
-            self._draw = _declare_noise(self, T, ACTUATORS.size, self.noise.enabled,
+            self._draw = declare_noise(self, T, ACTUATORS.size, self.noise.enabled,
                                         noise_stream)
             self.DeclareVectorOutputPort("joints", JOINTS.size, self._calc)
 
@@ -143,7 +143,7 @@ def JointEncoders_(T):
 
         def set_seed(self, context, seed: int) -> None:
             """The own noise stream's seed in this system's ``context``."""
-            _set_seed(self, context, seed)
+            set_noise_seed(self, context, seed)
 
         def _calc(self, context, output):
             x = self.state_port.Eval(context)
@@ -193,7 +193,7 @@ def ImuSensor_(T):
             self.gyro_port = self.DeclareVectorInputPort("angular_velocity", 3)
             self.accel_port = self.DeclareVectorInputPort("specific_force", 3)
             self.noise_stream = noise_stream
-            self._draw = _declare_noise(self, T, 6, self.noise.enabled, noise_stream)
+            self._draw = declare_noise(self, T, 6, self.noise.enabled, noise_stream)
             self.DeclareVectorOutputPort("imu", IMU.size, self._calc)
 
         def _construct_copy(self, other, converter=None):
@@ -202,7 +202,7 @@ def ImuSensor_(T):
 
         def set_seed(self, context, seed: int) -> None:
             """The own noise stream's seed in this system's ``context``."""
-            _set_seed(self, context, seed)
+            set_noise_seed(self, context, seed)
 
         def set_bias(self, context, bias) -> None:
             """The biases (gyro xyz, accel xyz) in this system's ``context``."""
