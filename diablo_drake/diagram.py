@@ -108,6 +108,12 @@ def build_diablo_diagram(config: DiabloConfig | str | None = None, *, meshcat=No
     station = builder.AddSystem(station_parts.diagram)
     controller_diagram, controller_systems = build_controller(config, controllers,
                                                               station_parts.sensors)
+    clash = sorted(set(station_parts.sensors) & set(controller_systems))
+    if clash:  # DiabloDiagram.systems holds both sides by name
+        from diablo_drake.hardware.registry import SensorError
+
+        raise SensorError(f"sensors[{clash[0]!r}]: a controller's system has that name; "
+                          "name the sensor otherwise")
     controller = builder.AddSystem(controller_diagram)
     for spec in station_parts.sensors.values():  # imu, joints, and the optional ones read
         if controller.HasInputPort(spec.output):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses as dc
+import math
 
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
@@ -29,6 +30,15 @@ def clamp(x, lo: float, hi: float):
     if v > hi:
         return 0.0 * x + hi
     return x
+
+
+def wrap_angle(angle):
+    """``angle`` in [-pi, pi); the derivative (AutoDiff) passes through unchanged, and so
+    does a value that is not finite (a faulted reading stays NaN)."""
+    v = value_of(angle)
+    if not math.isfinite(v):
+        return angle
+    return angle - 2.0 * math.pi * math.floor(v / (2.0 * math.pi) + 0.5)
 
 
 def smoothstep(u):

@@ -9,9 +9,10 @@ to 2 m/s does not read as a pitch. Pitch and roll follow from u (yaw-pitch-roll 
 their rates from the gyro by the Euler-angle kinematics; yaw integrates the yaw rate.
 
 Heading (optional ``heading`` input, a compass: :mod:`diablo_drake.hardware.compass`): the
-gyro's yaw is pulled toward the compass's heading less its boot-time reading, with gain
-dt / tau_h (``heading_time_constant_s``). The estimate's yaw still reads zero at start, and a
-constant compass bias cancels.
+estimate's yaw still reads zero at start. The heading at boot (``heading0``) is the mean of
+the compass's reading less the gyro's yaw over the first ``heading_reference_s``; from then
+the gyro's yaw is pulled toward the reading less ``heading0`` with gain dt / tau_h
+(``heading_time_constant_s``). A constant compass bias cancels.
 
 Legs: rod angle theta = pitch + hip + knee / 2, leg length 2 L cos(knee / 2); position and
 speed from the wheels, x = R (pitch + hip + wheel), averaged over the two legs (see
@@ -31,7 +32,15 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 from diablo_drake.fields import spec
 from diablo_drake.params import GRAVITY, Geometry
 from diablo_drake.signals import ACCEL, ESTIMATE, GYRO, HEADING, IMU, JOINTS, SIDES
-from diablo_drake.systems import SCALARS, Coordinate, SidePair, StateGroup, as_array, value_of
+from diablo_drake.systems import (
+    SCALARS,
+    Coordinate,
+    SidePair,
+    StateGroup,
+    as_array,
+    value_of,
+    wrap_angle,
+)
 
 # Internal filter state: up vector (3), yaw, x offset (x reads 0 at start), the hip's
 # previous forward speed, filtered forward acceleration, the gyro's z bias; with a heading
@@ -42,7 +51,6 @@ HEADING_FILTER_FIELDS = (*FILTER_FIELDS, "heading0")
 #: The estimator's optional inputs (a registered sensor with that output feeds one), with
 #: their layouts.
 OPTIONAL_INPUTS = {"heading": HEADING}
-_TWO_PI = 2.0 * math.pi
 
 # The held states as the closed-loop analysis names them (systems.StateGroup): what mode
 # labels say, and the parity under the robot's left/right mirror.
@@ -103,14 +111,24 @@ class EstimatorConfig:
     # |each body rate (less bias)| and the odometry yaw rate
     still_rate_radps: float = spec(0.1, lo=0.0, hi=10.0, lo_open=True)
     # The heading correction's time constant, read only with a heading input (a compass
-    # registered: hardware/compass.py). 2 s: far below the yaw loop's bandwidth (the yaw
-    # LQR's closed-loop poles are at several rad/s, so the loop sees the correction as a slow
-    # drift of its reference), long enough to average the compass's white noise (0.03 rad
-    # per 1 kHz sample leaves 0.03 sqrt(dt / (2 tau)) = 5e-4 rad on the yaw) and the magnetic
-    # disturbances of a real floor over about a metre at 0.5 m/s, short enough that the gyro
-    # drift it removes (0.15 rad/min = 0.0025 rad/s driving straight-2ms) leaves a steady
-    # error of drift x tau = 0.005 rad.
-    heading_time_constant_s: float = spec(2.0, lo=0.0, hi=1e6, lo_open=True)
+    # registered: hardware/compass.py). The correction is a complementary filter: the gyro
+    # for fast turns, the compass for the slow drift. Its error from a gyro drift d is
+    # d tau, from the compass's white noise sigma sqrt(dt / (2 tau)): at straight-2ms's
+    # 0.0025 rad/s (0.15 rad/min) and sigma 0.03 rad, 0.0025 rad and 0.0007 rad at 1 s.
+    # The simulated optimum, tau^3 = sigma^2 dt / (4 d^2), is 0.33 s; 1 s is longer because
+    # a real compass also reads slow magnetic disturbances (steel, motor currents) that the
+    # model leaves out, and stays 3x slower than the yaw-split loop's slowest closed-loop
+    # pole (-3.0 rad/s at 0.20 m: control/antisymmetric.py), so the loop sees the
+    # correction as a slow move of its reference.
+    heading_time_constant_s: float = spec(1.0, lo=0.0, hi=1e6, lo_open=True)
+    # The heading at boot (what the estimate's zero yaw is) is averaged over this long
+    # first (with a heading input): one reading would be 0.03 rad off (the compass's white
+    # noise), and the robot would turn by that as the correction sets in. Over T the mean
+    # is off by sigma sqrt(dt / T) from the noise and by b T / 2 from a gyro z bias b that
+    # the gyro's yaw integrates meanwhile; with sigma 0.03 rad and b 0.005 rad/s (the bias's
+    # 1 sigma) their root sum of squares is least near T = (2 sigma^2 dt / b^2)^(1/3)
+    # = 0.42 s: 0.5 s, 0.0018 rad. 0: the boot reading alone.
+    heading_reference_s: float = spec(0.5, lo=0.0, hi=60.0)
 
     def rolling_radius(self, geometry: Geometry) -> float:
         return geometry.wheel_radius_m - self.tyre_deflection_m
@@ -188,10 +206,11 @@ class ComplementaryFilter:
             ))
         return out
 
-    def step(self, imu, joints, f, prev, initializing: bool, heading=None):
+    def step(self, imu, joints, f, prev, initializing: bool, heading=None, sample: int = 0):
         """One update (see the class docstring): ``f`` the filter state, ``prev`` the
-        previous estimate, ``heading`` the compass's reading (with ``heading=True``);
-        returns the new estimate and filter state, as lists."""
+        previous estimate; with ``heading=True``, ``heading`` the compass's reading and
+        ``sample`` the update's index (0 at t = 0, after the boot calibration). Returns the
+        new estimate and filter state, as lists."""
         # Lists of Python floats (AutoDiffXd objects when T is AutoDiffXd): scalar
         # arithmetic on them is several times cheaper than on numpy scalars, and rounds
         # the same.
@@ -248,7 +267,7 @@ class ComplementaryFilter:
         yaw_rate = (sr * gy + cr * gz) / cp
         yaw = 0.0 * yaw_rate if initializing else f[_YAW] + dt * yaw_rate
         if self.heading:
-            yaw, heading0 = self._correct_yaw(yaw, heading[0], f, initializing)
+            yaw, heading0 = self._correct_yaw(yaw, heading[0], f, initializing, sample)
 
         left, right = self._legs(pitch, pitch_rate, joints)
         x_raw = 0.5 * (left[5] + right[5])
@@ -283,15 +302,19 @@ class ComplementaryFilter:
             filter_state.append(heading0)
         return estimate, filter_state
 
-    def _correct_yaw(self, yaw, heading, f, initializing):
-        """(yaw, heading0): the gyro's yaw pulled toward the heading less its boot reading
-        (the difference wrapped to [-pi, pi)); at boot, yaw 0 and the reading kept."""
+    def _correct_yaw(self, yaw, heading, f, initializing, sample):
+        """(yaw, heading0): during the first ``heading_reference_s`` the gyro's yaw as it is
+        and heading0 the running mean of the reading less that yaw (the boot reading the
+        first sample); then the yaw pulled toward the reading less heading0 (the difference
+        wrapped to [-pi, pi)), heading0 fixed."""
         if initializing:
             return yaw, heading
+        cfg = self.config
         heading0 = f[_HEADING0]
-        error = heading - heading0 - yaw
-        error = error - _TWO_PI * math.floor(value_of(error) / _TWO_PI + 0.5)
-        return yaw + (self.config.dt_s / self.config.heading_time_constant_s) * error, heading0
+        if sample * cfg.dt_s < cfg.heading_reference_s:
+            return yaw, heading0 + wrap_angle(heading - yaw - heading0) / (sample + 2)
+        error = wrap_angle(heading - heading0 - yaw)
+        return yaw + (cfg.dt_s / cfg.heading_time_constant_s) * error, heading0
 
     def _refine_bias(self, bias_z, rates, left, right, initializing):
         """The gyro's z bias, moved toward the reading less the wheels' yaw rate while
@@ -383,6 +406,13 @@ def StateEstimator_(T):
         def _update(self, context, discrete_state):
             self._step(context, discrete_state, initializing=False)
 
+        def _heading(self, context):
+            """(heading reading, update index) for the law; () without a heading input."""
+            if self.heading_port is None:
+                return ()
+            sample = round(value_of(context.get_time()) / self.config.dt_s)
+            return self.heading_port.Eval(context).tolist(), sample
+
         def _initialize(self, context, state):
             self._step(context, state.get_mutable_discrete_state(), initializing=True)
             return EventStatus.Succeeded()
@@ -392,8 +422,7 @@ def StateEstimator_(T):
                 self.imu_port.Eval(context).tolist(), self.joints_port.Eval(context).tolist(),
                 context.get_discrete_state(self.filter_state).CopyToVector().tolist(),
                 context.get_discrete_state(self.estimate_state).CopyToVector().tolist(),
-                initializing,
-                None if self.heading_port is None else self.heading_port.Eval(context).tolist())
+                initializing, *self._heading(context))
             discrete_state.set_value(self.estimate_state, as_array(estimate))
             discrete_state.set_value(self.filter_state, as_array(f))
 

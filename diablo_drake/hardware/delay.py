@@ -56,8 +56,9 @@ def SensorDelay_(T):
         One input and one output per sensor of ``channels``
         (:class:`~diablo_drake.hardware.faults.SensorChannels`; default the IMU and the
         encoders: ``IMU`` and ``JOINTS`` layouts), named by its port. Discrete state: the
-        buffer of past frames (the sensors' channels in order, most recent first), updated at ``dt_s``, and a ``filled`` flag set by the
-        initialization event that fills the buffer with the first reading. Until then the
+        buffer of past frames (the sensors' channels in order, most recent first), updated
+        at ``dt_s``, and a ``filled`` flag set by the initialization event that fills the
+        buffer with the first reading. Until then the
         outputs pass the input on; after it a delay under one period blends in the current
         input, and from one period on the outputs read the buffer only (the ports still
         declare feedthrough: Drake's declared structure cannot say "once filled").

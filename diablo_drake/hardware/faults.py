@@ -1,7 +1,8 @@
 """Injected faults on the sensor and motor paths, for an interval [t, t + duration_s).
 
 Sensor faults (:class:`SensorFaults`, between the sensor models and the controller), on any
-sensor of the station (``sensor:`` a registered sensor's name, :mod:`diablo_drake.hardware.registry`):
+sensor of the station (``sensor:`` a registered sensor's name,
+:mod:`diablo_drake.hardware.registry`):
 
 * ``dropout``: the channels read zero (a failed bus read returns an empty frame);
 * ``stuck``: they repeat the last frame read before the fault; a rate channel the sensor

@@ -271,9 +271,9 @@ def check_sensors(specs: dict) -> None:
             seen[key] = name
         for channel in spec.layout.names:
             if channel in seen_channels:
-                raise SensorError(f"sensors[{name!r}].layout: channel {channel!r} is sensor "
-                                  f"{seen_channels[channel]!r}'s already (channel names "
-                                  "label the fault and delay state)")
+                raise SensorError(f"sensors[{name!r}].layout: channel {channel!r} is a "
+                                  f"channel of sensor {seen_channels[channel]!r} already "
+                                  "(channel names label the fault and delay state)")
             seen_channels[channel] = name
         unknown = sorted(set(spec.breaks) - set(SYMMETRIES))
         if unknown:
