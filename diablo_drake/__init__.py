@@ -25,6 +25,8 @@ _EXPORTS = {
     "MakeDiabloController": "diablo_drake.controller",
     "ControllerSpec": "diablo_drake.controller",
     "default_controllers": "diablo_drake.controller",
+    "SensorSpec": "diablo_drake.hardware.registry",
+    "default_sensors": "diablo_drake.hardware.registry",
     "build_diablo_diagram": "diablo_drake.diagram",
     "DiabloDiagram": "diablo_drake.diagram",
     "command_vector": "diablo_drake.diagram",

@@ -304,7 +304,8 @@ class DiabloSimulation:
         from diablo_drake.analysis.closed_loop import linearize_config
 
         return linearize_config(self.config, settle_s=settle_s,
-                                controllers=self._options["controllers"])
+                                controllers=self._options["controllers"],
+                                sensors=self._options["sensors"])
 
     def controllability(self, *, settle_s: float = 3.0):
         """The 3D plant's controllability at the balancing fixed point

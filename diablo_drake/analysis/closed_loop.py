@@ -113,14 +113,16 @@ def _copy_state_by_name(src_diagram, src_context, dst_diagram, dst_context) -> N
 
 def operating_point(params=None, leg_length_m: float = 0.2, *, settle_s: float = 3.0,
                     newton_steps: int = 4, config_overrides: dict | None = None,
-                    config=None, controllers: dict | None = None) -> OperatingPoint:
+                    config=None, controllers: dict | None = None,
+                    sensors: dict | None = None) -> OperatingPoint:
     """Standing balance: settle in the simulation build, then polish on the linearisation
     build (``config.for_linearization()``).
 
     Either ``config`` (a :class:`~diablo_drake.config.DiabloConfig`: its leg length, gains
     and robot, with the noise off and constant standing commands) or ``params`` and
     ``leg_length_m`` (:func:`standing_config`); ``config_overrides`` is a nested dict merged
-    over it (``load_config``'s overrides), ``controllers`` the registered controllers.
+    over it (``load_config``'s overrides), ``controllers`` the registered controllers,
+    ``sensors`` the registered sensors.
     """
     from pydrake.systems.analysis import Simulator
 
@@ -139,13 +141,14 @@ def operating_point(params=None, leg_length_m: float = 0.2, *, settle_s: float =
     check_leg_length(config.initial.leg_length_m, config.params)
     if not (np.isfinite(settle_s) and settle_s > 0):
         raise ClosedLoopError(f"settle_s={settle_s}: must be > 0")
-    sim_built = build_diablo_diagram(config, controllers=controllers)
+    sim_built = build_diablo_diagram(config, controllers=controllers, sensors=sensors)
     simulator = Simulator(sim_built.diagram)
     sim_context = simulator.get_mutable_context()
     simulator.Initialize()
     simulator.AdvanceTo(settle_s)
 
-    lin_built = build_diablo_diagram(config.for_linearization(), controllers=controllers)
+    lin_built = build_diablo_diagram(config.for_linearization(), controllers=controllers,
+                                     sensors=sensors)
     context = lin_built.diagram.CreateDefaultContext()
     context.SetTime(sim_context.get_time())
     _copy_state_by_name(sim_built.diagram, sim_context, lin_built.diagram, context)
@@ -511,11 +514,12 @@ class ClosedLoopAnalysis:
                 f"{self.spectral_radius:.6f} ({'stable' if self.stable else 'NOT stable'})>")
 
 
-def linearize_config(config, *, settle_s: float = 3.0, controllers: dict | None = None
-                     ) -> ClosedLoopAnalysis:
+def linearize_config(config, *, settle_s: float = 3.0, controllers: dict | None = None,
+                     sensors: dict | None = None) -> ClosedLoopAnalysis:
     """Settle ``config``'s robot standing at its leg length, polish the fixed point and
     linearise the whole closed loop there (:func:`operating_point`,
     :func:`linearize_closed_loop`, :func:`modal_analysis`)."""
-    op = operating_point(config=config, settle_s=settle_s, controllers=controllers)
+    op = operating_point(config=config, settle_s=settle_s, controllers=controllers,
+                         sensors=sensors)
     lin = linearize_closed_loop(op.built, op.context)
     return ClosedLoopAnalysis(op, lin, modal_analysis(op.built, lin))

@@ -98,8 +98,9 @@ class Fault:
     kind: str = spec("", choices=KINDS)
     t: float = spec(0.0, lo=0.0, hi=math.inf, hi_open=True, unit="s")
     duration_s: float = spec(0.1, lo=0.0, hi=MAX_DURATION_S, lo_open=True)
-    target: str = spec("all", allowed="imu kinds: all, gyro, accel; others: all or a motor "
-                                      "(left_knee, ...)")
+    target: str = spec("all", allowed="imu kinds: all, gyro, accel; encoder_stuck, "
+                                      "motor_weak: all or a motor (left_knee, ...); dropout, "
+                                      "stuck, nan: all, a group or a channel of the sensor")
     # motor_weak only: the torque limit / stall torque
     fraction: float | None = spec(None, lo=0.0, hi=1.0, allowed="motor_weak only: [0, 1]")
     # dropout, stuck and nan only: the registered sensor (its name, checked when the
