@@ -138,8 +138,10 @@ class BalanceDesign:
 
     # controller period: 1 kHz [est; the paper's MCU rate is not given]
     dt_s: float = spec(0.001, lo=0.0, hi=0.01, lo_open=True)
+    # Each weight > 0: a positive definite Q keeps the DARE detectable whatever the model
+    # (an all-zero Q has no stabilising solution).
     Q_diag: list[float] = spec([400.0, 4.0, 4.0, 1.0, 0.25, 1.0, 100.0, 1.0], size=8, lo=0.0,
-                               hi=1e9)
+                               lo_open=True, hi=1e9)
     R_diag: list[float] = spec([1 / 34.0**2, 1 / 34.0**2], size=2, lo=1e-12, hi=1e9)
     # Leg lengths the balance design covers: 0.06 m (lowest with the rollers 2 cm clear of
     # the ground at level head) up to standing (Table I). The knee reaches 0.0376 m (crawl).

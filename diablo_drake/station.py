@@ -40,7 +40,7 @@ from diablo_drake.config import DiabloConfig
 from diablo_drake.hardware.delay import SensorDelay
 from diablo_drake.hardware.faults import MOTOR_KINDS, SENSOR_KINDS, MotorFaults, SensorFaults
 from diablo_drake.hardware.motor import MotorModel
-from diablo_drake.hardware.registry import (  # noqa: F401 (imu_bias, the streams: names of this module)
+from diablo_drake.hardware.registry import (  # noqa: F401 (imu_bias, streams: re-exported)
     ENCODER_NOISE_STREAM,
     IMU_NOISE_STREAM,
     SensorBuild,

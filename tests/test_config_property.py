@@ -22,6 +22,8 @@ from diablo_drake.cli import main
 from diablo_drake.config import DiabloConfig, ScenarioWarning, load_config, schema_fields
 from diablo_drake.diagram import LOG_PERIOD_S
 from diablo_drake.fields import Ref, spec_of
+from diablo_drake.hardware.faults import GENERIC_SENSOR_KINDS
+from diablo_drake.hardware.registry import default_sensors
 from diablo_drake.simulation import DiabloSimulation
 from diablo_drake.yaml_io import ConfigError
 
@@ -226,6 +228,8 @@ def trees(draw):
         fault = {"kind": kind, "t": draw(st.floats(0.0, 0.2)), "duration_s": 0.05}
         if kind == "motor_weak":
             fault["fraction"] = draw(st.floats(0.0, 1.0))
+        if kind in GENERIC_SENSOR_KINDS:  # on any registered sensor: the default ones here
+            fault["sensor"] = draw(st.sampled_from(list(default_sensors())))
         tree["faults"] = [fault]
     return tree
 
