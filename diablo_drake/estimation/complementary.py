@@ -348,6 +348,7 @@ def StateEstimator_(T):
             input_ports:
             - imu
             - joints
+            - heading (optional)
             output_ports:
             - estimate
 

@@ -301,7 +301,7 @@ def reseed_sensors(specs: dict, systems: dict, root_context, config, seed: int) 
     for name, spec in specs.items():
         system = systems[name]
         context = system.GetMyMutableContextFromRoot(root_context)
-        if system.seed_index is not None:
+        if getattr(system, "seed_index", None) is not None:  # None: no noise of its own
             system.set_seed(context, int(seed))
         if spec.bias is not None:
             system.set_bias(context, spec.bias(config, int(seed)))
