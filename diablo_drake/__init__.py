@@ -39,6 +39,8 @@ _EXPORTS = {
     "balance_gains": "diablo_drake.control.law",
     "balance_trim": "diablo_drake.control.law",
     "robot_geometry": "diablo_drake.control.law",
+    "SensorSpec": "diablo_drake.hardware.registry",
+    "default_sensors": "diablo_drake.hardware.registry",
     "build_diablo_diagram": "diablo_drake.diagram",
     "DiabloDiagram": "diablo_drake.diagram",
     "command_vector": "diablo_drake.diagram",
