@@ -44,10 +44,13 @@ modes, supervisor), as teleop or a planner would:
   over ``episode_s``: head mass and CoM, tyre friction, IMU noise and biases, sensor delay,
   motor torque scales, one push in the middle half of the episode) and seeds the sensor
   noise with S; ``reset()`` without a seed takes the next seed from ``env.np_random``.
-  ``variations=False`` keeps the nominal robot (only the noise seed changes). The robot
-  variations change the model (masses, friction, delay buffers), so every reset rebuilds
+  ``variations=False`` keeps the nominal robot (only the noise seed changes): its resets
+  reuse one diagram (a fresh default context, reseeded), since pydrake keeps every
+  built diagram with Python systems alive (``docs/performance.md``). The robot
+  variations change the model (masses, friction, delay buffers), so such a reset rebuilds
   the diagram: that costs ~15 ms (after the first build, ~0.5 s, which designs the gain
-  schedules), against ~7 s of wall time for a 10 s episode.
+  schedules), against ~7 s of wall time for a 10 s episode, and ~4 MB that pydrake never
+  frees.
 
 Each step advances ``time_step`` (default 0.01 s: ten controller periods of 1 ms). The
 episode's Monte Carlo draw is ``env.unwrapped.draw``, its config ``env.unwrapped.config``.
@@ -55,6 +58,7 @@ episode's Monte Carlo draw is ``env.unwrapped.draw``, its config ``env.unwrapped
 
 from __future__ import annotations
 
+import dataclasses as dc
 import math
 
 try:
@@ -262,7 +266,7 @@ class DiabloEnv(DrakeGymEnv):
         low, high = action_bounds(base)
         self._low, self._high = low, high
         self.seed_value = self.draw = self.config = self.built = self._truth = None
-        self._next_seed = None
+        self._next_seed = self._reseed = self._built_for = None
         # DrakeGymEnv writes its render modes into self.metadata: give it the instance's own
         # dict (not the class's), and set the modes of this environment after it.
         self.metadata = dict(self.metadata)
@@ -308,7 +312,11 @@ class DiabloEnv(DrakeGymEnv):
             seed = int(generator()) % 2**32
         self._next_seed = None
         self.seed_value = seed
-        self.draw, self.config = self.episode_config(seed)
+        self.draw, config = self.episode_config(seed)
+        if self._reusable(config):
+            self.config, self._reseed = config, seed
+            return self._reused_simulator()
+        self.config, self._reseed = config, None
         built = build_diablo_diagram(self.config, export_command=True, meshcat=self.meshcat)
         builder = DiagramBuilder()
         diablo = builder.AddSystem(built.diagram)
@@ -326,11 +334,53 @@ class DiabloEnv(DrakeGymEnv):
         diagram.GetInputPort("action").FixValue(simulator.get_mutable_context(),
                                                 self.neutral_action())
         simulator.set_monitor(self._monitor)
+        self._built_for = (dc.replace(config, seed=0), self.meshcat)
         return simulator
+
+    # pydrake 1.51 never frees a Diagram that holds a Python system (the builder's ref-cycle
+    # peers go through the Python systems, which Python's gc does not collect; breaking the
+    # peers by hand crashes): each build costs ~4 MB for the life of the process. So an
+    # episode whose model is the one built (only the seed differs: ``variations=False``)
+    # reuses the diagram and its simulator, reset to a fresh default context and reseeded
+    # as a rebuilt one would be. A varied robot is another model (its URDF, its friction,
+    # its delay line's taps): that reset builds again.
+    def _reusable(self, config) -> bool:
+        return (self.simulator is not None and self._built_for is not None
+                and self._built_for == (dc.replace(config, seed=0), self.meshcat))
+
+    def _reused_simulator(self) -> Simulator:
+        simulator = self.simulator
+        diagram = simulator.get_system()
+        context = simulator.get_mutable_context()
+        # A fresh default context copied in (SetDefaultContext alone leaves the plant's
+        # sampled outputs at the last step's values).
+        context.SetTimeStateAndParametersFrom(diagram.CreateDefaultContext())
+        diagram.GetInputPort("action").FixValue(context, self.neutral_action())
+        self._truth = _Truth(self.built, self.time_step)
+        return simulator
+
+    def _apply_seed(self, context) -> None:
+        """The noise of ``self._reseed`` in a reused diagram's context: the seed and IMU
+        bias a build of the episode's config would have had as defaults."""
+        from diablo_drake.station import imu_bias
+
+        systems = self.built.systems
+        for name in ("encoders", "imu"):
+            sensor = systems[name]
+            if sensor.seed_index is not None:
+                sensor.set_seed(sensor.GetMyMutableContextFromRoot(context), self._reseed)
+        imu = systems["imu"]
+        imu.set_bias(imu.GetMyMutableContextFromRoot(context),
+                     imu_bias(self.config, self._reseed))
+        for logger in self.built.loggers.values():
+            logger.FindMutableLog(context).Clear()
 
     def _reset_handler(self, simulator, context, seed) -> None:
         # DrakeGymEnv put the context back to its defaults after Initialize: initialise
-        # again, so that the estimator and the controllers start from the sensors.
+        # again, so that the estimator and the controllers start from the sensors. (The
+        # defaults of a reused diagram are those of its first episode's seed.)
+        if self._reseed is not None:
+            self._apply_seed(context)
         simulator.Initialize()
 
     def _plant_context(self, root_context):

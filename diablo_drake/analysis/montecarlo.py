@@ -32,6 +32,7 @@ from __future__ import annotations
 import contextlib
 import csv
 import dataclasses as dc
+import functools
 import io
 import math
 import os
@@ -413,6 +414,7 @@ def run_campaign(scenario, n: int, *, first_seed: int = 0, duration_s: float | N
     ``connect_timeout_s``."""
     from dask.distributed import as_completed
 
+    from diablo_drake.analysis import recycled
     from diablo_drake.progress import silent_if_none
 
     p = silent_if_none(progress)
@@ -424,8 +426,11 @@ def run_campaign(scenario, n: int, *, first_seed: int = 0, duration_s: float | N
         client, cluster = _client(workers, scheduler, connect_timeout_s)
         try:
             p.expect(len(todo))  # the runs' clock starts once the cluster is up
-            futures = client.map(run or run_one, [scenario] * len(todo), todo,
-                                 [duration] * len(todo), pure=False, retries=1)
+            # run_one in a child process replaced every 50 runs: pydrake's leak (recycled.py)
+            futures = client.map(run or functools.partial(recycled.call, run_one,
+                                                          calls_per_child=50),
+                                 [scenario] * len(todo), todo, [duration] * len(todo),
+                                 pure=False, retries=1)
             seed_of = {f.key: s for f, s in zip(futures, todo, strict=True)}
             completed = as_completed(futures, with_results=True, raise_errors=False)
             del futures  # only `completed` holds them, until each is done
