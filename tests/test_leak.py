@@ -128,10 +128,9 @@ def test_recycled_children_are_replaced_every_n_calls_and_the_caller_builds_noth
 def test_what_the_child_raises_is_raised_and_a_dead_child_is_replaced():
     with pytest.raises(ZeroDivisionError):
         recycled.call(divmod, 1, 0, calls_per_child=2)
-    from concurrent.futures.process import BrokenProcessPool
-
-    with pytest.raises(BrokenProcessPool):
+    with pytest.raises(recycled.ChildDiedError):
         recycled.call(os._exit, 3, calls_per_child=2)
+    assert not recycled.child_pids()
     assert recycled.call(divmod, 7, 2, calls_per_child=2) == (3, 1)
     with pytest.raises(ValueError, match="calls_per_child"):
         recycled.call(divmod, 7, 2, calls_per_child=0)
