@@ -11,6 +11,7 @@ kept 1 MB each would break either."""
 
 import gc
 import os
+import time
 import warnings
 
 import numpy as np
@@ -134,3 +135,43 @@ def test_what_the_child_raises_is_raised_and_a_dead_child_is_replaced():
     assert recycled.call(divmod, 7, 2, calls_per_child=2) == (3, 1)
     with pytest.raises(ValueError, match="calls_per_child"):
         recycled.call(divmod, 7, 2, calls_per_child=0)
+
+
+class _NeedsTwoArgsError(Exception):
+    def __init__(self, a, b):
+        super().__init__(f"{a} and {b}")
+
+
+def _raise_unpicklable():
+    raise _NeedsTwoArgsError(1, 2)  # pickles, but does not read back: args is one string
+
+
+def test_an_exception_that_does_not_read_back_is_a_runtime_error_naming_it():
+    with pytest.raises(RuntimeError, match="_NeedsTwoArgsError: 1 and 2"):
+        recycled.call(_raise_unpicklable, calls_per_child=2)
+    assert recycled.call(divmod, 9, 4, calls_per_child=2) == (2, 1)  # the protocol holds
+
+
+def test_the_child_ends_with_its_parent_killed():
+    import signal
+    import subprocess
+    import sys
+
+    psutil = pytest.importorskip("psutil")
+    parent = subprocess.Popen([sys.executable, "-c", "import time; from diablo_drake.analysis"
+                               " import recycled; recycled.call(time.sleep, 120, "
+                               "calls_per_child=1)"])
+    try:
+        children = []
+        for _ in range(300):
+            children = psutil.Process(parent.pid).children()
+            if children:
+                break
+            time.sleep(0.05)
+        assert children, "no child started"
+        parent.send_signal(signal.SIGKILL)
+        parent.wait(10)
+        _, alive = psutil.wait_procs(children, timeout=5)
+        assert not alive, f"orphaned: {alive}"
+    finally:
+        parent.kill()
