@@ -362,16 +362,9 @@ class DiabloEnv(DrakeGymEnv):
     def _apply_seed(self, context) -> None:
         """The noise of ``self._reseed`` in a reused diagram's context: the seed and IMU
         bias a build of the episode's config would have had as defaults."""
-        from diablo_drake.station import imu_bias
+        from diablo_drake.station import reseed
 
-        systems = self.built.systems
-        for name in ("encoders", "imu"):
-            sensor = systems[name]
-            if sensor.seed_index is not None:
-                sensor.set_seed(sensor.GetMyMutableContextFromRoot(context), self._reseed)
-        imu = systems["imu"]
-        imu.set_bias(imu.GetMyMutableContextFromRoot(context),
-                     imu_bias(self.config, self._reseed))
+        reseed(self.built.systems, context, self.config, self._reseed)
         for logger in self.built.loggers.values():
             logger.FindMutableLog(context).Clear()
 

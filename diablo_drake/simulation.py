@@ -178,7 +178,7 @@ class DiabloSimulation:
         """Back to t = 0 at rest in the config's initial pose (or ``initial``'s: the YAML's
         ``initial`` fields, with ``pose: trim`` or ``crawl``), with the noise of ``seed``
         (default the config's), logs cleared, and the systems initialised."""
-        from diablo_drake.station import imu_bias, initial_positions
+        from diablo_drake.station import initial_positions, reseed
 
         if initial is not None:
             new = self.config.replace({"initial": dict(initial)})
@@ -193,18 +193,11 @@ class DiabloSimulation:
         # outputs (an abstract state) at the last step's values, and the IMU's first
         # reading would then be the old run's acceleration.
         self.context.SetTimeStateAndParametersFrom(self.diagram.CreateDefaultContext())
-        systems = self.built.systems
         if seed is not None:
             if isinstance(seed, bool) or not isinstance(seed, int | np.integer) \
                     or not 0 <= int(seed) < 2**32:
                 raise ValueError(f"reset: seed={seed!r}: allowed range [0, {2**32 - 1}]")
-            for name in ("encoders", "imu"):  # each draws its own seeded noise stream
-                sensor = systems[name]
-                if sensor.seed_index is not None:
-                    sensor.set_seed(sensor.GetMyMutableContextFromRoot(self.context), int(seed))
-            imu = systems["imu"]
-            imu.set_bias(imu.GetMyMutableContextFromRoot(self.context),
-                         imu_bias(self.config, int(seed)))
+            reseed(self.built.systems, self.context, self.config, int(seed))
             self.seed = int(seed)
         else:
             self.seed = int(self.config.seed)

@@ -168,6 +168,18 @@ def imu_bias(config: DiabloConfig, seed: int | None = None) -> np.ndarray:
     return draw_imu_bias(noise, np.random.default_rng(config.seed if seed is None else seed))
 
 
+def reseed(systems: dict, root_context, config: DiabloConfig, seed: int) -> None:
+    """The sensor noise of ``seed`` in a built diagram's context (``systems``: its
+    ``DiabloDiagram.systems``): each noise stream's seed and the IMU bias, as a build of
+    ``config`` with that seed would have them."""
+    for name in ("encoders", "imu"):  # each draws its own seeded noise stream
+        sensor = systems[name]
+        if sensor.seed_index is not None:
+            sensor.set_seed(sensor.GetMyMutableContextFromRoot(root_context), int(seed))
+    imu = systems["imu"]
+    imu.set_bias(imu.GetMyMutableContextFromRoot(root_context), imu_bias(config, int(seed)))
+
+
 def build_station(config: DiabloConfig) -> StationParts:
     """The station diagram and its parts (see the module docstring)."""
     dt = config.dt_s
