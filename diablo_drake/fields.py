@@ -21,6 +21,7 @@ as a declared field of that record type would be.
 """
 
 import copy
+import copyreg
 import dataclasses as dc
 import difflib
 import functools
@@ -235,6 +236,16 @@ def declare_struct(cls, settable: dict[str, Spec], derived: dict[str, str]) -> N
     _STRUCTS[cls] = (dict(settable), dict(derived))
     for cache in (_yaml_fields, _hints, _yaml_names):
         cache.cache_clear()
+    copyreg.pickle(cls, _reduce_struct)  # a config crosses to campaign workers by pickle
+
+
+def _reduce_struct(struct):
+    return _make_struct, (type(struct), {f.name: getattr(struct, f.name)
+                                         for f in type(struct).__fields__})
+
+
+def _make_struct(cls, values: dict):
+    return cls(**values)
 
 
 def is_record(obj) -> bool:

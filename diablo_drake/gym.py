@@ -210,6 +210,14 @@ class _Truth:
         return float(v[0] * math.cos(yaw) + v[1] * math.sin(yaw)), float(yaw_rate)
 
 
+def _model_key(config) -> dict:
+    """What a built diagram depends on: the config as data, the seed aside (Drake's own
+    structs in the tree, such as the plant config, compare by identity, data by value)."""
+    from diablo_drake.config import to_dict
+
+    return to_dict(dc.replace(config, seed=0))
+
+
 class DiabloEnv(DrakeGymEnv):
     """DIABLO balancing under its model-based stack, as a Gymnasium environment (see the
     module docstring for the spaces, the reward, termination and reset).
@@ -334,7 +342,7 @@ class DiabloEnv(DrakeGymEnv):
         diagram.GetInputPort("action").FixValue(simulator.get_mutable_context(),
                                                 self.neutral_action())
         simulator.set_monitor(self._monitor)
-        self._built_for = (dc.replace(config, seed=0), self.meshcat)
+        self._built_for = (_model_key(config), self.meshcat)
         return simulator
 
     # pydrake 1.51 never frees a Diagram that holds a Python system (the builder's ref-cycle
@@ -346,7 +354,7 @@ class DiabloEnv(DrakeGymEnv):
     # its delay line's taps): that reset builds again.
     def _reusable(self, config) -> bool:
         return (self.simulator is not None and self._built_for is not None
-                and self._built_for == (dc.replace(config, seed=0), self.meshcat))
+                and self._built_for == (_model_key(config), self.meshcat))
 
     def _reused_simulator(self) -> Simulator:
         simulator = self.simulator

@@ -388,3 +388,14 @@ def test_the_plant_config_refuses_what_the_build_sets(tmp_path, plant, message):
     with pytest.raises(ConfigError) as err:
         load_config(_file(tmp_path, f"plant: {plant}\n"))
     assert message in str(err.value) and "\n" not in str(err.value)
+
+
+def test_a_config_with_drakes_plant_config_pickles():
+    """Campaigns send configs to their workers by pickle (pydrake's struct does not pickle
+    by itself)."""
+    import pickle
+
+    config = load_config("balance", {"plant": {"discrete_contact_approximation": "sap"}})
+    copy = pickle.loads(pickle.dumps(config))
+    assert copy.plant.discrete_contact_approximation == "sap"
+    assert copy.plant.time_step == config.plant.time_step
