@@ -25,7 +25,7 @@ from diablo_drake.config import DiabloConfig, load_config
 from diablo_drake.control.commands import CommandSource
 from diablo_drake.controller import build_controller
 from diablo_drake.model import robot
-from diablo_drake.signals import COMMAND
+from diablo_drake.signals import ACTUATORS, COMMAND
 from diablo_drake.station import build_station
 from diablo_drake.systems import skip_witness_lookup
 
@@ -66,7 +66,7 @@ class DiabloDiagram:
 def build_diablo_diagram(config: DiabloConfig | str | None = None, *, meshcat=None,
                          export_command: bool = False, controllers: dict | None = None,
                          builder: DiagramBuilder | None = None,
-                         command_source=None) -> DiabloDiagram:
+                         command_source=None, inject_torque: bool = False) -> DiabloDiagram:
     """Station + controller + the config's command source, wired.
 
     Parameters
@@ -90,6 +90,11 @@ def build_diablo_diagram(config: DiabloConfig | str | None = None, *, meshcat=No
     builder:
         Build into this builder (then ``.diagram`` is None: the caller builds); default a
         new one, built into the diagram ``diablo``.
+    inject_torque:
+        Add an exported ``torque_injection`` input (six torques, N m, ``ACTUATORS`` order)
+        to the controller's ``torque_command`` before the station: where the input-output
+        linearisation (``analysis/io_model.py``) injects at the actuators and breaks the
+        loop there. Fixed at zero it changes nothing (x + 0 is x).
 
     The top-level diagram exports ``plant_state``, ``estimate``, ``command`` (the command
     the stack follows, after the modes' shaping), ``torque`` (applied), ``mode``,
@@ -107,8 +112,16 @@ def build_diablo_diagram(config: DiabloConfig | str | None = None, *, meshcat=No
     for port in ("imu", "joints"):
         builder.Connect(station.GetOutputPort(port), controller.GetInputPort(port))
     builder.Connect(station.GetOutputPort("measured_torque"), controller.GetInputPort("torque"))
-    builder.Connect(controller.GetOutputPort("torque_command"),
-                    station.GetInputPort("torque_command"))
+    if inject_torque:
+        from pydrake.systems.primitives import Adder
+
+        injection = builder.AddNamedSystem("torque_injection", Adder(2, ACTUATORS.size))
+        builder.Connect(controller.GetOutputPort("torque_command"), injection.get_input_port(0))
+        builder.ExportInput(injection.get_input_port(1), "torque_injection")
+        builder.Connect(injection.get_output_port(), station.GetInputPort("torque_command"))
+    else:
+        builder.Connect(controller.GetOutputPort("torque_command"),
+                        station.GetInputPort("torque_command"))
     systems = dict(station_parts.systems, **controller_systems, station=station,
                    controller=controller)
     if command_source is not None:  # a system of the caller's (teleop, a planner)

@@ -38,15 +38,24 @@ import time
 
 import numpy as np
 
+from diablo_drake.analysis.design_compare import RELATIVE_TOLERANCE as RELATIVE_TOLERANCE
+from diablo_drake.analysis.design_compare import SLOW_MODE_MAGNITUDE as SLOW_MODE_MAGNITUDE
+from diablo_drake.analysis.design_compare import compare_with_design
+from diablo_drake.analysis.io_model import (
+    LinearModel,
+    SignalError,
+    io_jacobians,
+    parse_inputs,
+    parse_outputs,
+)
+
 # The diagram's named state, its linearisation, physical coordinates and neutral directions
 # live in analysis/linearization.py (shared with controllability and margins, which import
 # no closed_loop); re-exported here, the closed loop's API.
 from diablo_drake.analysis.linearization import (
     ClosedLoopError,
     ClosedLoopLinearization,
-    NeutralMode,
     linearize_closed_loop,
-    neutral_directions,
     physical_coordinates,
     set_state,
 )
@@ -55,13 +64,14 @@ from diablo_drake.analysis.linearization import get_state as get_state
 from diablo_drake.analysis.linearization import held_groups as held_groups
 from diablo_drake.analysis.linearization import state_layout as state_layout
 from diablo_drake.analysis.linearization import step as step
-from diablo_drake.analysis.margins import delayed_design_loop
+from diablo_drake.analysis.margins import delayed_design_loop as delayed_design_loop
+from diablo_drake.analysis.neutral import NEUTRAL_TOL as NEUTRAL_TOL
+from diablo_drake.analysis.neutral import NeutralMode, RejectedCandidate, neutral_analysis
+from diablo_drake.analysis.neutral import neutral_directions as neutral_directions
+from diablo_drake.analysis.report import format_3d
 
 #: Eigenvalues of the deflated closed loop must have |lambda| <= 1 - STABILITY_MARGIN.
 STABILITY_MARGIN = 1e-9
-#: A neutral direction n must satisfy |(Phi - I) n| <= NEUTRAL_TOL |n| (rollers' rates:
-#: after removing their angles' share, which is dt exactly).
-NEUTRAL_TOL = 1e-6
 
 
 # --------------------------------------------------------------------------------------------
@@ -76,6 +86,8 @@ class OperatingPoint:
     residual_history: list[float]  # max |f(x) - x| after each Newton step
     max_residual_state: str
     wall_s: float
+    config: object = None  # the config it was settled from (not the linearisation variant)
+    controllers: dict | None = None  # the registered controllers it was built with
 
 
 def standing_config(params=None, leg_length_m: float = 0.2, overrides: dict | None = None):
@@ -167,7 +179,7 @@ def operating_point(params=None, leg_length_m: float = 0.2, *, settle_s: float =
         history.append(float(np.abs(lin.residual).max()))
     worst = lin.state_names[int(np.argmax(np.abs(lin.residual)))]
     return OperatingPoint(lin_built, context, settle_s, first, history, worst,
-                          time.perf_counter() - t0)
+                          time.perf_counter() - t0, config, controllers)
 
 
 # --------------------------------------------------------------------------------------------
@@ -180,6 +192,9 @@ class Mode:
     label: str
     sagittal: float  # share of the mode on mirror-symmetric coordinates
     participation: dict  # group -> share (summing to 1)
+    #: the right eigenvector's largest entries (state name -> entry, the largest 1 in
+    #: magnitude), in the raw state
+    components: dict = dc.field(default_factory=dict)
 
     @property
     def magnitude(self) -> float:
@@ -191,6 +206,17 @@ class Mode:
                 "continuous_rad_s": [float(self.continuous.real), float(self.continuous.imag)],
                 "label": self.label, "sagittal_share": float(self.sagittal)}
 
+    def describe(self) -> str:
+        """One line: |lambda|, s, the label and the largest state components."""
+        s = self.continuous
+        parts = ", ".join(f"{name} {value:+.2f}" for name, value in self.components.items())
+        return (f"|lambda| {self.magnitude:.6f} (s = {s.real:+.4f}{s.imag:+.4f}j rad/s) "
+                f"{self.label!r}" + (f": largest states {parts}" if parts else ""))
+
+
+#: How many of a mode's largest state components it names.
+COMPONENT_COUNT = 4
+
 
 @dc.dataclass
 class ModalAnalysis:
@@ -198,10 +224,30 @@ class ModalAnalysis:
     neutral: list[NeutralMode]
     neutral_eigenvalues: np.ndarray  # Phi on the neutral subspace
     invariance_error: float  # |Q_perp' Phi Q_N| / |Phi|: 0 if the neutral span is invariant
+    #: the structural candidates Phi does not keep (see analysis/neutral.py)
+    rejected: list[RejectedCandidate] = dc.field(default_factory=list)
 
     @property
     def spectral_radius(self) -> float:
         return max(m.magnitude for m in self.modes)
+
+    @property
+    def stable(self) -> bool:
+        return bool(self.spectral_radius < 1.0 - STABILITY_MARGIN)
+
+    @property
+    def unaccounted(self) -> list[Mode]:
+        """The modes with |lambda| >= 1 - STABILITY_MARGIN that no neutral direction
+        accounts for: what makes the loop not stable."""
+        return [m for m in self.modes if m.magnitude >= 1.0 - STABILITY_MARGIN]
+
+    def verdict(self) -> str:
+        """``stable``, or ``NOT stable`` with every unaccounted mode named."""
+        if self.stable:
+            return "stable"
+        bad = self.unaccounted
+        return (f"NOT stable: {len(bad)} mode(s) with |lambda| >= 1 not accounted for: "
+                + "; ".join(m.describe() for m in bad))
 
 
 def _continuous(z: complex, dt: float) -> complex:
@@ -214,12 +260,21 @@ def _label(shares: dict) -> str:
     return " + ".join(top)
 
 
+def _components(v: np.ndarray, names: list[str]) -> dict:
+    k = int(np.argmax(np.abs(v)))
+    v = v * (abs(v[k]) / v[k])  # the largest entry real and positive
+    v = v / abs(v[k])
+    return {names[i]: float(v[i].real) for i in np.argsort(-np.abs(v))[:COMPONENT_COUNT]
+            if abs(v[i]) > 1e-3}
+
+
 def modal_analysis(built, lin: ClosedLoopLinearization) -> ModalAnalysis:
     """Deflate the neutral directions, then label every other mode by participation."""
     import scipy.linalg
 
     n = len(lin.x_star)
-    neutral = neutral_directions(built, lin)
+    found = neutral_analysis(built, lin)
+    neutral = found.neutral
     N = np.column_stack([m.vector for m in neutral])
     Q, _ = np.linalg.qr(np.column_stack([N, np.eye(n)]))
     m = N.shape[1]
@@ -239,7 +294,8 @@ def modal_analysis(built, lin: ClosedLoopLinearization) -> ModalAnalysis:
             c = np.linalg.solve(A11 - z * np.eye(m), -A12 @ y)
         except np.linalg.LinAlgError:
             c = np.zeros(m)
-        right = coords.T @ (Qp @ y + QN @ c)
+        vector = Qp @ y + QN @ c
+        right = coords.T @ vector
         left = Tinv_T @ (Qp @ u)  # left eigenvectors of Phi are orthogonal to the neutral span
         p = np.abs(np.conj(left) * right)
         p = p / p.sum()
@@ -248,66 +304,19 @@ def modal_analysis(built, lin: ClosedLoopLinearization) -> ModalAnalysis:
             shares[g] = shares.get(g, 0.0) + float(share)
         signed = p[coords.parity != 0]
         sym = float(p[coords.parity > 0].sum() / signed.sum()) if signed.sum() > 0 else 0.5
-        modes.append(Mode(complex(z), _continuous(z, lin.dt_s), _label(shares), sym, shares))
+        modes.append(Mode(complex(z), _continuous(z, lin.dt_s), _label(shares), sym, shares,
+                          _components(vector, lin.state_names)))
     modes.sort(key=lambda mode: (-mode.magnitude, -mode.eigenvalue.imag))
-    return ModalAnalysis(modes, neutral, np.linalg.eigvals(A11), invariance)
+    return ModalAnalysis(modes, neutral, np.linalg.eigvals(A11), invariance, found.rejected)
 
 
 # --------------------------------------------------------------------------------------------
-# The design model, with and without the diagram's pipeline
-# --------------------------------------------------------------------------------------------
-#: Slow design modes (|lambda| above this) are compared with the 3D loop.
-SLOW_MODE_MAGNITUDE = 0.9
-#: Relative tolerance on a slow mode (continuous time) when the estimator's attitude filter is
-#: taken out of the 3D loop: computed shifts are 0.6 % (pipeline delay, design model) and at
-#: most 3 % (each lumped parameter off by 3 %). The 3D robot adds what the rigid design
-#: model lacks (compliant legs under the height PD, tyres, two legs): the measured residual
-#: is up to 11 % on the position-loop cluster (-2.1 +- 0.9j, -3.8 rad/s; 20 % before the
-#: odometry used the tyre's rolling radius). 25 % was set when that residual was 20 %, and
-#: kept. See ``analyze_3d``'s ``design_sagittal_modes``.
-RELATIVE_TOLERANCE = 0.25
-
-
-def _nearest(s: complex, candidates: list[complex]) -> int:
-    return int(np.argmin([abs(s - c) for c in candidates]))
-
-
-def compare_with_design(modes: list[Mode], result, attitude_time_constant_s: float | None
-                        ) -> list[dict]:
-    """Each slow design mode, its delayed-design counterpart and the nearest sagittal 3D
-    mode (continuous time, rad/s), with the tolerance it is held to: ``RELATIVE_TOLERANCE``
-    of |s| plus, when the estimator's attitude filter is in the loop, its bandwidth
-    1 / tau (a filter pole that couples to a design pole can pull it at most about that
-    far when the two merge, as the -2 rad/s filter pole does with the -2.1 +- 0.9j, -3.8
-    position cluster)."""
-    dt = result.dt_s
-    design_ev = np.linalg.eigvals(result.Ad - result.Bd @ result.K)
-    delayed = [_continuous(z, dt) for z in np.linalg.eigvals(delayed_design_loop(result))]
-    sag = [m for m in modes if m.sagittal > 0.5]
-    filter_bw = 0.0 if attitude_time_constant_s is None else 1.0 / attitude_time_constant_s
-    out = []
-    for z in sorted(design_ev, key=lambda z: (-abs(z), np.imag(z))):
-        if abs(z) <= SLOW_MODE_MAGNITUDE:
-            continue
-        s = _continuous(z, dt)
-        d = delayed[_nearest(s, delayed)]
-        m = sag[_nearest(s, [mode.continuous for mode in sag])]
-        tol = RELATIVE_TOLERANCE * abs(s) + filter_bw
-        out.append({
-            "design_rad_s": [s.real, s.imag], "design_magnitude": float(abs(z)),
-            "delayed_design_rad_s": [d.real, d.imag], "delay_shift_rad_s": abs(d - s),
-            "matched_3d_rad_s": [m.continuous.real, m.continuous.imag],
-            "matched_3d_label": m.label, "error_rad_s": abs(m.continuous - s),
-            "relative_error": abs(m.continuous - s) / abs(s), "tolerance_rad_s": tol,
-            "within_tolerance": bool(abs(m.continuous - s) <= tol),
-        })
-    return out
-
-
-# --------------------------------------------------------------------------------------------
-# `diablo-drake analyze --model 3d`
+# `diablo-drake analyze --model 3d` and ClosedLoopAnalysis.report()
 # --------------------------------------------------------------------------------------------
 DOMINANT_COUNT = 16
+#: The same loop with the attitude filter's accelerometer pull taken out (gyro only):
+#: isolates what the filter does to the slow modes.
+GYRO_ONLY = {"estimator": {"attitude_time_constant_s": 1e9}}
 
 
 def _fixed_point_report(op: OperatingPoint, lin: ClosedLoopLinearization,
@@ -325,11 +334,100 @@ def _fixed_point_report(op: OperatingPoint, lin: ClosedLoopLinearization,
             "settle_s": op.settle_s}
 
 
+def builtin_balance_law(built) -> str | None:
+    """None when the diagram's balance controller is the built-in two-output law (what the
+    design comparison and the margins at the balance torque assume); else why not."""
+    from diablo_drake.control.balance import BalanceLaw
+    from diablo_drake.control.design import INPUT_NAMES
+
+    system = built.systems.get("balance")
+    law = getattr(system, "law", None)
+    if law is None:
+        return "this diagram has no controller named balance"
+    if not isinstance(law, BalanceLaw) or list(law.output_fields) != list(INPUT_NAMES):
+        return f"this diagram's balance law is {type(law).__name__}"
+    return None
+
+
+def _mode_dict(m: Mode) -> dict:
+    return dict(m.as_dict(), components=m.components)
+
+
+def report_dict(analysis: ClosedLoopAnalysis, *, params=None, progress=None,
+                gyro_point=None) -> dict:
+    """The sections of ``analyze --model 3d`` that apply to the analysed diagram, JSON-ready
+    (:func:`diablo_drake.analysis.report.format_3d` prints them). ``params``: the design's
+    parameters (default the config's); ``gyro_point``: a callable giving the gyro-only
+    variant's operating point (default: the analysis's config with ``GYRO_ONLY``);
+    ``progress`` is told the stages after the modal analysis."""
+    from diablo_drake.analysis.controllability import plant_controllability
+    from diablo_drake.analysis.margins import design_margins, diagram_margins
+    from diablo_drake.control import design
+    from diablo_drake.progress import silent_if_none
+
+    p = silent_if_none(progress)
+    op, lin, modal = analysis.operating_point, analysis.linearization, analysis.modal
+    built = op.built
+    leg = float(built.config.initial.leg_length_m)
+    params = params or built.config.params
+    why = builtin_balance_law(built)
+    r = {
+        "model": "3d",
+        "leg_length_m": leg,
+        "dt_s": lin.dt_s,
+        "state_dimension": len(lin.x_star),
+        "closed_loop_spectral_radius": modal.spectral_radius,
+        "closed_loop_stable": modal.stable,
+        "closed_loop_dominant_eigenvalues": [m.as_dict() for m in modal.modes[:DOMINANT_COUNT]],
+        "closed_loop_eigenvalues": [m.as_dict() for m in modal.modes],
+        "neutral_modes": [{"label": m.label, "reason": m.reason, "eigenvalue": [1.0, 0.0],
+                           "residual": m.residual} for m in modal.neutral],
+        "neutral_invariance_error": modal.invariance_error,
+    }
+    if why is None:
+        result = design.design_balance(leg, params)
+        tau = built.config.estimator.attitude_time_constant_s
+        r["design_sagittal_modes"] = compare_with_design(modal.modes, result, tau)
+        p.stage("gyro-only variant")
+        if gyro_point is None:
+            op_g = operating_point(config=op.config, settle_s=op.settle_s,
+                                   config_overrides=GYRO_ONLY, controllers=op.controllers)
+        else:
+            op_g = gyro_point()
+        lin_g = linearize_closed_loop(op_g.built, op_g.context)
+        r["design_sagittal_modes_gyro_only_attitude"] = compare_with_design(
+            modal_analysis(op_g.built, lin_g).modes, result, None)
+        r["design_tolerance"] = {
+            "relative": RELATIVE_TOLERANCE,
+            "attitude_filter_bandwidth_rad_s": 1.0 / tau,
+            "note": "tolerance = relative * |s| (+ 1/tau with the attitude filter in the "
+                    "loop); computed shifts: pipeline delay (delay_shift_rad_s), lumped "
+                    "parameters off by 3 % (<= 0.12 rad/s); the gyro-only comparison "
+                    "isolates the filter",
+        }
+    r["fixed_point_residual"] = _fixed_point_report(op, lin, modal.neutral)
+    p.stage("controllability")
+    r["plant_controllability"] = plant_controllability(built, lin).as_dict()
+    if why is None:
+        p.stage("margins")
+        r["margins"] = diagram_margins(built, lin)
+        r["design_margins"] = design_margins(leg, params).as_dict()
+    else:
+        r["left_out"] = ("the design comparison and the margins at the balance torque: both "
+                         "assume the built-in two-output balance law (BalanceLaw, outputs "
+                         f"{', '.join(design.INPUT_NAMES)}), and {why}")
+    r["rejected_neutral_candidates"] = [
+        {"label": c.label, "residual": c.residual, "moved": c.moved, "reason": c.reason}
+        for c in modal.rejected]
+    r["unaccounted_modes"] = [_mode_dict(m) for m in modal.unaccounted]
+    p.finish()
+    return r
+
+
 def analyze_3d(params, leg_length_m: float, progress=None) -> dict:
     """The closed loop of the whole diagram, and the plant's controllability, standing at a
     leg length. JSON-ready. ``progress``: a :class:`diablo_drake.progress.Progress`, told
     each of the six stages (None: silent)."""
-    from diablo_drake.analysis.controllability import plant_controllability
     from diablo_drake.control import design
     from diablo_drake.params import DiabloParams
     from diablo_drake.progress import silent_if_none
@@ -344,126 +442,12 @@ def analyze_3d(params, leg_length_m: float, progress=None) -> dict:
     p.stage("linearisation")
     lin = linearize_closed_loop(op.built, op.context)
     p.stage("modal analysis")
-    modal = modal_analysis(op.built, lin)
-    result = design.design_balance(leg_length_m, params)
-    tau = op.built.config.estimator.attitude_time_constant_s
-    matches = compare_with_design(modal.modes, result, tau)
-    # The same loop with the attitude filter's accelerometer pull taken out (gyro only):
-    # isolates what the filter does to the slow modes.
-    gyro = {"estimator": {"attitude_time_constant_s": 1e9}}
-    p.stage("gyro-only variant")
-    op_g = operating_point(params, leg_length_m, config_overrides=gyro)
-    lin_g = linearize_closed_loop(op_g.built, op_g.context)
-    modal_g = modal_analysis(op_g.built, lin_g)
-    matches_g = compare_with_design(modal_g.modes, result, None)
-    p.stage("controllability")
-    controllability = plant_controllability(op.built, lin)
-    from diablo_drake.analysis.margins import design_margins, diagram_margins
-
-    p.stage("margins")
-    margins_3d = diagram_margins(op.built, lin)
-    margins_2d = design_margins(leg_length_m, params).as_dict()
-    p.finish()
-    return {
-        "model": "3d",
-        "leg_length_m": float(leg_length_m),
-        "dt_s": lin.dt_s,
-        "state_dimension": len(lin.x_star),
-        "closed_loop_spectral_radius": modal.spectral_radius,
-        "closed_loop_stable": bool(modal.spectral_radius < 1.0 - STABILITY_MARGIN),
-        "closed_loop_dominant_eigenvalues": [m.as_dict() for m in modal.modes[:DOMINANT_COUNT]],
-        "closed_loop_eigenvalues": [m.as_dict() for m in modal.modes],
-        "neutral_modes": [{"label": m.label, "reason": m.reason, "eigenvalue": [1.0, 0.0],
-                           "residual": m.residual} for m in modal.neutral],
-        "neutral_invariance_error": modal.invariance_error,
-        "design_sagittal_modes": matches,
-        "design_sagittal_modes_gyro_only_attitude": matches_g,
-        "design_tolerance": {
-            "relative": RELATIVE_TOLERANCE,
-            "attitude_filter_bandwidth_rad_s": 1.0 / tau,
-            "note": "tolerance = relative * |s| (+ 1/tau with the attitude filter in the "
-                    "loop); computed shifts: pipeline delay (delay_shift_rad_s), lumped "
-                    "parameters off by 3 % (<= 0.12 rad/s); the gyro-only comparison "
-                    "isolates the filter",
-        },
-        "fixed_point_residual": _fixed_point_report(op, lin, modal.neutral),
-        "plant_controllability": controllability.as_dict(),
-        "margins": margins_3d,
-        "design_margins": margins_2d,
-        "wall_s": time.perf_counter() - t0,
-    }
-
-
-def _fmt_s(s) -> str:
-    re, im = s
-    return f"{re:+9.3f}{im:+9.3f}j" if abs(im) > 1e-9 else f"{re:+9.3f}         "
-
-
-def format_3d(report: dict) -> str:
-    r = report
-    fp = r["fixed_point_residual"]
-    newton = ", ".join(f"{v:.1e}" for v in fp["newton_history_max_abs"])
-    lines = [
-        f"DIABLO 3D closed loop (whole diagram, {r['state_dimension']} discrete states) "
-        f"standing at leg length {r['leg_length_m']:.3f} m, period {r['dt_s'] * 1e3:g} ms",
-        f"Fixed point: |f(x*) - x*| = {fp['max_abs']:.2e} (after {fp['settle_s']:g} s settling "
-        f"{fp['after_settling_max_abs']:.2e}, Newton {newton})",
-        "",
-        f"Neutral modes (|lambda| = 1, {len(r['neutral_modes'])}; invariance error "
-        f"{r['neutral_invariance_error']:.1e}):",
-    ]
-    lines += [f"  {m['label']:<48s} |(Phi-I)n|/|n| = {m['residual']:.1e}"
-              for m in r["neutral_modes"]]
-    verdict = "stable" if r["closed_loop_stable"] else "NOT STABLE"
-    lines += [
-        "",
-        f"Every other mode: spectral radius {r['closed_loop_spectral_radius']:.6f} ({verdict})",
-        "Dominant modes:   |lambda|    s = log(lambda)/dt (rad/s)   sagittal  label",
-    ]
-    for m in r["closed_loop_dominant_eigenvalues"]:
-        lines.append(f"  {m['magnitude']:.6f}  {_fmt_s(m['continuous_rad_s'])}   "
-                     f"{m['sagittal_share']:6.2f}    {m['label']}")
-    for title, key in (("Design slow modes vs the 3D loop", "design_sagittal_modes"),
-                       ("... with the attitude filter taken out (gyro-only pitch)",
-                        "design_sagittal_modes_gyro_only_attitude")):
-        lines += ["", f"{title} (rad/s):",
-                  "  design                 delayed design         3D                     "
-                  "error   tol     label"]
-        for d in r[key]:
-            lines.append(
-                f"  {_fmt_s(d['design_rad_s'])}  {_fmt_s(d['delayed_design_rad_s'])}  "
-                f"{_fmt_s(d['matched_3d_rad_s'])}  {d['error_rad_s']:6.3f}  "
-                f"{d['tolerance_rad_s']:6.3f}  {d['matched_3d_label']}"
-                + ("" if d["within_tolerance"] else "  OUT OF TOLERANCE"))
-    c = r["plant_controllability"]
-    lines += [
-        "",
-        f"Plant controllability: {c['full_dimension']} states, reduced to "
-        f"{c['reduced_dimension']} (|lambda| > {c['reduction_threshold']}; equilibrium "
-        f"residual {c['equilibrium_residual']:.1e}); rank {c['rank']} of "
-        f"{c['reduced_dimension']} (Krylov gap {c['krylov_rank_gap'][0]:.1e} / "
-        f"{c['krylov_rank_gap'][1]:.1e})",
-        "Uncontrollable:",
-    ]
-    lines += [f"  {u['label']:<34s} lambda {u['eigenvalue'][0]:.6f}: {u['reason']}"
-              for u in c["uncontrollable_modes"]]
-    lines.append("Weakly controllable (only through SAP's regularised friction):")
-    for w in c["weakly_controllable"]:
-        combo = " ".join(f"{v:+.2f} {k}" for k, v in w["functional"].items())
-        lines.append(f"  Gramian {w['relative_gramian']:.1e} of max: {combo}")
-    lines += ["", "Margins at the balance torque (loop at a time; 3D diagram vs 2D design):"]
-    for name, c3 in r["margins"]["channels"].items():
-        c2 = r["design_margins"]["channels"][name]
-        lines.append(
-            f"  {name:6s} gain x[{c3['gain_margin'][0]:.3f}, {c3['gain_margin'][1]:.3f}] "
-            f"(2D x[{c2['gain_margin'][0]:.3f}, {c2['gain_margin'][1]:.3f}])  phase "
-            f"{c3['phase_margin_deg']:.1f} deg ({c2['phase_margin_deg']:.1f})  delay "
-            f"{c3['delay_margin_s'] * 1e3:.2f} ms ({c2['delay_margin_s'] * 1e3:.2f})"
-            + ("" if c3["eigenvalue_check"] else "  EIGENVALUE CHECK FAILED"))
-    d3, d2 = r["margins"]["disk_margin"], r["design_margins"]["disk_margin"]
-    lines.append(f"  both   disk alpha {d3['alpha']:.3f} (2D {d2['alpha']:.3f})")
-    lines.append(f"(analysis {r['wall_s']:.1f} s)")
-    return "\n".join(lines)
+    analysis = ClosedLoopAnalysis(op, lin, modal_analysis(op.built, lin))
+    report = report_dict(analysis, params=params, progress=p, gyro_point=lambda: operating_point(
+        params, leg_length_m, config_overrides=GYRO_ONLY))
+    report["leg_length_m"] = float(leg_length_m)
+    report["wall_s"] = time.perf_counter() - t0
+    return report
 
 
 # --------------------------------------------------------------------------------------------
@@ -473,13 +457,25 @@ def format_3d(report: dict) -> str:
 class ClosedLoopAnalysis:
     """The closed loop linearised at its balancing fixed point, with its modes.
 
-    ``Phi`` and ``state_names`` are the one-period map's Jacobian and its states' names;
-    ``modal.neutral`` the named neutral modes (|lambda| = 1, each with its reason) and
-    ``spectral_radius`` the largest |lambda| of every other mode."""
+    ``Phi`` (also ``A``) and ``state_names`` are the one-period map's Jacobian and its
+    states' names; ``modal.neutral`` the named neutral modes (|lambda| = 1, each with its
+    reason), ``modal.rejected`` the structural candidates that are not neutral, and
+    ``spectral_radius`` the largest |lambda| of every other mode (``modal.unaccounted``:
+    those with |lambda| >= 1).
+
+    With inputs and outputs (:meth:`with_io`, ``DiabloSimulation.linearize(inputs=...,
+    outputs=...)``) it is an input-output model too: ``B``, ``C``, ``D``, ``input_names``,
+    ``output_names``, ``period`` (:mod:`~diablo_drake.analysis.io_model`);
+    :meth:`linear_model`, :meth:`to_drake` and :meth:`to_control` give it with the neutral
+    modes the outputs do not see deflated (``deflate=False``: the full model), and
+    :meth:`dc_gain`, :meth:`step_response`, :meth:`frequency_response` use that one.
+    :meth:`margins` breaks the loop at a controller's held output or at the actuators;
+    :meth:`report` prints what ``analyze --model 3d`` prints, for this diagram."""
 
     operating_point: OperatingPoint
     linearization: ClosedLoopLinearization
     modal: ModalAnalysis
+    model: LinearModel | None = None  # the full input-output model (with_io)
 
     @property
     def built(self):
@@ -489,9 +485,15 @@ class ClosedLoopAnalysis:
     def Phi(self) -> np.ndarray:
         return self.linearization.Phi
 
+    A = Phi
+
     @property
     def state_names(self) -> list[str]:
         return self.linearization.state_names
+
+    @property
+    def period(self) -> float:
+        return self.linearization.dt_s
 
     @property
     def spectral_radius(self) -> float:
@@ -499,23 +501,164 @@ class ClosedLoopAnalysis:
 
     @property
     def stable(self) -> bool:
-        return bool(self.spectral_radius < 1.0 - STABILITY_MARGIN)
+        return self.modal.stable
 
     @property
     def neutral_modes(self) -> list:
         return self.modal.neutral
 
+    def linear_model(self, deflate: bool = True) -> LinearModel:
+        """The input-output model (no inputs or outputs before :meth:`with_io`), less the
+        neutral modes that its outputs do not see unless ``deflate=False``."""
+        full = self.model or LinearModel(
+            self.Phi, np.zeros((len(self.Phi), 0)), np.zeros((0, len(self.Phi))),
+            np.zeros((0, 0)), self.period, list(self.state_names), [], [])
+        if not deflate:
+            return full
+        return full.deflated([m.vector for m in self.neutral_modes],
+                             [m.jordan_of for m in self.neutral_modes])
+
+    @property
+    def B(self) -> np.ndarray:
+        return self.linear_model(deflate=False).B
+
+    @property
+    def C(self) -> np.ndarray:
+        return self.linear_model(deflate=False).C
+
+    @property
+    def D(self) -> np.ndarray:
+        return self.linear_model(deflate=False).D
+
+    @property
+    def input_names(self) -> list[str]:
+        return self.linear_model(deflate=False).input_names
+
+    @property
+    def output_names(self) -> list[str]:
+        return self.linear_model(deflate=False).output_names
+
+    def to_drake(self, deflate: bool = True):
+        """A Drake ``LinearSystem`` (:meth:`linear_model`)."""
+        return self.linear_model(deflate).to_drake()
+
+    def to_control(self, deflate: bool = True):
+        """A python-control ``StateSpace`` with the names (:meth:`linear_model`)."""
+        return self.linear_model(deflate).to_control()
+
+    def dc_gain(self) -> np.ndarray:
+        return self.linear_model().dc_gain()
+
+    def step_response(self, input: str, duration_s: float, amplitude: float = 1.0):
+        """``(times, {output: response})`` of the deflated model (see
+        :meth:`LinearModel.step_response`)."""
+        return self.linear_model().step_response(input, duration_s, amplitude)
+
+    def frequency_response(self, w) -> np.ndarray:
+        return self.linear_model().frequency_response(w)
+
+    def io_build(self):
+        """``(built, context)``: the linearisation build with the exported ``command`` and
+        ``torque_injection`` inputs, at this fixed point (the command fixed at the
+        operating point's, the injection at zero); built once."""
+        if getattr(self, "_io", None) is None:
+            self._io = _io_build(self.operating_point)
+        return self._io
+
+    def with_io(self, inputs=(), outputs=()) -> ClosedLoopAnalysis:
+        """This analysis with the named inputs and outputs
+        (:mod:`~diablo_drake.analysis.io_model`); the fixed point and Phi are this one's."""
+        names = self.state_names
+        ins, outs = parse_inputs(inputs, names), parse_outputs(outputs, names)
+        built, context = self.io_build()
+        B, C, D = io_jacobians(built, context, self.Phi, names, ins, outs)
+        model = LinearModel(self.Phi, B, C, D, self.period, list(names),
+                            [s.name for s in ins], [s.name for s in outs])
+        out = dc.replace(self, model=model)
+        out._io = self._io
+        return out
+
+    def margins(self, at: str = "balance.out") -> dict:
+        """Loop-at-a-time and disk margins where the loop closes: at a controller's held
+        output (``<controller>.out``, default the balance torque) or at the actuators
+        (``torque_command``), JSON-ready (:func:`~diablo_drake.analysis.margins.loop_margins`)."""
+        from diablo_drake.analysis import margins as mg
+        from diablo_drake.signals import ACTUATORS
+
+        if at == "torque_command":
+            built, context = self.io_build()
+            ins = parse_inputs([f"torque_command.{a}" for a in ACTUATORS.names], self.state_names)
+            outs = parse_outputs([f"torque_command.{a}" for a in ACTUATORS.names],
+                                 self.state_names)
+            B, C, _ = io_jacobians(built, context, self.Phi, self.state_names, ins, outs)
+            loop = mg.broken_loop(self.Phi, B, C, [m.vector for m in self.neutral_modes],
+                                  self.period)
+            return mg.loop_margins(loop, list(ACTUATORS.names),
+                                   "3D diagram linearised at standing, broken at the six "
+                                   "motors' torque commands (before the motor envelope)")
+        if at.endswith(".out") and at in self.linearization.slices:
+            return mg.diagram_margins(self.built, self.linearization, at=at)
+        held = sorted(k for k in self.linearization.slices if k.endswith(".out"))
+        raise SignalError(f"margins: at={at!r}: a loop closes at a controller's held output "
+                          f"({', '.join(held)}) or at the actuators (torque_command); a "
+                          "command is an input, not a loop")
+
+    def report_dict(self, progress=None) -> dict:
+        """The sections of ``analyze --model 3d`` that apply here (:func:`report_dict`)."""
+        return report_dict(self, progress=progress)
+
+    def format_report(self) -> str:
+        return format_3d(self.report_dict())
+
+    def report(self) -> None:
+        """Print what ``analyze --model 3d`` prints, for this diagram: the margins and the
+        design comparison only for the built-in balance law (a line says what was left out
+        and why). Computes the gyro-only variant, the controllability and the margins."""
+        print(self.format_report())
+
     def __repr__(self) -> str:
+        io = ""
+        if self.model is not None:
+            io = f", inputs {self.input_names}, outputs {self.output_names}"
         return (f"<ClosedLoopAnalysis: {len(self.state_names)} states, "
                 f"{len(self.neutral_modes)} neutral modes, spectral radius of the rest "
-                f"{self.spectral_radius:.6f} ({'stable' if self.stable else 'NOT stable'})>")
+                f"{self.spectral_radius:.6f} ({self.modal.verdict()}){io}>")
 
 
-def linearize_config(config, *, settle_s: float = 3.0, controllers: dict | None = None
-                     ) -> ClosedLoopAnalysis:
+def _io_build(op: OperatingPoint):
+    from diablo_drake.diagram import build_diablo_diagram
+    from diablo_drake.signals import ACTUATORS
+
+    built = build_diablo_diagram(op.built.config, controllers=op.controllers,
+                                 export_command=True, inject_torque=True)
+    context = built.diagram.CreateDefaultContext()
+    context.SetTime(op.context.get_time())
+    _copy_state_by_name(op.built.diagram, op.context, built.diagram, context)
+    if "commands" in op.built.systems:
+        source = op.built.systems["commands"]
+        command = source.get_output_port().Eval(source.GetMyContextFromRoot(op.context))
+    else:
+        command = op.built.diagram.GetInputPort("command").Eval(op.context)
+    built.diagram.GetInputPort("command").FixValue(context, command)
+    built.diagram.GetInputPort("torque_injection").FixValue(context, np.zeros(ACTUATORS.size))
+    return built, context
+
+
+def linearize_config(config, *, settle_s: float = 3.0, controllers: dict | None = None,
+                     inputs=(), outputs=()) -> ClosedLoopAnalysis:
     """Settle ``config``'s robot standing at its leg length, polish the fixed point and
     linearise the whole closed loop there (:func:`operating_point`,
-    :func:`linearize_closed_loop`, :func:`modal_analysis`)."""
+    :func:`linearize_closed_loop`, :func:`modal_analysis`); with ``inputs`` or ``outputs``
+    named, as an input-output model too (:meth:`ClosedLoopAnalysis.with_io`)."""
+    if inputs or outputs:  # refuse a bad name before the settling
+        from diablo_drake.analysis.linearization import state_layout
+        from diablo_drake.diagram import build_diablo_diagram
+
+        names, _ = state_layout(build_diablo_diagram(config.for_linearization(),
+                                                     controllers=controllers))
+        parse_inputs(inputs, names)
+        parse_outputs(outputs, names)
     op = operating_point(config=config, settle_s=settle_s, controllers=controllers)
     lin = linearize_closed_loop(op.built, op.context)
-    return ClosedLoopAnalysis(op, lin, modal_analysis(op.built, lin))
+    analysis = ClosedLoopAnalysis(op, lin, modal_analysis(op.built, lin))
+    return analysis.with_io(inputs, outputs) if inputs or outputs else analysis

@@ -2,6 +2,7 @@
 physical coordinates and neutral directions the modal analysis reads it in.
 
 Shared by :mod:`~diablo_drake.analysis.closed_loop` (operating point, modes, the report),
+:mod:`~diablo_drake.analysis.neutral` (the neutral directions),
 :mod:`~diablo_drake.analysis.controllability` and :mod:`~diablo_drake.analysis.margins`;
 it imports none of them.
 
@@ -13,9 +14,8 @@ that names it. A group is keyed ``<system>.<label>`` with the system's name less
 ``_controller`` suffix (``balance_controller`` -> ``balance.out``, ``balance.mem``), the
 plant's by its name alone (``plant``). The declarations also say what each entry is (the
 group a mode label names, its mirror parity, left/right pairs, references of an estimate
-signal): :func:`physical_coordinates` and :func:`neutral_directions` read them. What is
-left here is about the plant (its coordinates, its symmetries) and the estimator (how its
-state follows a shift of its estimate).
+signal): :func:`physical_coordinates` and :mod:`~diablo_drake.analysis.neutral` read them.
+What is left here is about the plant: its coordinates and where they sit in the state.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from diablo_drake.systems import Coordinate, SidePair, StateGroup, declared_state_groups
+from diablo_drake.systems import SidePair, StateGroup, declared_state_groups
 
 
 class ClosedLoopError(ValueError):
@@ -218,7 +218,7 @@ def step(built, context) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------------------------
-# Physical coordinates, mirror parity and neutral directions
+# Physical coordinates and mirror parity
 # --------------------------------------------------------------------------------------------
 @dc.dataclass
 class Coordinates:
@@ -379,123 +379,3 @@ def physical_coordinates(built, lin: ClosedLoopLinearization) -> Coordinates:
     if np.linalg.cond(T) > 1e10:
         raise ClosedLoopError("the physical coordinates are not independent")
     return Coordinates(T, names, groups, parity)
-
-
-@dc.dataclass
-class NeutralMode:
-    label: str
-    reason: str
-    vector: np.ndarray
-    jordan_of: int | None = None  # index of the mode this one is a generalised vector of
-    residual: float = 0.0  # |(Phi - I) n| / |n|, after removing the Jordan partner's share
-
-
-#: The estimator (the system named so): how its held state follows a shift of its estimate
-#: of a signal that nothing else senses, and the label of the neutral mode that shift makes
-#: with the references of that signal (``Coordinate.reference_of``) that the controllers
-#: declare. The yaw integrates the gyro; x = R (pitch + hip + wheel) - x0 follows x0.
-_ESTIMATOR = "estimator"
-_ESTIMATOR_SHIFTS = {
-    "yaw": ({"filter.yaw": 1.0, "estimate.yaw": 1.0}, "estimator yaw with the {refs}"),
-    "x": ({"estimate.x": 1.0, "filter.x0": -1.0}, "{refs} with the estimator's x offset"),
-}
-
-
-def _references(built) -> dict[str, list[tuple[str, str, str]]]:
-    """(entry, its coordinate group, system) of each declared reference, by signal."""
-    refs: dict[str, list[tuple[str, str, str]]] = {}
-    for held in held_groups(built.diagram):
-        for field, c in (held.declaration.coordinates.items() if held.declaration else ()):
-            if isinstance(c, Coordinate) and c.reference_of is not None:
-                refs.setdefault(c.reference_of, []).append(
-                    (f"{held.key}.{field}", c.group, held.system.get_name()))
-    unknown = sorted(set(refs) - set(_ESTIMATOR_SHIFTS))
-    if unknown:
-        raise ClosedLoopError(
-            f"{[r[0] for s in unknown for r in refs[s]]} declare a reference of the estimate's "
-            f"{unknown}: the estimator's shift of that signal is not known "
-            "(analysis/linearization.py: _ESTIMATOR_SHIFTS)")
-    return refs
-
-
-def neutral_directions(built, lin: ClosedLoopLinearization) -> list[NeutralMode]:
-    """The closed loop's exact symmetries and free states (|lambda| = 1), as vectors."""
-    h = built.robot
-    n = len(lin.x_star)
-    sp = lin.slices[_plant_key(built)]
-    nq, pos, vel = _plant_indices(built)
-    o = sp.start
-    q = lin.x_star[sp][pos["quat"]]
-    R = built.config.estimator.rolling_radius(h.geometry)  # the estimator's odometry radius
-    modes: list[NeutralMode] = []
-    references = _references(built)
-
-    def vec(terms):
-        v = np.zeros(n)
-        for i, c in terms:
-            v[i] += c
-        return v
-
-    def quat_index(k):
-        return o + pos["quat"][k]
-
-    def reference_mode(signal):
-        """A common shift of the estimate's ``signal`` and every reference of it."""
-        refs = references.get(signal)
-        if not refs:
-            return
-        shift, label = _ESTIMATOR_SHIFTS[signal]
-        what = " and the ".join(group for _, group, _ in refs)
-        readers = ", ".join(sorted({system for _, _, system in refs}))
-        modes.append(NeutralMode(
-            label.format(refs=what), f"the estimated {signal} enters {readers} only against "
-            f"its reference: a common offset of the estimator's {signal} and the {what} is "
-            "invisible",
-            vec([(lin.index(f"{_ESTIMATOR}.{entry}"), c) for entry, c in shift.items()]
-                + [(lin.index(entry), 1.0) for entry, _, _ in refs])))
-
-    modes.append(NeutralMode(
-        "quaternion norm", "the floating base's quaternion is normalised where it is used",
-        vec([(quat_index(k), q[k]) for k in range(4)])))
-    unsensed = {"x": "the estimate's x is the wheels' odometry: it enters only through the "
-                     "wheel encoders",
-                "y": "the estimate has no y: no sensor measures the sideways position"}
-    for k, axis in enumerate("xy"):
-        modes.append(NeutralMode(
-            f"base position {axis}", "flat ground: the robot's position is a symmetry, and "
-            f"nothing senses it ({unsensed[axis]})",
-            vec([(o + pos["p"][k], 1.0)])))
-    # Heading: rotate the whole robot about world z: dq = 0.5 [0, 0, 0, 1] (x) q.
-    w, x, y, z = q
-    dq = 0.5 * np.array([-z, -y, x, w])
-    modes.append(NeutralMode(
-        "heading (world yaw)", "gravity and flat ground are invariant about z, and the IMU "
-        "senses only the yaw rate",
-        vec([(quat_index(k), dq[k]) for k in range(4)])))
-    reference_mode("yaw")
-    for side in ("left", "right"):
-        modes.append(NeutralMode(
-            f"{side} wheel angle with the estimator's x offset", "the wheel is a sphere to the "
-            "ground; the estimator's x = R (pitch + hip + wheel) - x0 does not change when "
-            "x0 follows the wheel",
-            vec([(o + pos[f"{side}_wheel"], 1.0),
-                 (lin.index(f"{_ESTIMATOR}.filter.x0"), 0.5 * R)])))
-    for signal in _ESTIMATOR_SHIFTS:
-        if signal != "yaw":
-            reference_mode(signal)
-    for roller in ("front_left", "front_right", "rear_left", "rear_right"):
-        angle = len(modes)
-        modes.append(NeutralMode(
-            f"{roller} roller angle", "a free (undamped) roller clear of the ground",
-            vec([(o + pos[f"{roller}_roller"], 1.0)])))
-        modes.append(NeutralMode(
-            f"{roller} roller rate", "the roller spins freely (Jordan block with its angle)",
-            vec([(o + nq + vel[f"{roller}_roller"], 1.0)]), jordan_of=angle))
-    I = np.eye(n)
-    for m in modes:
-        r = (lin.Phi - I) @ m.vector
-        if m.jordan_of is not None:
-            partner = modes[m.jordan_of].vector
-            r = r - partner * (partner @ r) / (partner @ partner)
-        m.residual = float(np.linalg.norm(r) / np.linalg.norm(m.vector))
-    return modes

@@ -33,7 +33,7 @@ import math
 
 import numpy as np
 
-from diablo_drake.analysis.linearization import neutral_directions
+from diablo_drake.analysis.neutral import neutral_directions
 from diablo_drake.control import design
 from diablo_drake.params import DiabloParams
 
@@ -77,9 +77,9 @@ class Loop:
         return self.A + self.B @ np.diag(np.asarray(gains, dtype=complex)) @ self.C
 
     def response(self, w: np.ndarray) -> np.ndarray:
-        """L(e^{j w dt}), shape (len(w), 2, 2)."""
-        n = self.A.shape[0]
-        out = np.empty((len(w), 2, 2), dtype=complex)
+        """L(e^{j w dt}), shape (len(w), m, m) for m channels."""
+        n, m = self.A.shape[0], self.B.shape[1]
+        out = np.empty((len(w), m, m), dtype=complex)
         for k, wk in enumerate(w):
             zI = np.exp(1j * wk * self.dt) * np.eye(n)
             out[k] = -self.C @ np.linalg.solve(zI - self.A, self.B)
@@ -123,9 +123,11 @@ def spectral_radius(M: np.ndarray) -> float:
 
 
 def channel_loop(loop: Loop, i: int) -> Loop:
-    """SISO loop of input i with the other channel closed (as a 1x1 Loop)."""
-    j = 1 - i
-    A = loop.A + np.outer(loop.B[:, j], loop.C[j])
+    """SISO loop of input i with the other channels closed (as a 1x1 Loop)."""
+    A = loop.A
+    for j in range(loop.B.shape[1]):
+        if j != i:
+            A = A + np.outer(loop.B[:, j], loop.C[j])
     return Loop(A, loop.B[:, [i]], loop.C[[i]], loop.dt)
 
 
@@ -208,7 +210,7 @@ def gain_interval_by_eigenvalues(loop: Loop, i: int, lo: float, hi: float,
                                  eps: float = 1e-3) -> tuple[bool, bool, bool]:
     """(stable at 1, stable just inside both ends, unstable just outside) for channel i."""
     def stable(k):
-        g = [1.0, 1.0]
+        g = [1.0] * loop.B.shape[1]
         g[i] = k
         return spectral_radius(loop.closed(g)) < 1.0
 
@@ -231,10 +233,11 @@ def disk_margin(loop: Loop, w: np.ndarray | None = None) -> DiskMargin:
     """Balanced (skew 0) disk margin of the MIMO loop, unstructured: 1 / max sigma(S - I/2)."""
     w = _grid(loop.dt) if w is None else w
     Lw = loop.response(w)
+    eye = np.eye(loop.B.shape[1])
     worst, w_worst = 0.0, math.nan
     for k in range(len(w)):
-        S = np.linalg.inv(np.eye(2) + Lw[k])
-        s = float(np.linalg.svd(S - 0.5 * np.eye(2), compute_uv=False)[0])
+        S = np.linalg.inv(eye + Lw[k])
+        s = float(np.linalg.svd(S - 0.5 * eye, compute_uv=False)[0])
         if s > worst:
             worst, w_worst = s, w[k]
     return _disk(1.0 / worst, w_worst)
@@ -327,52 +330,73 @@ def format_margins(m: dict) -> str:
 # --------------------------------------------------------------------------------------------
 # The same margins on the whole 3D diagram
 # --------------------------------------------------------------------------------------------
-def diagram_loop(built, lin) -> Loop:
-    """The whole diagram's one-tick map (``closed_loop.linearize_closed_loop``) broken where
-    the balance controller's held torque [tau_H, tau_w] enters the mixer: the 2D design's
-    plant input, so the margins compare one to one. Everything else stays closed: height,
-    roll, yaw and split controllers, the mixer's VMC map, motors, the 3D plant, sensors and
-    estimator.
-
-    ``A`` is Phi with the held torque's columns cut, ``B`` those columns, ``C`` picks the
-    held torque (closing ``u = y`` gives Phi back). The closed loop's neutral directions
-    (``linearization.neutral_directions``: positions, heading, rollers, offsets) hold no
-    torque and are fixed by Phi, so in the basis [neutral, rest] A is block triangular
-    with C zero on the neutral block; the loop transfer is exactly that of the rest, which
-    is what is kept (and what the eigenvalue checks need: the neutral |lambda| = 1 stay)."""
-    y = lin.slices["balance.out"]
-    n = len(lin.x_star)
-    A = lin.Phi.copy()
-    A[:, y] = 0.0
-    B = lin.Phi[:, y].copy()
-    C = np.zeros((2, n))
-    C[:, y] = np.eye(2)
-    N = np.column_stack([m.vector for m in neutral_directions(built, lin)])
+def broken_loop(Phi: np.ndarray, B: np.ndarray, C: np.ndarray, neutral_vectors: list,
+                dt: float) -> Loop:
+    """The closed loop ``Phi`` broken where ``B`` injects and ``C`` reads (``Phi = A + B C``
+    with ``A`` the loop cut there), the neutral directions deflated: they hold nothing the
+    loop reads and are fixed by Phi, so in the basis [neutral, rest] A is block triangular
+    with C zero on the neutral block, and the loop transfer is exactly that of the rest
+    (what the eigenvalue checks need: the neutral |lambda| = 1 stay out)."""
+    n = Phi.shape[0]
+    A = Phi - B @ C
+    N = np.column_stack(neutral_vectors)
     Q, _ = np.linalg.qr(np.column_stack([N, np.eye(n)]))
     Qp = Q[:, N.shape[1]:n]
-    return Loop(Qp.T @ A @ Qp, Qp.T @ B, C @ Qp, lin.dt_s)
+    return Loop(Qp.T @ A @ Qp, Qp.T @ B, C @ Qp, dt)
 
 
-def diagram_margins(built, lin) -> dict:
-    """Loop-at-a-time and disk margins of :func:`diagram_loop`, JSON-ready, with the
-    eigenvalue check of each gain interval."""
-    loop = diagram_loop(built, lin)
-    names = design.INPUT_NAMES
+def diagram_loop(built, lin, at: str = "balance.out") -> Loop:
+    """The whole diagram's one-tick map (``closed_loop.linearize_closed_loop``) broken where
+    a controller's held output (``at``, a state group; default the balance controller's
+    held torque [tau_H, tau_w], where it enters the mixer: the 2D design's plant input, so
+    the margins compare one to one) is read. Everything else stays closed: the other
+    controllers, the mixer's VMC map, motors, the 3D plant, sensors and estimator.
+
+    ``A`` is Phi with the held output's columns cut, ``B`` those columns, ``C`` picks the
+    held output (closing ``u = y`` gives Phi back); the neutral directions
+    (``neutral.neutral_directions``: positions, heading, rollers, offsets) are deflated
+    (:func:`broken_loop`)."""
+    y = lin.slices[at]
+    n = len(lin.x_star)
+    B = lin.Phi[:, y].copy()
+    C = np.zeros((B.shape[1], n))
+    C[:, y] = np.eye(B.shape[1])
+    return broken_loop(lin.Phi, B, C, [m.vector for m in neutral_directions(built, lin)],
+                       lin.dt_s)
+
+
+def loop_margins(loop: Loop, names: list[str], model: str) -> dict:
+    """Loop-at-a-time and disk margins of a broken loop, JSON-ready, with the eigenvalue
+    check of each gain interval; ``names`` its channels, ``model`` what it is."""
     channels = {}
-    for i in range(2):
+    for i, name in enumerate(names):
         siso = channel_loop(loop, i)
-        c, d = siso_margins(siso, names[i]), siso_disk_margin(siso)
+        c, d = siso_margins(siso, name), siso_disk_margin(siso)
         nominal, inside, outside = gain_interval_by_eigenvalues(loop, i, *c.gain_margin)
-        channels[names[i]] = dict(c.as_dict(), disk_alpha=d.alpha,
-                                  disk_gain_range=list(d.gain_range),
-                                  disk_phase_deg=d.phase_deg,
-                                  eigenvalue_check=bool(nominal and inside and outside))
+        channels[name] = dict(c.as_dict(), disk_alpha=d.alpha,
+                              disk_gain_range=list(d.gain_range),
+                              disk_phase_deg=d.phase_deg,
+                              eigenvalue_check=bool(nominal and inside and outside))
     d = disk_margin(loop)
     return {
-        "model": "3D diagram linearised at standing (analyze --model 3d), broken at the "
-                 "balance torque [tau_H, tau_w] into the mixer",
+        "model": model,
         "channels": channels,
         "disk_margin": {"alpha": d.alpha, "gain_range": list(d.gain_range),
                         "phase_deg": d.phase_deg, "frequency_rad_s": d.frequency_rad_s,
-                        "kind": "unstructured (both inputs at once), balanced skew 0"},
+                        "kind": "unstructured (all inputs at once), balanced skew 0"
+                        if len(names) > 2 else
+                        "unstructured (both inputs at once), balanced skew 0"},
     }
+
+
+def diagram_margins(built, lin, at: str = "balance.out") -> dict:
+    """:func:`loop_margins` of :func:`diagram_loop` at a held output (default the balance
+    torque, its channels named ``tau_H``, ``tau_w``)."""
+    loop = diagram_loop(built, lin, at)
+    fields = [name.removeprefix(f"{at}.") for name in lin.state_names[lin.slices[at]]]
+    if at == "balance.out":
+        return loop_margins(loop, list(design.INPUT_NAMES),
+                            "3D diagram linearised at standing (analyze --model 3d), broken at "
+                            "the balance torque [tau_H, tau_w] into the mixer")
+    return loop_margins(loop, fields, f"3D diagram linearised at standing, broken at {at} "
+                                      f"[{', '.join(fields)}]")
