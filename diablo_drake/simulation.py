@@ -296,14 +296,22 @@ class DiabloSimulation:
                                 self.failure)
 
     # -- analysis --------------------------------------------------------------------------
-    def linearize(self, *, settle_s: float = 3.0):
+    def linearize(self, *, settle_s: float = 3.0, inputs=(), outputs=()):
         """The closed loop's linearisation about standing balance at the config's leg
         length (:func:`diablo_drake.analysis.closed_loop.linearize_config`): ``Phi`` with
-        named states, the fixed point, the modal analysis and its neutral modes."""
+        named states, the fixed point, the modal analysis and its neutral modes.
+
+        ``inputs`` (continuous command fields ``command.speed``, ..., actuator injections
+        ``torque_command.left_hip``, ..., held outputs ``balance.out.tau_H``, ...) and
+        ``outputs`` (true signals ``speed``, ``yaw_rate``, ``pitch``, ``pendulum``,
+        ``leg_length``, ``roll``, ...; ``estimate.<field>``; ``torque.<actuator>``; state
+        names) make it an input-output model too: ``A``, ``B``, ``C``, ``D``, ``period``,
+        ``to_drake()``, ``to_control()`` (:mod:`diablo_drake.analysis.io_model`)."""
         from diablo_drake.analysis.closed_loop import linearize_config
 
         return linearize_config(self.config, settle_s=settle_s,
-                                controllers=self._options["controllers"])
+                                controllers=self._options["controllers"], inputs=inputs,
+                                outputs=outputs)
 
     def controllability(self, *, settle_s: float = 3.0):
         """The 3D plant's controllability at the balancing fixed point

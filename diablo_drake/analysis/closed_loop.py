@@ -177,9 +177,47 @@ def operating_point(params=None, leg_length_m: float = 0.2, *, settle_s: float =
             break
         lin = trial
         history.append(float(np.abs(lin.residual).max()))
+    if np.abs(lin.residual).max() > DRIFT_RESIDUAL:
+        lin = _polish_steady_motion(lin_built, context, lin, newton_steps, history)
     worst = lin.state_names[int(np.argmax(np.abs(lin.residual)))]
     return OperatingPoint(lin_built, context, settle_s, first, history, worst,
                           time.perf_counter() - t0, config, controllers)
+
+
+#: A residual left above this by the Newton steps is tried as a steady motion (below).
+DRIFT_RESIDUAL = 1e-9
+
+
+def _off_span(r: np.ndarray, N: np.ndarray) -> np.ndarray:
+    return r - N @ np.linalg.lstsq(N, r, rcond=None)[0]
+
+
+def _polish_steady_motion(built, context, lin, steps: int, history: list):
+    """Newton steps modulo the neutral directions: a law with no position loop may settle
+    into a steady motion (a constant speed against a trim it does not quite know), which is
+    no fixed point, but one up to the symmetries: f(x) = x + N a. Solve
+    ``(Phi - I) dx - N a = -(f(x) - x)``, judging progress by the residual's part off the
+    neutral span (what ``history`` then records)."""
+    from diablo_drake.analysis.neutral import neutral_directions
+
+    n = len(lin.x_star)
+    N = np.column_stack([m.vector for m in neutral_directions(built, lin)])
+    off = float(np.abs(_off_span(lin.residual, N)).max())
+    for _ in range(steps):
+        if off < 1e-13:
+            break
+        M = np.column_stack([lin.Phi - np.eye(n), -N])
+        dx = np.linalg.lstsq(M, -lin.residual, rcond=1e-10)[0][:n]
+        set_state(context, lin.x_star + dx)
+        trial = linearize_closed_loop(built, context)
+        N_trial = np.column_stack([m.vector for m in neutral_directions(built, trial)])
+        trial_off = float(np.abs(_off_span(trial.residual, N_trial)).max())
+        if trial_off >= off:
+            set_state(context, lin.x_star)
+            break
+        lin, N, off = trial, N_trial, trial_off
+        history.append(off)
+    return lin
 
 
 # --------------------------------------------------------------------------------------------

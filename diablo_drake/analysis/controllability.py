@@ -65,6 +65,14 @@ class PlantControllability:
     def reduced_dimension(self) -> int:
         return len(self.reduced_eigenvalues)
 
+    def __repr__(self) -> str:
+        groups = sorted({u["group"] for u in self.uncontrollable})
+        return (f"<PlantControllability: {self.A.shape[0]} states, reduced to "
+                f"{self.reduced_dimension}, rank {self.rank}; {len(self.uncontrollable)} "
+                f"uncontrollable ({', '.join(groups) or 'none'}), "
+                f"{len(self.weakly_controllable)} weakly controllable; full data in .A, .B, "
+                ".pbh, .uncontrollable, .weakly_controllable, .as_dict()>")
+
     def as_dict(self) -> dict:
         return {
             "full_dimension": int(self.A.shape[0]),

@@ -174,12 +174,20 @@ def _candidates(built, lin) -> list[_Candidate]:
         out.append(_Candidate(
             f"base position {axis}", "flat ground: the robot's position is a symmetry, and "
             f"nothing senses it ({unsensed[axis]})", vec([(o + pos["p"][k], 1.0)])))
-    # Heading: rotate the whole robot about world z: dq = 0.5 [0, 0, 0, 1] (x) q.
+    # Heading: rotate the whole robot about the vertical through its base:
+    # dq = 0.5 [0, 0, 0, 1] (x) q, and the base's velocities (world axes) turn with it,
+    # d a = e_z x a (zero at rest; while the robot drifts, the turned velocity moves its
+    # position sideways: a Jordan vector of the position's).
     w, x, y, z = q
     dq = 0.5 * np.array([-z, -y, x, w])
+    v_star = lin.x_star[lin.slices[_plant_key(built)]][nq:]
+    turn = []
+    for key in ("w", "v"):
+        ax, ay = (v_star[vel[key][0]], v_star[vel[key][1]])
+        turn += [(o + nq + vel[key][0], -ay), (o + nq + vel[key][1], ax)]
     out.append(_Candidate(
         "heading (world yaw)", "gravity and flat ground are invariant about z, and the IMU "
-        "senses only the yaw rate", vec([(quat_index(k), dq[k]) for k in range(4)])))
+        "senses only the yaw rate", vec([(quat_index(k), dq[k]) for k in range(4)] + turn)))
     estimator_shift("yaw")
     if has_estimator:
         R = built.config.estimator.rolling_radius(h.geometry)  # the estimator's odometry radius
@@ -230,6 +238,7 @@ def neutral_analysis(built, lin: ClosedLoopLinearization) -> NeutralAnalysis:
 
         v = cand.vector.copy()
         r = strip(D @ v)
+        first = r.copy()  # what the candidate moves as it stands
         completion = {}
         if np.linalg.norm(r) > NEUTRAL_TOL * np.linalg.norm(v) and len(free):
             m = np.linalg.lstsq(strip(D[:, free]), -r, rcond=None)[0]
@@ -242,17 +251,31 @@ def neutral_analysis(built, lin: ClosedLoopLinearization) -> NeutralAnalysis:
         label, reason = cand.label, cand.reason
         if cand.signal is not None:
             label, reason = _offset_words(cand.signal, completion, lin, info)
+        jordan_of = None if cand.jordan_of is None else where.get(cand.jordan_of)
+        if residual > NEUTRAL_TOL and accepted:
+            # A generalised vector: Phi n = n + (a combination of accepted ones), as the
+            # heading is of the position while the robot drifts. The span stays invariant.
+            N = np.column_stack([a.vector for a in accepted])
+            coef = np.linalg.lstsq(N, r, rcond=None)[0]
+            rest = float(np.linalg.norm(r - N @ coef) / np.linalg.norm(v))
+            if rest <= NEUTRAL_TOL:
+                residual, jordan_of = rest, int(np.argmax(np.abs(coef)))
+                reason += (f" (a generalised vector: Phi adds {accepted[jordan_of].label}, "
+                           "the robot drifting at the fixed point)")
         if residual <= NEUTRAL_TOL:
             where[k] = len(accepted)
-            accepted.append(NeutralMode(
-                label, reason, v, None if cand.jordan_of is None else where.get(cand.jordan_of),
-                residual, completion))
+            accepted.append(NeutralMode(label, reason, v, jordan_of, residual, completion))
             continue
+        if cand.signal is not None:  # named as it stands: the completion did not make it
+            label = _offset_words(cand.signal, {}, lin, info)[0]
         moved = _top(r, lin.state_names, np.linalg.norm(v))
-        readers = sorted({info[lin.index(s)][1] for s in moved if lin.index(s) in info})
+        held = np.zeros(n)
+        held[free] = first[free]  # the controllers' held state it moves as it stands
+        readers = sorted({info[lin.index(s)][1]
+                          for s in _top(held, lin.state_names, np.abs(held).max(), len(free))})
         why = (f"Phi moves it (|(Phi-I)n|/|n| = {residual:.1e} after completion over the "
                f"controllers' state), most in {', '.join(moved)}"
-               + (f": {', '.join(readers)} read(s) it" if readers else ""))
+               + (f"; read by {', '.join(readers)}" if readers else ""))
         declared = references.get(cand.signal or "", [])
         if declared:
             why += (f"; {', '.join(declared)} declare reference_of={cand.signal!r}, and "
