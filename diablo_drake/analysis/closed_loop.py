@@ -8,27 +8,18 @@ systems declare them: :mod:`~diablo_drake.analysis.linearization`). Drake's
 ``Linearize`` refuses several discrete groups, so we AutoDiff through that map instead:
 ``Phi = d f / d x`` at the balancing fixed point.
 
-The fixed point. The linearisation build (unsampled plant ports, no noise, no loggers) is
-the map we differentiate, but we settle the robot in the simulation build with the noise off
-(the two builds share the fixed point: they differ only in when the accelerometer reads the
-plant's acceleration, which is zero at rest) and then polish the state with a few Newton
-steps ``x <- x - (Phi - I)^+ (f(x) - x)`` on the linearisation build. The pseudo-inverse
-leaves the neutral directions (below) alone and brings the rest to round-off.
+The pieces, re-exported here (this module is the closed loop's API):
 
-Neutral modes (|lambda| = 1) are identified by an explicit basis, not by guessing from the
-spectrum: the unit quaternion's norm, the robot's position x, y and heading on flat
-ground, the estimator's yaw together with the yaw reference, the wheel angles together with
-the estimator's x offset, the balance's x_d together with that offset (the references are
-those the controllers declare), and the four free-spinning rollers (angle and rate: a
-Jordan block). Their span is Phi-invariant; the rest of the spectrum is that of Phi on the
-quotient space, and there every mode must lie strictly inside the unit circle.
-
-Mode labels come from participation factors ``p_i = conj(w_i) v_i / (w^H v)`` (left and
-right eigenvectors) in physical coordinates: the plant's quaternion and joint coordinates
-mapped to roll, pitch, yaw, x, y, z, mean pendulum, split, leg lengths, wheel travel and
-loop-closure errors (left/right sums and differences), the estimator's and controllers'
-states grouped by what they hold (their declarations). ``sagittal`` is the share of a mode
-on the coordinates that are symmetric under the robot's left/right mirror.
+* the fixed point: settled in simulation, polished by Newton steps
+  (:mod:`~diablo_drake.analysis.fixed_point`);
+* the neutral modes (|lambda| = 1), from structural symmetries completed over the
+  controllers' state, never from |lambda| alone (:mod:`~diablo_drake.analysis.neutral`);
+* the other modes, labelled by participation, and the verdict that names any mode with
+  |lambda| >= 1 (:mod:`~diablo_drake.analysis.modal`);
+* the input-output model: named inputs and outputs, B, C, D, deflation, Drake and
+  python-control forms (:mod:`~diablo_drake.analysis.io_model`);
+* the report of ``analyze --model 3d`` (:func:`report_dict` here, the text
+  :func:`~diablo_drake.analysis.report.format_3d`).
 """
 
 from __future__ import annotations
@@ -41,6 +32,9 @@ import numpy as np
 from diablo_drake.analysis.design_compare import RELATIVE_TOLERANCE as RELATIVE_TOLERANCE
 from diablo_drake.analysis.design_compare import SLOW_MODE_MAGNITUDE as SLOW_MODE_MAGNITUDE
 from diablo_drake.analysis.design_compare import compare_with_design
+from diablo_drake.analysis.fixed_point import DRIFT_RESIDUAL as DRIFT_RESIDUAL
+from diablo_drake.analysis.fixed_point import OperatingPoint, _copy_state_by_name, operating_point
+from diablo_drake.analysis.fixed_point import standing_config as standing_config
 from diablo_drake.analysis.io_model import (
     LinearModel,
     SignalError,
@@ -48,305 +42,25 @@ from diablo_drake.analysis.io_model import (
     parse_inputs,
     parse_outputs,
 )
-
-# The diagram's named state, its linearisation, physical coordinates and neutral directions
-# live in analysis/linearization.py (shared with controllability and margins, which import
-# no closed_loop); re-exported here, the closed loop's API.
-from diablo_drake.analysis.linearization import (
-    ClosedLoopError,
-    ClosedLoopLinearization,
-    linearize_closed_loop,
-    physical_coordinates,
-    set_state,
-)
+from diablo_drake.analysis.linearization import ClosedLoopError as ClosedLoopError
+from diablo_drake.analysis.linearization import ClosedLoopLinearization, linearize_closed_loop
 from diablo_drake.analysis.linearization import Coordinates as Coordinates
 from diablo_drake.analysis.linearization import get_state as get_state
 from diablo_drake.analysis.linearization import held_groups as held_groups
+from diablo_drake.analysis.linearization import physical_coordinates as physical_coordinates
+from diablo_drake.analysis.linearization import set_state as set_state
 from diablo_drake.analysis.linearization import state_layout as state_layout
 from diablo_drake.analysis.linearization import step as step
 from diablo_drake.analysis.margins import delayed_design_loop as delayed_design_loop
+from diablo_drake.analysis.modal import COMPONENT_COUNT as COMPONENT_COUNT
+from diablo_drake.analysis.modal import STABILITY_MARGIN as STABILITY_MARGIN
+from diablo_drake.analysis.modal import ModalAnalysis, Mode, modal_analysis
 from diablo_drake.analysis.neutral import NEUTRAL_TOL as NEUTRAL_TOL
-from diablo_drake.analysis.neutral import NeutralMode, RejectedCandidate, neutral_analysis
+from diablo_drake.analysis.neutral import NeutralMode as NeutralMode
+from diablo_drake.analysis.neutral import RejectedCandidate as RejectedCandidate
+from diablo_drake.analysis.neutral import neutral_analysis as neutral_analysis
 from diablo_drake.analysis.neutral import neutral_directions as neutral_directions
 from diablo_drake.analysis.report import format_3d
-
-#: Eigenvalues of the deflated closed loop must have |lambda| <= 1 - STABILITY_MARGIN.
-STABILITY_MARGIN = 1e-9
-
-
-# --------------------------------------------------------------------------------------------
-# Operating point
-# --------------------------------------------------------------------------------------------
-@dc.dataclass
-class OperatingPoint:
-    built: object  # the linearisation build
-    context: object  # at the fixed point
-    settle_s: float
-    residual_after_settling: float
-    residual_history: list[float]  # max |f(x) - x| after each Newton step
-    max_residual_state: str
-    wall_s: float
-    config: object = None  # the config it was settled from (not the linearisation variant)
-    controllers: dict | None = None  # the registered controllers it was built with
-
-
-def standing_config(params=None, leg_length_m: float = 0.2, overrides: dict | None = None):
-    """The :class:`~diablo_drake.config.DiabloConfig` of standing balance at a leg length
-    (noise off, constant commands), with ``params``' balance design and motors."""
-    from diablo_drake.config import load_config, merge
-
-    base = {"name": "standing", "initial": {"leg_length_m": float(leg_length_m),
-                                            "pendulum_rad": 0.0, "pitch_rad": 0.0},
-            "sensors": {"noise": False}}
-    if params is not None:
-        base["controllers"] = {"balance": dc.asdict(params.balance)}
-        base["robot"] = {"motor": dc.asdict(params.motor)}
-    return load_config(merge(base, overrides or {}), warn=False)
-
-
-def _copy_state_by_name(src_diagram, src_context, dst_diagram, dst_context) -> None:
-    """Every discrete state group of the destination's systems from the source's system of
-    the same name (the simulation build holds systems the linearisation build has not)."""
-    from diablo_drake.analysis.linearization import leaf_systems
-
-    src = {a.GetSystemPathname(): a for a in leaf_systems(src_diagram)}
-    for b in leaf_systems(dst_diagram):
-        name = b.GetSystemPathname()
-        cb = b.GetMyMutableContextFromRoot(dst_context)
-        if not cb.num_discrete_state_groups():
-            continue
-        if name not in src:
-            raise ClosedLoopError(f"operating point: {name} holds state but the simulation "
-                                  "build has no system of that name")
-        ca = src[name].GetMyContextFromRoot(src_context)
-        for g in range(cb.num_discrete_state_groups()):
-            cb.SetDiscreteState(g, ca.get_discrete_state(g).CopyToVector())
-
-
-def operating_point(params=None, leg_length_m: float = 0.2, *, settle_s: float = 3.0,
-                    newton_steps: int = 4, config_overrides: dict | None = None,
-                    config=None, controllers: dict | None = None) -> OperatingPoint:
-    """Standing balance: settle in the simulation build, then polish on the linearisation
-    build (``config.for_linearization()``).
-
-    Either ``config`` (a :class:`~diablo_drake.config.DiabloConfig`: its leg length, gains
-    and robot, with the noise off and constant standing commands) or ``params`` and
-    ``leg_length_m`` (:func:`standing_config`); ``config_overrides`` is a nested dict merged
-    over it (``load_config``'s overrides), ``controllers`` the registered controllers.
-    """
-    from pydrake.systems.analysis import Simulator
-
-    from diablo_drake.control.design import check_leg_length
-    from diablo_drake.diagram import build_diablo_diagram
-
-    t0 = time.perf_counter()
-    if config is None:
-        config = standing_config(params, leg_length_m, config_overrides)
-    else:
-        config = config.replace(dict(config_overrides or {}, sensors={"noise": False},
-                                     commands=[], split_wave={"amplitude_rad": 0.0},
-                                     pushes=[], faults=[],
-                                     initial={"pendulum_rad": 0.0, "pose": "standing"}))
-        leg_length_m = config.initial.leg_length_m
-    check_leg_length(config.initial.leg_length_m, config.params)
-    if not (np.isfinite(settle_s) and settle_s > 0):
-        raise ClosedLoopError(f"settle_s={settle_s}: must be > 0")
-    sim_built = build_diablo_diagram(config, controllers=controllers)
-    simulator = Simulator(sim_built.diagram)
-    sim_context = simulator.get_mutable_context()
-    simulator.Initialize()
-    simulator.AdvanceTo(settle_s)
-
-    lin_built = build_diablo_diagram(config.for_linearization(), controllers=controllers)
-    context = lin_built.diagram.CreateDefaultContext()
-    context.SetTime(sim_context.get_time())
-    _copy_state_by_name(sim_built.diagram, sim_context, lin_built.diagram, context)
-    lin = linearize_closed_loop(lin_built, context)
-    first = float(np.abs(lin.residual).max())
-    history = []
-    for _ in range(newton_steps):
-        if np.abs(lin.residual).max() < 1e-13:
-            break
-        A = lin.Phi - np.eye(len(lin.x_star))
-        dx = np.linalg.lstsq(A, -lin.residual, rcond=1e-10)[0]
-        x_new = lin.x_star + dx
-        set_state(context, x_new)
-        trial = linearize_closed_loop(lin_built, context)
-        if np.abs(trial.residual).max() >= np.abs(lin.residual).max():
-            set_state(context, lin.x_star)  # no progress: keep the better point
-            break
-        lin = trial
-        history.append(float(np.abs(lin.residual).max()))
-    if np.abs(lin.residual).max() > DRIFT_RESIDUAL:
-        lin = _polish_steady_motion(lin_built, context, lin, newton_steps, history)
-    worst = lin.state_names[int(np.argmax(np.abs(lin.residual)))]
-    return OperatingPoint(lin_built, context, settle_s, first, history, worst,
-                          time.perf_counter() - t0, config, controllers)
-
-
-#: A residual left above this by the Newton steps is tried as a steady motion (below).
-DRIFT_RESIDUAL = 1e-9
-
-
-def _off_span(r: np.ndarray, N: np.ndarray) -> np.ndarray:
-    return r - N @ np.linalg.lstsq(N, r, rcond=None)[0]
-
-
-def _polish_steady_motion(built, context, lin, steps: int, history: list):
-    """Newton steps modulo the neutral directions: a law with no position loop may settle
-    into a steady motion (a constant speed against a trim it does not quite know), which is
-    no fixed point, but one up to the symmetries: f(x) = x + N a. Solve
-    ``(Phi - I) dx - N a = -(f(x) - x)``, judging progress by the residual's part off the
-    neutral span (what ``history`` then records)."""
-    from diablo_drake.analysis.neutral import neutral_directions
-
-    n = len(lin.x_star)
-    N = np.column_stack([m.vector for m in neutral_directions(built, lin)])
-    off = float(np.abs(_off_span(lin.residual, N)).max())
-    for _ in range(steps):
-        if off < 1e-13:
-            break
-        M = np.column_stack([lin.Phi - np.eye(n), -N])
-        dx = np.linalg.lstsq(M, -lin.residual, rcond=1e-10)[0][:n]
-        set_state(context, lin.x_star + dx)
-        trial = linearize_closed_loop(built, context)
-        N_trial = np.column_stack([m.vector for m in neutral_directions(built, trial)])
-        trial_off = float(np.abs(_off_span(trial.residual, N_trial)).max())
-        if trial_off >= off:
-            set_state(context, lin.x_star)
-            break
-        lin, N, off = trial, N_trial, trial_off
-        history.append(off)
-    return lin
-
-
-# --------------------------------------------------------------------------------------------
-# Modes
-# --------------------------------------------------------------------------------------------
-@dc.dataclass
-class Mode:
-    eigenvalue: complex
-    continuous: complex  # log(lambda) / dt, rad/s
-    label: str
-    sagittal: float  # share of the mode on mirror-symmetric coordinates
-    participation: dict  # group -> share (summing to 1)
-    #: the right eigenvector's largest entries (state name -> entry, the largest 1 in
-    #: magnitude), in the raw state
-    components: dict = dc.field(default_factory=dict)
-
-    @property
-    def magnitude(self) -> float:
-        return abs(self.eigenvalue)
-
-    def as_dict(self) -> dict:
-        return {"re": float(self.eigenvalue.real), "im": float(self.eigenvalue.imag),
-                "magnitude": float(self.magnitude),
-                "continuous_rad_s": [float(self.continuous.real), float(self.continuous.imag)],
-                "label": self.label, "sagittal_share": float(self.sagittal)}
-
-    def describe(self) -> str:
-        """One line: |lambda|, s, the label and the largest state components."""
-        s = self.continuous
-        parts = ", ".join(f"{name} {value:+.2f}" for name, value in self.components.items())
-        return (f"|lambda| {self.magnitude:.6f} (s = {s.real:+.4f}{s.imag:+.4f}j rad/s) "
-                f"{self.label!r}" + (f": largest states {parts}" if parts else ""))
-
-
-#: How many of a mode's largest state components it names.
-COMPONENT_COUNT = 4
-
-
-@dc.dataclass
-class ModalAnalysis:
-    modes: list[Mode]  # the non-neutral modes, largest |lambda| first
-    neutral: list[NeutralMode]
-    neutral_eigenvalues: np.ndarray  # Phi on the neutral subspace
-    invariance_error: float  # |Q_perp' Phi Q_N| / |Phi|: 0 if the neutral span is invariant
-    #: the structural candidates Phi does not keep (see analysis/neutral.py)
-    rejected: list[RejectedCandidate] = dc.field(default_factory=list)
-
-    @property
-    def spectral_radius(self) -> float:
-        return max(m.magnitude for m in self.modes)
-
-    @property
-    def stable(self) -> bool:
-        return bool(self.spectral_radius < 1.0 - STABILITY_MARGIN)
-
-    @property
-    def unaccounted(self) -> list[Mode]:
-        """The modes with |lambda| >= 1 - STABILITY_MARGIN that no neutral direction
-        accounts for: what makes the loop not stable."""
-        return [m for m in self.modes if m.magnitude >= 1.0 - STABILITY_MARGIN]
-
-    def verdict(self) -> str:
-        """``stable``, or ``NOT stable`` with every unaccounted mode named."""
-        if self.stable:
-            return "stable"
-        bad = self.unaccounted
-        return (f"NOT stable: {len(bad)} mode(s) with |lambda| >= 1 not accounted for: "
-                + "; ".join(m.describe() for m in bad))
-
-
-def _continuous(z: complex, dt: float) -> complex:
-    return complex(np.log(complex(z)) / dt) if z != 0 else complex(-np.inf)
-
-
-def _label(shares: dict) -> str:
-    ranked = sorted(shares.items(), key=lambda kv: -kv[1])
-    top = [name for name, share in ranked[:3] if share >= 0.15] or [ranked[0][0]]
-    return " + ".join(top)
-
-
-def _components(v: np.ndarray, names: list[str]) -> dict:
-    k = int(np.argmax(np.abs(v)))
-    v = v * (abs(v[k]) / v[k])  # the largest entry real and positive
-    v = v / abs(v[k])
-    return {names[i]: float(v[i].real) for i in np.argsort(-np.abs(v))[:COMPONENT_COUNT]
-            if abs(v[i]) > 1e-3}
-
-
-def modal_analysis(built, lin: ClosedLoopLinearization) -> ModalAnalysis:
-    """Deflate the neutral directions, then label every other mode by participation."""
-    import scipy.linalg
-
-    n = len(lin.x_star)
-    found = neutral_analysis(built, lin)
-    neutral = found.neutral
-    N = np.column_stack([m.vector for m in neutral])
-    Q, _ = np.linalg.qr(np.column_stack([N, np.eye(n)]))
-    m = N.shape[1]
-    if np.linalg.matrix_rank(N) != m:
-        raise ClosedLoopError("the neutral directions are not independent")
-    QN, Qp = Q[:, :m], Q[:, m:]
-    A11, A12, A21, A22 = QN.T @ lin.Phi @ QN, QN.T @ lin.Phi @ Qp, Qp.T @ lin.Phi @ QN, \
-        Qp.T @ lin.Phi @ Qp
-    invariance = float(np.linalg.norm(A21) / np.linalg.norm(lin.Phi))
-    coords = physical_coordinates(built, lin)
-    Tinv_T = np.linalg.inv(coords.T).T
-    lam, U, Y = scipy.linalg.eig(A22, left=True, right=True)
-    modes = []
-    for k, z in enumerate(lam):
-        y, u = Y[:, k], U[:, k]
-        try:  # right eigenvector of Phi: Qp y + QN c, (A11 - z) c = -A12 y
-            c = np.linalg.solve(A11 - z * np.eye(m), -A12 @ y)
-        except np.linalg.LinAlgError:
-            c = np.zeros(m)
-        vector = Qp @ y + QN @ c
-        right = coords.T @ vector
-        left = Tinv_T @ (Qp @ u)  # left eigenvectors of Phi are orthogonal to the neutral span
-        p = np.abs(np.conj(left) * right)
-        p = p / p.sum()
-        shares: dict[str, float] = {}
-        for g, share in zip(coords.groups, p, strict=True):
-            shares[g] = shares.get(g, 0.0) + float(share)
-        signed = p[coords.parity != 0]
-        sym = float(p[coords.parity > 0].sum() / signed.sum()) if signed.sum() > 0 else 0.5
-        modes.append(Mode(complex(z), _continuous(z, lin.dt_s), _label(shares), sym, shares,
-                          _components(vector, lin.state_names)))
-    modes.sort(key=lambda mode: (-mode.magnitude, -mode.eigenvalue.imag))
-    return ModalAnalysis(modes, neutral, np.linalg.eigvals(A11), invariance, found.rejected)
-
 
 # --------------------------------------------------------------------------------------------
 # `diablo-drake analyze --model 3d` and ClosedLoopAnalysis.report()

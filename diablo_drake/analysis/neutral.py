@@ -24,9 +24,11 @@ its partner's share is removed). A candidate that is neutral as it stands is not
 What this gives: a law that never reads x leaves the estimator's x offset neutral with
 nothing declared; a law that feeds the estimated x back against no reference rejects it, and
 that mode is judged with the rest of the spectrum (:class:`RejectedCandidate` says what
-moved it). ``Coordinate.reference_of`` declarations are hints and labels: the completion's
-entries are named by their coordinate groups ("x reference"), and a declared reference that
-the candidate's rejection leaves unused is named with the rejection.
+moved it). ``Coordinate.reference_of`` declarations are hints and labels: a candidate is
+first tried with its declared references shifted along (coefficient 1, exact where the
+declaration is right), then by least squares; the completion's entries are named by their
+coordinate groups ("x reference"), and the declared references of a rejected candidate are
+named with the rejection.
 """
 
 from __future__ import annotations
@@ -240,6 +242,14 @@ def neutral_analysis(built, lin: ClosedLoopLinearization) -> NeutralAnalysis:
         r = strip(D @ v)
         first = r.copy()  # what the candidate moves as it stands
         completion = {}
+        hinted = references.get(cand.signal or "", [])
+        if hinted and np.linalg.norm(r) > NEUTRAL_TOL * np.linalg.norm(v):
+            # the declared references first: each shifts with the estimate, coefficient 1
+            trial = v.copy()
+            trial[[lin.index(name) for name in hinted]] += 1.0
+            r_trial = strip(D @ trial)
+            if np.linalg.norm(r_trial) <= NEUTRAL_TOL * np.linalg.norm(trial):
+                v, r, completion = trial, r_trial, {name: 1.0 for name in hinted}
         if np.linalg.norm(r) > NEUTRAL_TOL * np.linalg.norm(v) and len(free):
             m = np.linalg.lstsq(strip(D[:, free]), -r, rcond=None)[0]
             v[free] += m
