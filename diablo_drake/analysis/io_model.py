@@ -169,6 +169,11 @@ def truth_signals(plant, context, handles) -> dict:
 # --------------------------------------------------------------------------------------------
 # The model
 # --------------------------------------------------------------------------------------------
+def control_name(name: str) -> str:
+    """A signal's name as python-control takes it (no dots)."""
+    return name.replace(".", "_")
+
+
 @dc.dataclass
 class LinearModel:
     """``x_{k+1} = A x_k + B u_k``, ``y_k = C x_k + D u_k`` at period ``dt_s``, named."""
@@ -197,16 +202,19 @@ class LinearModel:
         return LinearSystem(self.A, self.B, self.C, self.D, self.dt_s)
 
     def to_control(self):
-        """A python-control ``StateSpace`` (discrete, this period) with the names
-        (``pip install 'diablo-drake[analysis]'``)."""
+        """A python-control ``StateSpace`` (discrete, this period) with the names, each
+        ``.`` written ``_`` (python-control refuses dots in signal names: ``command.speed``
+        is ``command_speed`` there; :func:`control_name`). Needs
+        ``pip install 'diablo-drake[analysis]'``."""
         try:
             import control
         except ImportError:
             raise ImportError("to_control needs python-control: pip install "
                               "'diablo-drake[analysis]'") from None
         return control.ss(self.A, self.B, self.C, self.D, self.dt_s,
-                          inputs=list(self.input_names), outputs=list(self.output_names),
-                          states=list(self.state_names), name="diablo")
+                          inputs=[control_name(s) for s in self.input_names],
+                          outputs=[control_name(s) for s in self.output_names],
+                          states=[control_name(s) for s in self.state_names], name="diablo")
 
     def _column(self, name: str) -> int:
         if name not in self.input_names:

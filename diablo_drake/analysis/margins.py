@@ -72,8 +72,9 @@ class Loop:
     C: np.ndarray
     dt: float
 
-    def closed(self, gains=(1.0, 1.0)) -> np.ndarray:
-        """Closed-loop matrix with u_in = diag(gains) y."""
+    def closed(self, gains=None) -> np.ndarray:
+        """Closed-loop matrix with u_in = diag(gains) y (default: every gain 1)."""
+        gains = np.ones(self.B.shape[1]) if gains is None else gains
         return self.A + self.B @ np.diag(np.asarray(gains, dtype=complex)) @ self.C
 
     def response(self, w: np.ndarray) -> np.ndarray:
@@ -191,9 +192,16 @@ def siso_margins(loop: Loop, name: str = "") -> ChannelMargins:
         Lc = siso_response(loop, wc)[0]
         if Lc.real < 0:
             crit.append(-1.0 / Lc.real)
-    Lpi = siso_response(loop, math.pi / loop.dt)[0]  # Nyquist frequency: L is real there
-    if Lpi.real < 0:
-        crit.append(-1.0 / Lpi.real)
+    # DC and the Nyquist frequency: L is real at both (a real pole crossing +1 or -1; at the
+    # actuators of the 3D loop the hips' lower gain margins are at DC)
+    for w_real in (0.0, math.pi / loop.dt):
+        try:  # an integrator in the open loop: no finite L at DC, nothing crosses there
+            with np.errstate(all="ignore"):
+                L_real = siso_response(loop, w_real)[0]
+        except np.linalg.LinAlgError:
+            continue
+        if np.isfinite(L_real.real) and L_real.real < 0:
+            crit.append(-1.0 / L_real.real)
     lo = max([k for k in crit if k < 1.0], default=0.0)
     hi = min([k for k in crit if k > 1.0], default=math.inf)
     pm, dm, wdm = math.inf, math.inf, math.nan
