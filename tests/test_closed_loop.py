@@ -172,6 +172,13 @@ def test_cli_analyze_3d_json():
     assert report["closed_loop_stable"] is True
     assert report["plant_controllability"]["rank"] < report["plant_controllability"][
         "reduced_dimension"]
+    # the built-in balance law: every section, nothing left out (ClosedLoopAnalysis.report
+    # formats the same dict for any diagram)
+    text = cl.format_3d(report)
+    for section in ("Neutral modes", "Design slow modes vs the 3D loop", "Plant "
+                    "controllability", "Margins at the balance torque"):
+        assert section in text
+    assert "Left out" not in text and report["unaccounted_modes"] == []
 
 
 def test_linearize_refuses_the_simulation_build():

@@ -82,6 +82,18 @@ def test_custom_controller(tmp_path):
     assert "custom laws balanced: True" in out
 
 
+def test_closed_loop_bode(tmp_path):
+    pytest.importorskip("control")
+    out = run_example("closed_loop_bode.py", "--quick", cwd=tmp_path)
+    assert "(stable), inputs ['command.speed'], outputs ['speed', 'pitch']>" in out
+    dc_gain = float(re.search(r"command -> speed DC gain (\S+)", out).group(1))
+    assert abs(dc_gain - 1.0) < 5e-3  # the integral action: speed follows the command
+    error = float(re.search(r"max \|difference\| (\S+)% of the peak", out).group(1))
+    assert error < 10.0  # tests/test_io_model.py states the bound
+    png = tmp_path / "out" / "closed_loop_bode.png"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 20_000
+
+
 def test_monte_carlo(tmp_path):
     pytest.importorskip("distributed")
     out = run_example("monte_carlo.py", "--quick", cwd=tmp_path)

@@ -146,3 +146,33 @@ def test_unstable_loop_names_the_mode():
     assert verdict in repr(a)
     # the mode is the position's: the estimated x is among its largest state entries
     assert "estimator.estimate.x" in bad[0].components
+
+
+def test_report_of_a_custom_law_says_what_it_leaves_out(memoryless):
+    """The sections of analyze --model 3d that apply; the design comparison and the margins
+    at the balance torque assume the built-in two-output law, and a line says so."""
+    r = memoryless.report_dict()
+    assert "margins" not in r and "design_sagittal_modes" not in r
+    assert "MemorylessLQR" in r["left_out"] and "built-in two-output balance law" in r["left_out"]
+    text = cl.format_3d(r)
+    for section in ("DIABLO 3D closed loop", "Neutral modes (|lambda| = 1, 16;",
+                    "Every other mode: spectral radius", "Dominant modes:",
+                    "Plant controllability:", "Left out: the design comparison"):
+        assert section in text, section
+    assert "Margins at the balance torque" not in text and "Design slow modes" not in text
+    assert r["unaccounted_modes"] == [] and r["closed_loop_stable"] is True
+    # a neutral mode's repr is one short line, its data in attributes
+    mode = memoryless.neutral_modes[0]
+    assert "\n" not in repr(mode) and len(repr(mode)) < 200 and mode.vector.shape == (80,)
+
+
+def test_controllability_repr_is_short():
+    from diablo_drake.analysis.controllability import plant_controllability
+
+    op = cl.operating_point(leg_length_m=0.20, settle_s=1.0)
+    lin = cl.linearize_closed_loop(op.built, op.context)
+    c = plant_controllability(op.built, lin)
+    text = repr(c)
+    assert "\n" not in text and len(text) < 300
+    assert f"rank {c.rank}" in text and "8 uncontrollable (rollers)" in text
+    assert c.A.shape == (41, 41) and c.as_dict()["rank"] == c.rank
