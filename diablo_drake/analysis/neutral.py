@@ -270,8 +270,9 @@ def neutral_analysis(built, lin: ClosedLoopLinearization) -> NeutralAnalysis:
             rest = float(np.linalg.norm(r - N @ coef) / np.linalg.norm(v))
             if rest <= NEUTRAL_TOL:
                 residual, jordan_of = rest, int(np.argmax(np.abs(coef)))
-                reason += (f" (a generalised vector: Phi adds {accepted[jordan_of].label}, "
-                           "the robot drifting at the fixed point)")
+                reason += (f" (a generalised vector: Phi adds a share of "
+                           f"{accepted[jordan_of].label}, as while the robot drifts at a "
+                           "steady speed)")
         if residual <= NEUTRAL_TOL:
             where[k] = len(accepted)
             accepted.append(NeutralMode(label, reason, v, jordan_of, residual, completion))
