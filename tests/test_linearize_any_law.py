@@ -176,3 +176,37 @@ def test_controllability_repr_is_short():
     assert "\n" not in text and len(text) < 300
     assert f"rank {c.rank}" in text and "8 uncontrollable (rollers)" in text
     assert c.A.shape == (41, 41) and c.as_dict()["rank"] == c.rank
+
+
+@dc.dataclass(frozen=True)
+class ReferenceLQR(MemorylessLQR):
+    """MemorylessLQR with the design's position gain against its own reference x_d, which
+    integrates the speed command, and no ``coordinates`` declaration at all."""
+
+    memory_size: ClassVar[int] = 1
+    memory_fields: ClassVar[tuple] = ("x_d",)
+
+    def step(self, e, c, memory):
+        (x_d,) = memory
+        u, _ = MemorylessLQR.step(self, e, c, [])
+        u = [u[i] + self.K[i, 2] * (x_d - e[E["x"]]) for i in range(2)]
+        return as_array(u), [x_d + self.dt_s * c[C["speed"]]]
+
+
+def test_an_undeclared_reference_is_found_by_the_completion():
+    def make(config):
+        result = design.design_balance(0.20, DiabloParams(motor=config.robot.motor,
+                                                          balance=config.controllers.balance))
+        return ReferenceLQR(result.K, float(result.trim.q[1]), float(result.trim.u[0]),
+                            result.dt_s)
+
+    specs = dd.default_controllers()
+    specs["balance"] = dd.ControllerSpec(make, mixer_input="balance_torque")
+    a = dd.DiabloSimulation(dd.load_config("balance"), controllers=specs).linearize()
+    assert a.stable, a.modal.verdict()
+    modes = {m.label: m for m in a.neutral_modes}
+    mode = modes["balance.mem.x_d with the estimator's x offset"]
+    assert set(mode.completion) == {"balance.mem.x_d"}
+    np.testing.assert_allclose(mode.completion["balance.mem.x_d"], 1.0, atol=1e-6)
+    assert "balance_controller only against its reference" in mode.reason
+    _check_neutral_vectors(a)
