@@ -337,3 +337,14 @@ def test_the_compass_bounds_the_heading_drift_driving_straight():
     assert abs(heading_drift(on.times[late], on.truth["yaw"][late], command[late])) \
         < abs(heading_drift(off.times[late], off.truth["yaw"][late],
                             off.logs["command"].data[COMMAND["yaw_rate"]][late]))
+
+
+def test_with_the_compass_the_closed_loop_is_stable_and_the_heading_neutral():
+    """The compass makes the heading observable but not absolute: turning the robot with the
+    estimator's boot reference (filter.heading0) is neutral, and nothing else is left at
+    |lambda| = 1 (the linearisation reads the reference as part of the heading)."""
+    sim = dd.DiabloSimulation(_config(), sensors=_with(compass=compass()))
+    analysis = sim.linearize()
+    heading = [m for m in analysis.neutral_modes if m.label == "heading (world yaw)"]
+    assert heading and "heading0" in heading[0].reason
+    assert analysis.stable, analysis

@@ -161,11 +161,19 @@ def _candidates(built, lin) -> list[_Candidate]:
     def quat_index(k):
         return o + pos["quat"][k]
 
+    # A heading sensor's boot reference heading0 (the reading less the gyro's yaw at start):
+    # the correction pulls the yaw to reading - heading0, so the estimator's yaw offset
+    # shifts heading0 the other way, and turning the robot shifts it with the reading.
+    reference = f"{ESTIMATOR}.filter.heading0"
+    sensed = reference in lin.state_names
+
     def estimator_shift(signal):
         if has_estimator:
-            out.append(_Candidate("", "", vec([(lin.index(f"{ESTIMATOR}.{entry}"), c)
-                                               for entry, c in ESTIMATOR_SHIFTS[signal].items()]),
-                                  signal=signal))
+            terms = [(lin.index(f"{ESTIMATOR}.{entry}"), c)
+                     for entry, c in ESTIMATOR_SHIFTS[signal].items()]
+            if signal == "yaw" and sensed:
+                terms.append((lin.index(reference), -1.0))
+            out.append(_Candidate("", "", vec(terms), signal=signal))
 
     out.append(_Candidate("quaternion norm", "the floating base's quaternion is normalised "
                           "where it is used", vec([(quat_index(k), q[k]) for k in range(4)])))
@@ -187,9 +195,15 @@ def _candidates(built, lin) -> list[_Candidate]:
     for key in ("w", "v"):
         ax, ay = (v_star[vel[key][0]], v_star[vel[key][1]])
         turn += [(o + nq + vel[key][0], -ay), (o + nq + vel[key][1], ax)]
+    # A heading sensor (docs/sensors.md: a SensorSpec that breaks "heading") makes the
+    # heading observable, but not absolute: the boot reference turns with the robot.
+    reason = ("gravity and flat ground are invariant about z, and the IMU senses only the "
+              "yaw rate" if not sensed else "gravity and flat ground are invariant about z; "
+              "the heading sensor's boot reference (estimator.filter.heading0) turns with it")
     out.append(_Candidate(
-        "heading (world yaw)", "gravity and flat ground are invariant about z, and the IMU "
-        "senses only the yaw rate", vec([(quat_index(k), dq[k]) for k in range(4)] + turn)))
+        "heading (world yaw)", reason,
+        vec([(quat_index(k), dq[k]) for k in range(4)] + turn
+            + ([(lin.index(reference), 1.0)] if sensed else []))))
     estimator_shift("yaw")
     if has_estimator:
         R = built.config.estimator.rolling_radius(h.geometry)  # the estimator's odometry radius
