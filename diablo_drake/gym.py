@@ -56,6 +56,11 @@ Each step advances ``time_step`` (default 0.01 s: ten controller periods of 1 ms
 episode's Monte Carlo draw is ``env.unwrapped.draw``, its config ``env.unwrapped.config``.
 """
 
+# Size: about 480 lines, above the package's ~450: the environment's observation, reward,
+# termination, reuse across resets and rendering are one Gymnasium contract on one diagram,
+# read together; the action-to-command system and the truth reader are the two small
+# systems it alone builds.
+
 from __future__ import annotations
 
 import dataclasses as dc
