@@ -20,6 +20,7 @@ import dataclasses as dc
 import difflib
 import functools
 import math
+import re
 import types
 import typing
 
@@ -319,6 +320,19 @@ def did_you_mean(word: str, choices) -> str:
     return f"; did you mean {close[0]!r}?" if close else ""
 
 
+# What YAML 1.1 read as a number and YAML 1.2 (yaml_io's dialect) reads as text: a leading
+# zero (017), a sexagesimal (1:00), underscores (1_000), binary (0b11). Said in the message.
+_YAML11_NUMBER = re.compile(r"[-+]?(?:0[0-9]+|0b[01_]+|[0-9][0-9_]*(?::[0-5]?[0-9])+(?:\.[0-9_]*)?"
+                            r"|[0-9]+_[0-9_]*(?:\.[0-9_]*)?)")
+
+
+def _text_not_number(data) -> str:
+    if isinstance(data, str) and _YAML11_NUMBER.fullmatch(data):
+        return (" (a number in YAML 1.1 only: YAML 1.2, read here, takes it as text; write "
+                "a plain decimal)")
+    return ""
+
+
 def check_types(source, schema, data, where: str = "") -> None:
     """Unknown keys and wrong types in ``data`` for ``schema``, named by their dotted path."""
     inner = _optional(schema)
@@ -349,10 +363,10 @@ def check_types(source, schema, data, where: str = "") -> None:
             _fail(source, f"{label}={short(data)}: expected true or false")
     elif schema is int:
         if isinstance(data, bool) or not isinstance(data, int):
-            _fail(source, f"{label}={short(data)}: expected an integer")
+            _fail(source, f"{label}={short(data)}: expected an integer{_text_not_number(data)}")
     elif schema is float:
         if isinstance(data, bool) or not isinstance(data, int | float):
-            _fail(source, f"{label}={short(data)}: expected a number")
+            _fail(source, f"{label}={short(data)}: expected a number{_text_not_number(data)}")
         if isinstance(data, int) and not -1e300 < data < 1e300:
             _fail(source, f"{label}={short(data)}: must be finite")
     elif schema is str and not isinstance(data, str):
