@@ -153,16 +153,16 @@ def _tag(node) -> str:
 def _integer(text: str, node) -> int:
     body = text.lstrip("+-")
     if not _INT.fullmatch(text):
-        why = ("a leading zero is octal in YAML 1.1 and decimal in 1.2: write 17 or 0o17"
-               if body[:1] == "0" and body[1:].isdigit() else "not an integer")
+        why = ("a leading zero is octal in YAML 1.1 and decimal in 1.2: write it without, or "
+               "with 0o for octal" if body[:1] == "0" and body[1:].isdigit() else "not an integer")
         raise _RefusedError(node, f"{_tag(node)}: {why}")
     base = 16 if body.startswith("0x") else 8 if body.startswith("0o") else 10
     digits = body[2:] if base != 10 else body
     # the length first: int() of thousands of digits is slow (and refused past 4300)
     if len(digits) > 22 or abs(value := int(text.replace("0o", "").replace("0x", ""),
                                                 base)) > MAX_YAML_INT:
-        raise _RefusedError(node, f"an integer beyond +-{MAX_YAML_INT} (64 bits); write a float "
-                             "(1e30) for a larger number")
+        raise _RefusedError(node, f"an integer beyond +-{MAX_YAML_INT} (64 bits); write a "
+                                  "float (1e30) for a larger number")
     return value
 
 
@@ -241,12 +241,12 @@ def _construct(root):
             out, lines = {}, {}
             for key_node, value_node in node.value:
                 if not isinstance(key_node, ScalarNode):
-                    raise _RefusedError(key_node, "a key must be a plain value, not a list or a "
-                                             "mapping")
+                    raise _RefusedError(key_node, "a key must be a plain value, not a list "
+                                                  "or a mapping")
                 name = _scalar(key_node)
                 if name in out:
-                    raise _RefusedError(key_node, f"given twice in one mapping (first at line "
-                                             f"{lines[name]})")
+                    raise _RefusedError(key_node, "given twice in one mapping (first at "
+                                                  f"line {lines[name]})")
                 lines[name] = key_node.start_mark.line + 1
                 out[name] = build(value_node)
         building.discard(key)
