@@ -21,7 +21,7 @@ import numpy as np
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
-from diablo_drake.config import DiabloConfig, load_config
+from diablo_drake.config import DiabloConfig, load_config, validate
 from diablo_drake.control.commands import CommandSource
 from diablo_drake.controller import build_controller
 from diablo_drake.model import robot
@@ -72,7 +72,9 @@ def build_diablo_diagram(config: DiabloConfig | str | None = None, *, meshcat=No
     Parameters
     ----------
     config:
-        A :class:`DiabloConfig` (or a built-in name / path for :func:`load_config`).
+        A :class:`DiabloConfig` (or a built-in name / path for :func:`load_config`), checked
+        (:func:`~diablo_drake.config.validate`) whatever was done to it since it was loaded:
+        a field out of range raises :class:`~diablo_drake.yaml_io.ConfigError`.
     meshcat:
         A ``pydrake.geometry.Meshcat``: adds a ``MeshcatVisualizer``, a
         ``ContactVisualizer`` (contact forces as arrows) and a camera 3/4 behind the robot
@@ -97,6 +99,8 @@ def build_diablo_diagram(config: DiabloConfig | str | None = None, *, meshcat=No
     """
     if config is None or isinstance(config, str):
         config = load_config(config or "balance")
+    else:  # checked again: a config may have been changed since load_config
+        validate(config)
     lin = config.linearization
     own_builder = builder is None
     builder = DiagramBuilder() if own_builder else builder

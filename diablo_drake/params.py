@@ -136,11 +136,21 @@ class BalanceDesign:
     (checked by the delayed closed loop in tests/test_design.py).
     """
 
-    # controller period: 1 kHz [est; the paper's MCU rate is not given]
-    dt_s: float = spec(0.001, lo=0.0, hi=0.01, lo_open=True)
+    # controller period: 1 kHz [est; the paper's MCU rate is not given]. The plant steps at
+    # it too, so a run's wall time grows as 1 / dt_s: measured on one core, a default run
+    # (5 s) takes about 13 s at 1 ms and 90 s at the 0.1 ms floor, which keeps it under
+    # 2 minutes (scripts can still ask for an hour-long run: duration_s).
+    dt_s: float = spec(0.001, lo=1e-4, hi=0.01,
+                       note="a default run: about 90 s of wall time at the floor, 13 s at 1 ms")
+    # Each entry in range; with R_diag (and dt_s) they must also give a stabilising LQR at
+    # the nominal leg length, which the config checks by solving its DARE
+    # (diablo_drake.config.tree.design_problem).
     Q_diag: list[float] = spec([400.0, 4.0, 4.0, 1.0, 0.25, 1.0, 100.0, 1.0], size=8, lo=0.0,
-                               hi=1e9)
-    R_diag: list[float] = spec([1 / 34.0**2, 1 / 34.0**2], size=2, lo=1e-12, hi=1e9)
+                               hi=1e9, allowed="8 numbers in [0, 1e+09]; with R_diag, a "
+                               "stabilising LQR (solved to check)")
+    R_diag: list[float] = spec([1 / 34.0**2, 1 / 34.0**2], size=2, lo=1e-12, hi=1e9,
+                               allowed="2 numbers in [1e-12, 1e+09]; with Q_diag, a "
+                               "stabilising LQR (solved to check)")
     # Leg lengths the balance design covers: 0.06 m (lowest with the rollers 2 cm clear of
     # the ground at level head) up to standing (Table I). The knee reaches 0.0376 m (crawl).
     leg_length_min_m: float = spec(0.06, lo=0.04, hi=0.2681)

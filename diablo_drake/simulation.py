@@ -96,7 +96,8 @@ class DiabloSimulation:
     ----------
     config:
         A :class:`DiabloConfig`, or a built-in scenario name / path / dict for
-        :func:`load_config`.
+        :func:`load_config`; checked again when the diagram is built (a config changed
+        since it was loaded, e.g. ``config.payload_kg = -50``, raises ConfigError).
     meshcat:
         A ``Meshcat`` to draw the robot and its contact forces in.
     export_command:

@@ -9,10 +9,14 @@ each record declares), both in :func:`load_config`.
 
 import copy
 import dataclasses as dc
+import functools
+import math
 import re
 import warnings
 from importlib import resources
 from pathlib import Path
+
+import numpy as np
 
 from diablo_drake.config.commands import _limits, command_limit_warnings, command_profile
 from diablo_drake.config.records import (
@@ -36,8 +40,8 @@ from diablo_drake.fields import check, check_types, did_you_mean, load, spec, sp
 from diablo_drake.hardware.faults import Fault
 from diablo_drake.hardware.sensors import SensorNoise
 from diablo_drake.model.terrain import TerrainConfig
-from diablo_drake.params import MAX_DURATION_S, DiabloParams
-from diablo_drake.yaml_io import ConfigError, load_yaml_text, read_yaml_data, short
+from diablo_drake.params import MAX_DURATION_S, BalanceDesign, DiabloParams
+from diablo_drake.yaml_io import ConfigError, clip, load_yaml_text, read_yaml_data, short
 from diablo_drake.yaml_io import short as _short
 
 
@@ -111,7 +115,9 @@ class DiabloConfig:
         return load_config(self, overrides)
 
     def check_rules(self, prefix: str) -> str | None:
-        """The command breakpoints: the first at t = 0, then sorted and spaced."""
+        """The rules across the tree's records: the command breakpoints (the first at t = 0,
+        then sorted and spaced), the step reflex's crouch at least one controller tick, and
+        a balance design whose LQR stabilises (:func:`design_problem`)."""
         prev_t = None
         for k, point in enumerate(self.commands):
             t = float(point.t)
@@ -126,7 +132,12 @@ class DiabloConfig:
                         f"{MIN_BREAKPOINT_SPAN_S * 1e3:g} ms apart (the controller period; "
                         f"previous t={prev_t:g})")
             prev_t = t
-        return None
+        # a ramp's leg acceleration divides by its duration squared (control/modes.py)
+        if self.modes is not None and self.modes.step_reflex.crouch_s < self.dt_s:
+            return (f"{prefix}modes.step_reflex.crouch_s={short(self.modes.step_reflex.crouch_s)}"
+                    f": shorter than one controller tick (controllers.balance.dt_s="
+                    f"{self.dt_s:g})")
+        return design_problem(self.controllers.balance, f"{prefix}controllers.balance")
 
     def __repr__(self) -> str:
         changed = _diff(to_dict(DiabloConfig()), to_dict(self))
@@ -185,6 +196,47 @@ def resolve(name_or_path: str | Path) -> Path:
 def _read_yaml(path: Path):
     """The data of a scenario file, within yaml_io's limits (size, depth, alias expansion)."""
     return read_yaml_data(path, "DiabloConfig")
+
+
+def design_problem(balance: BalanceDesign, where: str = "controllers.balance") -> str | None:
+    """None if the balance design's ``Q_diag``, ``R_diag`` and ``dt_s`` give a stabilising
+    LQR at the nominal leg length (0.20 m, or the nearest end of its leg-length range), by
+    solving its DARE (:func:`diablo_drake.control.design.design_balance`); else the message
+    naming them. Each entry in range is not enough: a weight of 0 on an integrator, or
+    weights 1e-9 against 1e9, leave the DARE without a stabilising solution. One DARE
+    (a few ms), cached for the same numbers."""
+    return _design_problem(float(balance.dt_s), tuple(map(float, balance.Q_diag)),
+                           tuple(map(float, balance.R_diag)), float(balance.leg_length_min_m),
+                           float(balance.leg_length_max_m), where)
+
+
+@functools.lru_cache(maxsize=256)
+def _design_problem(dt, Q, R, leg_min, leg_max, where) -> str | None:
+    from diablo_drake.control.design import DesignError, design_balance
+
+    leg = min(max(NOMINAL_LEG_LENGTH_M, leg_min), leg_max)
+    balance = BalanceDesign(dt_s=dt, Q_diag=list(Q), R_diag=list(R), leg_length_min_m=leg_min,
+                            leg_length_max_m=leg_max)
+    try:
+        result = design_balance(leg, DiabloParams(balance=balance))
+        finite = bool(np.all(np.isfinite(result.K)))
+        radius = float(np.abs(result.closed_loop_eigenvalues).max()) if finite else math.inf
+    except DesignError as err:  # Drake's own words say where in its source it failed
+        why = str(err).split(": Failure at")[0]
+    except np.linalg.LinAlgError as err:
+        why = f"singular: {err}"
+    else:
+        if radius < 1.0:
+            return None
+        why = (f"the closed loop's spectral radius is {radius:.9g}, not below 1" if finite
+               else "the gain is not finite")
+    def numbers(values):
+        return "[" + ", ".join(f"{v:.3g}" for v in values) + "]"
+
+    return clip(f"{where}: Q_diag={numbers(Q)} with R_diag={numbers(R)} at dt_s={dt:g} gives "
+                f"no stabilising LQR at leg length {leg:g} m ({why}); weight every state "
+                "(Q > 0) and keep Q against R within a few decades of the defaults (Bryson's "
+                "rule)", 390)
 
 
 def to_dict(config: DiabloConfig) -> dict:
@@ -246,11 +298,15 @@ def load_config(source="balance", overrides: dict | None = None, *, warn: bool =
                           "a path, a dict or a DiabloConfig")
     if data is None:
         data = {}
+    # a file that is not a mapping is refused as such, overrides or not (merging them over
+    # it would silently run the defaults)
+    if not isinstance(data, dict):
+        check_types(where, DiabloConfig, data)
     if overrides:
         if not isinstance(overrides, dict):
             raise ConfigError(f"overrides={_short(overrides)}: expected a nested dict")
         check_types(f"{where} (overrides)", DiabloConfig, overrides)
-        data = merge(data if isinstance(data, dict) else {}, overrides)
+        data = merge(data, overrides)
     config = load(DiabloConfig, data, source=where)
     config.source = where
     if not config.name:

@@ -45,8 +45,8 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 
 from diablo_drake.control.antisymmetric import measured_leg_length
 from diablo_drake.control.step_reflex import StepReflexConfig, edge_detected, speed_loss
-from diablo_drake.fields import sibling, spec
-from diablo_drake.params import GRAVITY, Geometry, Motor
+from diablo_drake.fields import at, sibling, spec
+from diablo_drake.params import GRAVITY, MAX_DURATION_S, Geometry, Motor
 from diablo_drake.signals import ACTUATORS, COMMAND, ESTIMATE, IMU, JOINTS, SIDES, Layout
 from diablo_drake.systems import (
     SCALARS,
@@ -101,6 +101,21 @@ _C_MODE, _C_HOLD = COMMAND["mode"], COMMAND["hold"]
 ROUTE_BALANCE, ROUTE_MODES = 1, 2
 
 
+# The ranges of ModeConfig's numbers. A phase lasts at least one controller tick (the
+# manager counts them; a ramp's leg acceleration divides by its duration squared) and no
+# longer than the longest run; a ramp's target is a leg length the balance design covers;
+# the crawl's fold lies between the knee's two stops (models/diablo.urdf: -2.8729 rad
+# folded, 2 L cos(2.8729 / 2) = 0.0375 m; -0.5851 straight, 0.2681 m).
+_PHASE = dict(lo=at("controllers.balance.dt_s", label="controllers.balance.dt_s"),
+              hi=MAX_DURATION_S)
+_LEG = dict(lo=at("controllers.balance.leg_length_min_m",
+                  label="controllers.balance.leg_length_min_m"),
+            hi=at("controllers.balance.leg_length_max_m",
+                  label="controllers.balance.leg_length_max_m"))
+_GAIN = dict(lo=0.0, hi=1e4)  # a joint PD's stiffness (N m/rad), clamped at the stall torque
+_DAMPING = dict(lo=0.0, hi=1e3)  # and its damping (N m s/rad)
+
+
 @dc.dataclass
 class ModeConfig:
     """Timings and thresholds of the modes; each number says where it comes from."""
@@ -110,46 +125,49 @@ class ModeConfig:
     initial_mode: str = spec("balance", choices=tuple(sorted(MODE)))
     # Crawl pose: knees on their folded stop, rods at the crawl lean (model/robot.py
     # crawling_state: the folded leg is 0.4 mm longer than the hip's height over the axle).
-    crawl_leg_m: float = 0.0375
-    crawl_pendulum_rad: float = -0.147
+    crawl_leg_m: float = spec(0.0375, lo=0.0375, hi=0.2681,
+                              note="between the knee's folded and straight stops")
+    crawl_pendulum_rad: float = spec(-0.147, lo=-1.2, hi=1.2)
     # Stand-up and sit-down ramp the leg length between the crawl and the standing length
     # with the balance stack in charge (2 s [est]: the head leaves the rollers at 0.06 m,
     # a quarter of the way, slowly enough for the balance to take the weight).
-    stand_up_s: float = 2.0
-    sit_down_s: float = 2.0
-    standing_leg_m: float = 0.20
+    stand_up_s: float = spec(2.0, **_PHASE)
+    sit_down_s: float = spec(2.0, **_PHASE)
+    standing_leg_m: float = spec(0.20, **_LEG)
     # Head resting on the rollers when the estimated roller clearance is below this.
-    seated_clearance_m: float = 0.003
+    seated_clearance_m: float = spec(0.003, lo=0.0, hi=0.1)
     # Jump [est]: crouch to 0.10 m in 0.5 s, thrust with the knees at the envelope until the
     # legs reach takeoff_leg_m, legs pulled in to flight_leg_m in the air, land there with
     # the height PD as the damper and rise back to standing in landing_s.
-    crouch_leg_m: float = 0.07
-    crouch_s: float = 0.5
-    takeoff_leg_m: float = 0.25
-    thrust_accel: float = 200.0  # m/s^2 leg-acceleration demand: saturates the knees
-    max_thrust_s: float = 0.4
-    flight_leg_m: float = 0.10
+    crouch_leg_m: float = spec(0.07, **_LEG)
+    crouch_s: float = spec(0.5, **_PHASE)
+    takeoff_leg_m: float = spec(0.25, **_LEG)
+    # m/s^2 leg-acceleration demand: saturates the knees
+    thrust_accel: float = spec(200.0, lo=0.0, hi=1e4, unit="m/s^2")
+    max_thrust_s: float = spec(0.4, **_PHASE)
+    flight_leg_m: float = spec(0.10, **_LEG)
     # ... for this long (about the envelope-limited retraction time, docs/jump.md), then out
     # again to the landing length: the longest stroke the knees' 17 N m can brake the
     # landing over (at 1.5 m/s the body brings ~19 J; ~140 N of net braking force needs
     # ~0.14 m of stroke) while the rollers stay clear at the shortest leg.
-    flight_retract_s: float = 0.09
-    landing_leg_m: float = 0.22
+    flight_retract_s: float = spec(0.09, **_PHASE)
+    landing_leg_m: float = spec(0.22, **_LEG)
     # In the air the knees pull the legs in as fast as the envelope allows (stiff PD: it
     # saturates at the 17 N m stall), the hips hold the rods as at takeoff.
-    flight_kp: float = 150.0
-    flight_kd: float = 3.0
+    flight_kp: float = spec(150.0, **_GAIN, unit="N m/rad")
+    flight_kd: float = spec(3.0, **_DAMPING, unit="N m s/rad")
     # A thrust that never left the ground (contact estimate) lands after this long.
-    max_flight_s: float = 0.3
-    landing_s: float = 1.0
+    max_flight_s: float = spec(0.3, **_PHASE)
+    landing_s: float = spec(1.0, **_PHASE)
     # Contact [est]: below 25 % of the weight for 10 ms is airborne (a running robot's legs
     # never unload that far: the built-in scenarios' minimum is above 60 %), above 50 %
     # for 5 ms is back on the ground.
-    airborne_fraction: float = 0.25
-    touchdown_fraction: float = 0.5
-    airborne_s: float = 0.010
-    touchdown_s: float = 0.005
-    force_filter_s: float = 0.01  # low-pass on the ground-force estimate (encoder noise)
+    airborne_fraction: float = spec(0.25, lo=0.0, hi=1.0, lo_open=True, note="of the weight")
+    touchdown_fraction: float = spec(0.5, lo=0.0, hi=1.0, lo_open=True, note="of the weight")
+    airborne_s: float = spec(0.010, **_PHASE)
+    touchdown_s: float = spec(0.005, **_PHASE)
+    # low-pass on the ground-force estimate (encoder noise)
+    force_filter_s: float = spec(0.01, lo=0.0, hi=10.0, lo_open=True)
     # ... and unloaded legs mean airborne only if the body does not feel the legs' push
     # either: the accelerometer (|specific force|, same low-pass) reads free fall, below
     # freefall_fraction of g (thrown, jumped, dropped), or at least lifted_fraction of g
@@ -162,14 +180,15 @@ class ModeConfig:
                                   note="of g")
     # Joint-space PD for the crawl, the flight and recovery [est]: stiff enough to hold the
     # folded legs against their weight (about 1 N m), soft enough not to kick.
-    joint_kp: float = 30.0
-    joint_kd: float = 1.5
-    wheel_speed_gain: float = 8.0  # N m per m/s of wheel speed error in crawl
-    wheel_damping: float = 0.3  # N m s/rad: the wheels stop in the air
+    joint_kp: float = spec(30.0, **_GAIN, unit="N m/rad")
+    joint_kd: float = spec(1.5, **_DAMPING, unit="N m s/rad")
+    # N m per m/s of wheel speed error in crawl
+    wheel_speed_gain: float = spec(8.0, lo=0.0, hi=1e3, unit="N s")
+    wheel_damping: float = spec(0.3, **_DAMPING, unit="N m s/rad")  # the wheels stop in the air
     # Recovery: after a fall, if the head lies level on its rollers, fold the legs
     # (recovery_s) and stand up; on its side or nose it stays safe.
-    recovery_s: float = 1.5
-    recovery_max_tilt_rad: float = 0.35
+    recovery_s: float = spec(1.5, **_PHASE)
+    recovery_max_tilt_rad: float = spec(0.35, lo=0.0, hi=math.pi / 2, lo_open=True)
     # The step reflex (control/step_reflex.py): a hop when the wheels hit an edge they
     # cannot climb.
     step_reflex: StepReflexConfig = dc.field(default_factory=StepReflexConfig)

@@ -16,6 +16,7 @@ from pydrake.multibody.plant import CoulombFriction, MultibodyPlant
 from diablo_drake.fields import check, spec
 from diablo_drake.params import Geometry
 from diablo_drake.signals import SIDES
+from diablo_drake.yaml_io import short
 
 #: Terrain contact material: concrete. The tyres carry the same friction in the model file,
 #: so the pair is mu_static 0.9 / mu_dynamic 0.8. The terrain is much stiffer than the tyre
@@ -26,6 +27,8 @@ TERRAIN_DISSIPATION = 0.0  # s/m (Hunt-Crossley); the tyre's dominates
 TERRAIN_RELAXATION_TIME = 0.0  # s (SAP); the tyre's 0.02 s is added to it
 
 _GEOMETRY = Geometry()
+#: Half the robot's length (Table I): the body's reach ahead of and behind the wheel axles.
+ROBOT_HALF_LENGTH_M = _GEOMETRY.length_m / 2
 
 _TERRAIN_KINDS = ("flat", "slope", "step")
 _DEFAULT_LENGTH = {"flat": 0.0, "slope": 1.5, "step": 0.5}  # m: slope plateau, step depth
@@ -57,6 +60,23 @@ class TerrainConfig:
 
     def __post_init__(self):
         self.validate()
+
+    def check_rules(self, prefix: str) -> str | None:
+        """A step or a slope starts clear of the robot: it starts with its wheel axles at
+        x = 0 and its body within half its length (Table I, 0.371 m) of them, and a block
+        under it would start the run inside the robot (it falls at t = 0)."""
+        if self.kind == "flat":
+            return None
+        x0 = float(self.start_x_m)
+        x1 = x0 + self.length if self.kind == "step" else \
+            self.slope_layout(_GEOMETRY)[3] + self.slope_layout(_GEOMETRY)[1]
+        half = ROBOT_HALF_LENGTH_M
+        if x0 >= half or x1 <= -half:
+            return None
+        return (f"{prefix}start_x_m={short(self.start_x_m)}: the {self.kind} (x from {x0:g} to "
+                f"{x1:g} m) lies under the robot at the start (wheels at x = 0, body within "
+                f"+-{half:g} m): start it at {half:g} m or beyond, or end it behind "
+                f"-{half:g} m")
 
     def validate(self) -> None:
         """Raise :class:`~diablo_drake.yaml_io.ConfigError` (a ``ValueError``) naming the
