@@ -409,10 +409,21 @@ def check_writable_dir(flag: str, path) -> None:
         raise ConfigError(f"{flag}={path}: cannot write there ({err.strerror or err})") from None
 
 
+def _same_file(a: Path, b: Path) -> bool:
+    """One file, through any link: the same real path, or the same inode (a hard link)."""
+    try:
+        if os.path.realpath(a) == os.path.realpath(b):
+            return True
+        return a.exists() and b.exists() and a.samefile(b)
+    except OSError:
+        return False
+
+
 def check_output_file(flag: str, path: str | None, inputs=()) -> None:
     """An output path that can be written, checked before the work (ConfigError): its folder
-    exists, it is not a folder, not one of ``inputs`` (the scenario, --params) and a file can
-    be created there (``/proc/x`` cannot). Nothing is left behind."""
+    exists, it is not a folder, not one of ``inputs`` (the scenario, --params; through any
+    symbolic or hard link) and a file can be created there (``/proc/x`` cannot). Nothing is
+    left behind."""
     if path is None:
         return
     target = Path(path)
@@ -422,11 +433,7 @@ def check_output_file(flag: str, path: str | None, inputs=()) -> None:
     if target.is_dir():
         raise ConfigError(f"{flag}={path}: is a folder; give a file name")
     for source in inputs:
-        try:
-            same = target.exists() and Path(source).exists() and target.samefile(source)
-        except OSError:
-            same = False
-        if same:
+        if _same_file(target, Path(source)):
             raise ConfigError(f"{flag}={path}: is the input {source}; it would be "
                               "overwritten")
     try:

@@ -29,15 +29,22 @@ fall and safe-mode rates are over the other runs), and p5 / p50 / p95 of
 
 from __future__ import annotations
 
-import contextlib
 import csv
 import dataclasses as dc
-import io
 import math
-import os
 from pathlib import Path
 
 import numpy as np
+
+from diablo_drake.analysis import campaign_cluster
+from diablo_drake.analysis.campaign_cluster import CampaignLostError
+from diablo_drake.analysis.campaign_files import (  # noqa: F401 (names of this module)
+    MAX_MESSAGE_CHARS,
+    MAX_RUNS,
+    RowStream,
+    read_rows,
+    replace_atomically,
+)
 
 RANGES = {
     "head_mass_scale": (0.8, 1.2),
@@ -161,9 +168,11 @@ def simulate_run(scenario, d: Draw, duration_s: float) -> dict:
 
 
 def error_line(err: BaseException) -> str:
-    """``Type: first line of the message``, for the table's ``error`` column."""
+    """``Type: first line of the message``, for the table's ``error`` column (at most
+    :data:`~diablo_drake.analysis.campaign_files.MAX_MESSAGE_CHARS` characters)."""
     lines = str(err).strip().splitlines()
-    return f"{type(err).__name__}: {lines[0]}" if lines else type(err).__name__
+    line = f"{type(err).__name__}: {lines[0]}" if lines else type(err).__name__
+    return line if len(line) <= MAX_MESSAGE_CHARS else line[:MAX_MESSAGE_CHARS - 3] + "..."
 
 
 def run_one(scenario, seed: int, duration_s: float) -> dict:
@@ -277,124 +286,26 @@ def write_table(rows: list[dict], path: Path, parquet: bool | None = None) -> No
         writer.writerows(rows)
 
 
-def replace_atomically(path: Path, write) -> None:
-    """``write(tmp)`` to a temporary file next to ``path``, then renamed over it: ``path`` is
-    the old file or the new one, never half of one."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-
-
-def _typed(key: str, text: str):
-    """A CSV cell back to the value :func:`run_one` gave it."""
-    if text == "":
+def row_problem(row: dict) -> str | None:
+    """What in a row :func:`run_one` cannot have written (a hand-edited cell), or None: an
+    error row has no metrics and is not a success; any other has its flags, and ``success``
+    is what they say."""
+    if row.get("error") is not None:
+        filled = [k for k in METRICS if row.get(k) is not None]
+        if filled or row.get("success") is not False:
+            return (f"has error={row['error']!r} and also "
+                    + (f"{filled[0]}={row[filled[0]]!r}" if filled else
+                       f"success={row.get('success')!r}"))
         return None
-    if key == "seed":
-        return int(text)
-    if text in ("True", "False"):
-        return text == "True"
-    try:
-        return float(text)
-    except ValueError:
-        return text
-
-
-def read_rows(path: Path) -> tuple[list[str], list[dict]]:
-    """The columns and the rows of a campaign's table (CSV, a ``.partial`` too, or Parquet),
-    the values typed as :func:`run_one` returns them. A row cut short (a writer killed in the
-    middle of it) is left out."""
-    if path.suffix == ".parquet":
-        import pyarrow.parquet as pq
-
-        table = pq.read_table(path)
-        return list(table.column_names), table.to_pylist()
-    with path.open(newline="") as f:
-        reader = csv.DictReader(f)
-        rows = []
-        for raw in reader:
-            if None in raw or None in raw.values():
-                continue
-            try:
-                rows.append({k: _typed(k, v) for k, v in raw.items()})
-            except ValueError:  # the seed cut short
-                continue
-        return list(reader.fieldnames or ()), rows
-
-
-class RowStream:
-    """The rows of a campaign appended to a CSV file as they come, each flushed at once (and
-    written in one call: a signal cannot cut one in half). The file is first (re)written with
-    the rows already done."""
-
-    def __init__(self, path: Path, fieldnames: list[str], rows=()):
-        self.path, self.fieldnames, self.rows = path, fieldnames, list(rows)
-
-        def write(tmp):
-            with tmp.open("w", newline="") as f:
-                writer = csv.DictWriter(f, fieldnames=fieldnames)
-                writer.writeheader()
-                writer.writerows(self.rows)
-
-        replace_atomically(path, write)
-        self._file = path.open("a", newline="")
-
-    def write(self, row: dict) -> None:
-        buf = io.StringIO()
-        csv.DictWriter(buf, fieldnames=self.fieldnames).writerow(row)
-        self._file.write(buf.getvalue())
-        self._file.flush()
-        self.rows.append(row)
-
-    def close(self) -> None:
-        self._file.close()
-
-
-class CampaignLostError(RuntimeError):
-    """The cluster went away in the middle of a campaign (the scheduler died, the connection
-    was lost): the runs not done yet have no row."""
-
-
-def _client(workers: int | None, scheduler: str | None, connect_timeout_s: float = 30.0):
-    import dask
-    from dask.distributed import Client, LocalCluster
-
-    from diablo_drake.yaml_io import ConfigError
-
-    if scheduler:
-        try:
-            client = Client(scheduler, timeout=connect_timeout_s)
-        except OSError as err:  # TimeoutError too
-            raise ConfigError(f"--scheduler={scheduler}: no scheduler answered within "
-                              f"{connect_timeout_s:g} s (--connect-timeout): {err}") from None
-        try:
-            client.wait_for_workers(1, timeout=connect_timeout_s)
-        except (OSError, TimeoutError):
-            client.close()
-            raise ConfigError(f"--scheduler={scheduler}: no worker joined within "
-                              f"{connect_timeout_s:g} s (--connect-timeout)") from None
-        return client, None
-    # A run whose worker dies is tried on one more worker, then it is a row with its error.
-    with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
-        # One single-threaded process per core: the runs are Python- and plant-step bound.
-        cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, processes=True,
-                               threads_per_worker=1, dashboard_address=None)
-    try:
-        return Client(cluster), cluster
-    except BaseException:
-        cluster.close()
-        raise
-
-
-def _close(client, cluster) -> None:
-    """The client, and the local cluster with its worker processes, shut down (a failure to
-    is not the campaign's)."""
-    for closing in (lambda: client.close(timeout=10),
-                    lambda: cluster is not None and cluster.close(timeout=20)):
-        with contextlib.suppress(Exception):  # already on the way out
-            closing()
+    for key in ("fell", "torques_finite", "success"):
+        if row.get(key) is None:
+            return f"has no {key} and no error"
+    success = bool(not row["fell"] and not row["safe_mode_entered"]
+                   and row["simulator_error"] is None)
+    if row["success"] != success:
+        return (f"has success={row['success']}, but fell={row['fell']}, safe_mode_entered="
+                f"{row['safe_mode_entered']} and simulator_error={row['simulator_error']!r}")
+    return None
 
 
 def run_campaign(scenario, n: int, *, first_seed: int = 0, duration_s: float | None = None,
@@ -409,8 +320,9 @@ def run_campaign(scenario, n: int, *, first_seed: int = 0, duration_s: float | N
     and released as soon as the run ends (a worker that dies later costs only the runs it was
     running). A run that raises out of ``run`` (default :func:`run_one`) or whose worker dies
     is tried once more, then becomes a row with ``error`` set. Raises :class:`CampaignLostError`
-    if the cluster goes away; :class:`ConfigError` if ``scheduler`` has no worker within
-    ``connect_timeout_s``."""
+    if the cluster goes away or has no worker for ``connect_timeout_s``;
+    :class:`ConfigError` if ``scheduler`` does not answer as a Dask scheduler, or has no
+    worker, within ``connect_timeout_s``."""
     from dask.distributed import as_completed
 
     from diablo_drake.progress import silent_if_none
@@ -421,7 +333,7 @@ def run_campaign(scenario, n: int, *, first_seed: int = 0, duration_s: float | N
     rows = {r["seed"]: r for r in done_rows if r["seed"] in seeds}
     todo = [s for s in seeds if s not in rows]
     if todo:
-        client, cluster = _client(workers, scheduler, connect_timeout_s)
+        client, cluster = campaign_cluster.connect(workers, scheduler, connect_timeout_s)
         try:
             p.expect(len(todo))  # the runs' clock starts once the cluster is up
             futures = client.map(run or run_one, [scenario] * len(todo), todo,
@@ -430,7 +342,9 @@ def run_campaign(scenario, n: int, *, first_seed: int = 0, duration_s: float | N
             completed = as_completed(futures, with_results=True, raise_errors=False)
             del futures  # only `completed` holds them, until each is done
             failed = 0
-            for future, result in completed:
+            for future, result in campaign_cluster.results(completed, client,
+                                                           connect_timeout_s,
+                                                           scheduler or "local"):
                 seed, status = seed_of.pop(future.key), future.status
                 future.release()  # its result is here: nothing to keep on the worker
                 if status == "cancelled":
@@ -444,6 +358,6 @@ def run_campaign(scenario, n: int, *, first_seed: int = 0, duration_s: float | N
                     on_row(row)
                 p.advance(status=f"{failed} not successful")
         finally:
-            _close(client, cluster)
+            campaign_cluster.close(client, cluster)
     out = [rows[s] for s in seeds]
     return out, summarize(out, scenario.name, duration)

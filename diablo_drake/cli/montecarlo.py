@@ -4,7 +4,8 @@
 
 The rows go to ``FILE.partial`` as they come; ``FILE`` and ``FILE.summary.json`` are written
 once all are in. An interrupted or lost campaign leaves ``FILE.partial`` and a summary with
-``complete: false``; ``--resume`` keeps those rows and runs the missing seeds.
+``complete: false``; ``--resume`` keeps those rows and runs the missing seeds. No output is
+an input (the scenario, ``--params``), and one campaign at a time owns FILE (``FILE.lock``).
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from diablo_drake.cli.options import (
     config_flags,
     config_from_args,
     duration_flag,
+    input_files,
     quiet_flag,
     scenario_arg,
 )
@@ -46,8 +48,11 @@ def add_parser(sub) -> None:
     mc.add_argument("--resume", action="store_true",
                     help="keep the rows of FILE.partial (or FILE) and run only the missing "
                          "seeds")
+    mc.add_argument("--retry-errors", action="store_true",
+                    help="with --resume: run the seeds of the rows with an error again too")
     mc.add_argument("--connect-timeout", type=float, default=30.0, metavar="S",
-                    help="with --scheduler: wait at most S seconds for a worker (default 30)")
+                    help="wait at most S seconds for --scheduler's handshake and first "
+                         "worker, and for a worker whenever none is left (default 30)")
     quiet_flag(mc)
     config_flags(mc)
     mc.set_defaults(func=run)
@@ -59,6 +64,45 @@ def run(args) -> int:
     except ImportError as err:
         raise UsageError(f"needs dask.distributed ({err}): "
                          "pip install 'diablo-drake[montecarlo]'") from None
+    from diablo_drake.analysis.campaign_files import CampaignLock
+    from diablo_drake.analysis.montecarlo import MAX_RUNS
+
+    if not 1 <= args.n <= MAX_RUNS:
+        raise ConfigError(f"--n={args.n}: allowed range [1, {MAX_RUNS}] (a campaign holds its "
+                          "rows in memory; split a larger one with --first-seed)")
+    if args.retry_errors and not args.resume:
+        raise ConfigError("--retry-errors: only with --resume (it runs the error rows of "
+                          "FILE.partial again)")
+    # Each worker is a process holding a whole diagram (~150 MB): more than a few per core
+    # only queues them and, past memory, kills them.
+    max_workers = 4 * (os.cpu_count() or 1)
+    if args.workers is not None and not 1 <= args.workers <= max_workers:
+        raise ConfigError(f"--workers={args.workers}: allowed range [1, {max_workers}] "
+                          f"(4 per core)")
+    if args.first_seed < 0 or args.first_seed + args.n > 2**32:
+        raise ConfigError(f"--first-seed={args.first_seed}: seeds must lie in [0, 2**32)")
+    out = Path(args.out)
+    inputs = input_files(args)
+    for written in (out, *(out.with_name(out.name + end)
+                           for end in (".partial", ".summary.json", ".lock"))):
+        # a folder or a read-only place, or one of the inputs: before the runs
+        check_output_file("--out", written, inputs)
+    if out.suffix == ".parquet":
+        try:
+            import pyarrow  # noqa: F401
+        except ImportError:
+            raise ConfigError(f"--out={out}: Parquet needs pyarrow (pip install pyarrow); "
+                              "or write .csv") from None
+    connect_timeout = args.connect_timeout
+    if not (math.isfinite(connect_timeout) and connect_timeout > 0):
+        raise ConfigError(f"--connect-timeout={connect_timeout}: must be a positive number "
+                          "of seconds")
+    scenario = config_from_args(args, "montecarlo")
+    with CampaignLock(out):  # FILE, its partial and its summary are this campaign's
+        return _campaign(args, scenario, out, connect_timeout)
+
+
+def _campaign(args, scenario, out: Path, connect_timeout: float) -> int:
     from diablo_drake.analysis.montecarlo import (
         CampaignLostError,
         RowStream,
@@ -71,29 +115,6 @@ def run(args) -> int:
     )
     from diablo_drake.scenarios.config import check_duration
 
-    if args.n < 1:
-        raise ConfigError(f"--n={args.n}: must be >= 1")
-    # Each worker is a process holding a whole diagram (~150 MB): more than a few per core
-    # only queues them and, past memory, kills them.
-    max_workers = 4 * (os.cpu_count() or 1)
-    if args.workers is not None and not 1 <= args.workers <= max_workers:
-        raise ConfigError(f"--workers={args.workers}: allowed range [1, {max_workers}] "
-                          f"(4 per core)")
-    if args.first_seed < 0 or args.first_seed + args.n > 2**32:
-        raise ConfigError(f"--first-seed={args.first_seed}: seeds must lie in [0, 2**32)")
-    out = Path(args.out)
-    check_output_file("--out", out)  # a folder or a read-only place: before the runs
-    if out.suffix == ".parquet":
-        try:
-            import pyarrow  # noqa: F401
-        except ImportError:
-            raise ConfigError(f"--out={out}: Parquet needs pyarrow (pip install pyarrow); "
-                              "or write .csv") from None
-    connect_timeout = args.connect_timeout
-    if not (math.isfinite(connect_timeout) and connect_timeout > 0):
-        raise ConfigError(f"--connect-timeout={connect_timeout}: must be a positive number "
-                          "of seconds")
-    scenario = config_from_args(args, "montecarlo")
     duration = float(scenario.duration_s if args.duration is None
                      else check_duration(args.duration))
     seeds = range(args.first_seed, args.first_seed + args.n)
@@ -101,7 +122,8 @@ def run(args) -> int:
     partial = out.with_name(out.name + ".partial")
     summary_path = out.with_name(out.name + ".summary.json")
     fieldnames = columns(duration)
-    done = resumed_rows(out, partial, fieldnames, duration, seeds) if args.resume else []
+    done = (resumed_rows(out, partial, fieldnames, duration, seeds,
+                         retry_errors=args.retry_errors) if args.resume else [])
     stream = RowStream(partial, fieldnames, done)
 
     def incomplete(why: str) -> None:
@@ -147,29 +169,40 @@ def run(args) -> int:
 
 
 def resumed_rows(out: Path, partial: Path, expected: list[str], duration: float,
-                 seeds: range) -> list[dict]:
+                 seeds: range, *, retry_errors: bool = False) -> list[dict]:
     """The rows of ``partial`` (or, without it, ``out``) whose seeds are in ``seeds``, checked
-    to be this campaign's: its columns, each row's draw for this ``--duration``."""
-    from diablo_drake.analysis.montecarlo import draw, read_rows
+    to be this campaign's: its columns, each cell one the campaign can have written (else
+    ConfigError naming the line), each row consistent (``success`` what its flags say, an
+    error row without metrics), one row per seed, each row's draw for this ``--duration``.
+    ``retry_errors``: the rows with an error are left out (their seeds run again)."""
+    from diablo_drake.analysis.montecarlo import draw, read_rows, row_problem
 
     source = partial if partial.exists() else out
     if not source.exists():
         return []
-    fieldnames, rows = read_rows(source)
+    fieldnames, rows = read_rows(source, runs=len(seeds))
     if fieldnames != expected:
         raise ConfigError(f"--resume: {source} is not a table of this campaign (its columns "
                           "differ)")
     kept = {}
     for r in rows:
+        problem = row_problem(r)
+        if problem:
+            raise ConfigError(f"--resume: {source} row of seed {r['seed']} {problem}: not a "
+                              "row a campaign writes (edited?); delete the row to run its "
+                              "seed again")
         if r["seed"] not in seeds or r["head_mass_scale"] is None:
             continue  # another range; a run whose draw failed is run again
+        if r["seed"] in kept:
+            raise ConfigError(f"--resume: {source} has two rows of seed {r['seed']}; a "
+                              "campaign writes one")
         for key, value in draw(r["seed"], duration).columns().items():
             if not math.isclose(r[key], value, rel_tol=1e-12, abs_tol=1e-15):
                 raise ConfigError(f"--resume: {source} row of seed {r['seed']} has {key}="
                                   f"{r[key]!r}, not this campaign's {value!r} (another "
                                   "--duration?)")
         kept[r["seed"]] = r
-    return list(kept.values())
+    return [r for r in kept.values() if not (retry_errors and r["error"] is not None)]
 
 
 def write_summary(path: Path, summary: dict, table: Path, complete: bool) -> None:

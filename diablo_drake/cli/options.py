@@ -3,6 +3,7 @@ one reader of ``--params`` and the checks of flags that several subcommands take
 
 from __future__ import annotations
 
+import contextlib
 import math
 import sys
 import warnings
@@ -57,6 +58,17 @@ def read_params(path: str) -> dict:
     if not isinstance(data, dict):
         raise ConfigError(f"--params {path}: expected a mapping of DiabloConfig's fields")
     return data
+
+
+def input_files(args) -> list[Path]:
+    """The files a subcommand reads its config from: the scenario's (a built-in's too) and
+    ``--params``; an output may be none of them."""
+    from diablo_drake.config import resolve
+
+    out = [Path(args.params)] if getattr(args, "params", None) else []
+    with contextlib.suppress(ConfigError):  # not a file: loading it says why
+        out.append(resolve(getattr(args, "scenario", None) or "balance"))
+    return out
 
 
 def config_overrides(params: dict, set_items) -> dict:

@@ -41,7 +41,14 @@ from diablo_drake.hardware.faults import Fault
 from diablo_drake.hardware.sensors import SensorNoise
 from diablo_drake.model.terrain import TerrainConfig
 from diablo_drake.params import MAX_DURATION_S, BalanceDesign, DiabloParams
-from diablo_drake.yaml_io import ConfigError, clip, load_yaml_text, read_yaml_data, short
+from diablo_drake.yaml_io import (
+    ConfigError,
+    clip,
+    file_kind,
+    load_yaml_text,
+    read_yaml_data,
+    short,
+)
 from diablo_drake.yaml_io import short as _short
 
 
@@ -183,6 +190,8 @@ def resolve(name_or_path: str | Path) -> Path:
     path = Path(text)
     if path.is_file():
         return path
+    if path.exists():  # a folder, a FIFO (reading it would wait for a writer), a device
+        raise ConfigError(f"{text}: is {file_kind(path.stat().st_mode)}, not a regular file")
     if path.suffix in (".yaml", ".yml") or "/" in text or "\\" in text:
         raise ConfigError(f"{text}: no such scenario file")
     builtin = builtin_dir() / f"{text}.yaml"
