@@ -1,8 +1,11 @@
 """A property of the config tree, over random trees drawn from the fields' own declarations
-(:mod:`diablo_drake.fields`: ranges, choices, lengths, fields set together): every drawn
-tree loads (none is refused) and simulates 0.2 s without a Python exception (a fall is
-fine); a tree with one field made wrong is refused with one ConfigError line, exit code 2.
-Bounded: a few dozen examples, well under a minute."""
+(:mod:`diablo_drake.fields`: ranges, choices, lengths, fields set together) and the tree's
+rules (a stabilising balance design, a terrain clear of the robot, a reflex crouch of at
+least a tick): every drawn tree loads (none is refused) and simulates 0.2 s without a
+Python exception (a fall is fine); a tree with one field made wrong is refused with one
+ConfigError line, exit code 2. The modes' numbers, the motor's and the balance weights are
+also drawn as groups, with mode requests, so that each is drawn and run. Bounded: a few
+dozen examples, well under a minute."""
 
 import contextlib
 import dataclasses as dc
@@ -22,6 +25,7 @@ from diablo_drake.cli import main
 from diablo_drake.config import DiabloConfig, ScenarioWarning, load_config, schema_fields
 from diablo_drake.diagram import LOG_PERIOD_S
 from diablo_drake.fields import Ref, spec_of
+from diablo_drake.model.terrain import ROBOT_HALF_LENGTH_M
 from diablo_drake.simulation import DiabloSimulation
 from diablo_drake.yaml_io import ConfigError
 
@@ -30,6 +34,10 @@ SETTINGS = dict(deadline=None, derandomize=True, database=None,
                 suppress_health_check=[HealthCheck.too_slow])
 #: Lists of records drawn by hand below (their items' fields depend on each other).
 RECORD_LISTS = ("commands", "pushes", "faults")
+#: The balance weights: each entry in range is not enough, the design must stabilise
+#: (DiabloConfig.check_rules solves it). Drawn log-uniformly within 100x of Bryson's-rule
+#: defaults, a box whose 2**10 corners all stabilise at every dt_s and leg length.
+WEIGHTS = ("controllers.balance.Q_diag", "controllers.balance.R_diag")
 
 
 def _leaf(name, f):
@@ -109,6 +117,8 @@ def _realise(name: str, u, tree: dict):
         if isinstance(default, list):
             return [d * (0.5 + 1.5 * x) for d, x in zip(default, u, strict=False)]
         return type(default)(default * (0.5 + 1.5 * u[0])) if default else u[0]
+    if name in WEIGHTS:
+        return [d * 10.0 ** (4.0 * x - 2.0) for d, x in zip(default, u, strict=False)]
     lo, hi = _bounds(name, tree)
     if declared.integer:
         lo_i, hi_i = math.ceil(lo), math.floor(hi)
@@ -170,11 +180,28 @@ def _strategy(name: str):
     return st.one_of(st.just(None), drawn) if optional else drawn
 
 
+def _obey_rules(tree: dict) -> None:
+    """The tree's rules across records, which no single field's range says: a step or a
+    slope clear of the robot at the start (TerrainConfig.check_rules), the reflex's crouch
+    at least one controller tick (DiabloConfig.check_rules)."""
+    terrain = tree.get("terrain", {})
+    if _get(tree, "terrain.kind") != "flat":
+        start = float(_get(tree, "terrain.start_x_m"))
+        if start < ROBOT_HALF_LENGTH_M:  # moved ahead of the robot (a block behind it is
+            terrain["start_x_m"] = min(100.0, ROBOT_HALF_LENGTH_M + abs(start))  # rare)
+            tree["terrain"] = terrain
+    dt = float(_get(tree, "controllers.balance.dt_s"))
+    if float(_get(tree, "modes.step_reflex.crouch_s")) < dt:
+        _set(tree, "modes.step_reflex.crouch_s", dt)
+
+
 @st.composite
-def trees(draw):
-    """A random valid tree: a few leaf fields, some breakpoints, pushes and faults."""
+def trees(draw, among=None):
+    """A random valid tree: a few leaf fields (of ``among``, a list of dotted names: else
+    of all), some breakpoints, pushes and faults."""
     tree = {"duration_s": 0.2}
-    chosen = draw(st.lists(st.sampled_from([n for n, _ in LEAVES if n != "duration_s"]),
+    names = among or [n for n, _ in LEAVES if n != "duration_s"]
+    chosen = draw(st.lists(st.sampled_from(names), min_size=1 if among else 0,
                            max_size=6, unique=True))
     for name in chosen:  # what reads a drawn field's value is drawn in its new range
         chosen += [d for d in DEPENDANTS.get(name, ()) if d not in chosen]
@@ -205,7 +232,8 @@ def trees(draw):
                 value = _realise(name, value[1], tree)
             _set(tree, name, value)
     commands = []
-    times = sorted(draw(st.lists(st.floats(0.001, 0.3), max_size=3, unique=True)))
+    # on the controller's 1 ms grid, and at least 1 ms apart (the breakpoints' rule)
+    times = sorted({round(t, 3) for t in draw(st.lists(st.floats(0.001, 0.3), max_size=3))})
     fields = ("speed_mps", "yaw_rate_radps", "leg_length_m", "pitch_rad", "roll_rad",
               "split_rad", "mode")
     for t in [0.0, *times]:
@@ -227,6 +255,7 @@ def trees(draw):
         if kind == "motor_weak":
             fault["fraction"] = draw(st.floats(0.0, 1.0))
         tree["faults"] = [fault]
+    _obey_rules(tree)
     return tree
 
 
@@ -273,13 +302,57 @@ def _exit_code_and_stderr(tree):
 @settings(max_examples=30, **SETTINGS)
 @given(trees())
 def test_a_drawn_tree_loads_and_runs(tree):
+    _loads_and_runs(tree)
+
+
+#: Groups drawn apart (a few of their fields at a time), so that each is drawn and run: the
+#: modes' numbers (with a mode requested, so that their timings act), the motor's and the
+#: balance design's weights and period.
+GROUPS = {
+    "modes": [n for n, _ in LEAVES if n.startswith("modes.")],
+    "motor": [n for n, _ in LEAVES if n.startswith("robot.motor.")],
+    "balance": [*WEIGHTS, "controllers.balance.dt_s"],
+}
+
+
+@st.composite
+def group_trees(draw, group: str):
+    tree = draw(trees(GROUPS[group]))
+    if group == "modes":
+        request = draw(st.sampled_from(["jump", "sit_down", "crawl"]))
+        tree["commands"] = [{"t": 0.0}, {"t": 0.01, "mode": request}]
+    return tree
+
+
+@pytest.mark.parametrize("group", list(GROUPS))
+@settings(max_examples=4, **SETTINGS)
+@given(data=st.data())
+def test_a_tree_drawn_in_a_group_loads_and_runs(group, data):
+    _loads_and_runs(data.draw(group_trees(group)))
+
+
+def test_the_groups_draw_every_number_from_its_range():
+    """Each number of the modes and the motor declares both ends of its range (drawn from
+    it); the weights are drawn as WEIGHTS says."""
+    for group in ("modes", "motor"):
+        numbers = [n for n in GROUPS[group] if FIELDS[n].type in (float, int)]
+        assert len(numbers) >= (30 if group == "modes" else 10), numbers
+        for name in numbers:
+            declared = spec_of(FIELDS[name])
+            assert declared is not None and declared.lo is not None \
+                and declared.hi is not None, name
+    assert all(name in FIELDS for name in GROUPS["balance"])
+
+
+def _loads_and_runs(tree):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ScenarioWarning)
         config = load_config(tree)  # a tree drawn from the declarations is never refused
-    # 0.2 s, or 200 controller ticks if fewer but at least two log samples (the loggers'
-    # 5 ms, what simulated_s reads): a drawn period of 1e-6 s is valid input, and 0.2 s of
-    # it (200 000 ticks) took over two minutes of the suite
-    duration = max(2 * LOG_PERIOD_S, min(0.2, 200 * config.dt_s))
+    # 0.2 s, or about 200 controller ticks if fewer, in whole log samples (the loggers'
+    # 5 ms, what simulated_s reads) and at least two: 0.2 s at the shortest period, 0.1 ms,
+    # is 2000 ticks, too long for the suite
+    ticks = math.floor(200 * config.dt_s / LOG_PERIOD_S + 1e-9)
+    duration = max(2, min(round(0.2 / LOG_PERIOD_S), ticks)) * LOG_PERIOD_S
     result = DiabloSimulation(config).run(duration)  # no Python exception; a fall is fine
     m = result.metrics
     if m["fell"]:
