@@ -3,6 +3,7 @@ overflow, outputs checked before the work, bugs that are not bad input, files th
 decode, and loads that stay linear."""
 
 import json
+import re
 import time
 import tracemalloc
 
@@ -356,3 +357,227 @@ def test_mode_and_motor_numbers_exit_2_on_simulate(tmp_path, capsys, text, named
 ])
 def test_numbers_at_their_bounds_load(tmp_path, text):
     load_config(_file(tmp_path, text + "\n"))
+
+
+# --------------------------------------------------------------------------------------------
+# One YAML dialect: YAML 1.2's core schema, strict
+# --------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("text, named", [
+    ("seed: !!int abc\n", "seed='abc': !!int: not an integer (line 1)"),
+    ("initial: {leg_length_m: !!float abc}\n",
+     "initial.leg_length_m='abc': !!float: not a number (line 1)"),
+    ("sensors:\n  noise: !!bool maybe\n", "sensors.noise='maybe': !!bool: not true or false "
+                                          "(line 2)"),
+    ("name: !!timestamp x\n", "name='x': the tag !!timestamp is not in this dialect"),
+    ("name: !!binary aGk=\n", "name='aGk=': the tag !!binary"),
+    ("commands: [{t: 0.0}, {t: !!python/name:os.system x}]\n",
+     "commands[1].t='x': the tag !!python/name:os.system"),
+    (f"seed: {'9' * 4301}\n", "an integer beyond +-9223372036854775807 (64 bits)"),
+    ("seed: 9223372036854775808\n", "seed='9223372036854775808': an integer beyond"),
+    ("seed: !!int 017\n", "seed='017': !!int: a leading zero is octal in YAML 1.1"),
+    ("payload_kg: 1\npayload_kg: 2\n", "payload_kg: given twice in one mapping (first at "
+                                       "line 1) (line 2)"),
+    ("robot:\n  motor: {mass_kg: 2.0, mass_kg: 3.0}\n", "robot.motor.mass_kg: given twice"),
+    ("pushes: &p [*p]\n", "an alias (*name) inside the collection it names"),
+])
+def test_what_the_dialect_refuses_is_one_line_naming_the_field(tmp_path, text, named):
+    path = _file(tmp_path, text)
+    with pytest.raises(ConfigError) as err:
+        load_config(path)
+    assert str(err.value).startswith(f"{path}: ") and named in str(err.value), err.value
+    assert "\n" not in str(err.value) and len(str(err.value)) < 400
+
+
+def test_a_constructor_error_exits_2_on_simulate_and_params(tmp_path, capsys):
+    path = _file(tmp_path, "name: ok\nseed: !!int abc\n")
+    _one_line_exit_2(run_cli("simulate", str(path), timeout=60), str(path), "seed='abc'")
+    assert main(["analyze", "--params", str(path)]) == 2
+    assert "seed='abc': !!int: not an integer" in capsys.readouterr().err
+    assert main(["simulate", "balance", "--set", "seed=!!int abc", "--quiet"]) == 2
+    assert "--set 'seed=!!int abc': the value is not valid YAML" in capsys.readouterr().err
+
+
+def test_numbers_are_yaml_1_2(tmp_path):
+    """Read against Python's own readings of the same literals: 1e-3 is float('1e-3'); 0o17
+    and 0x1F are int(.., 8) and int(.., 16); YAML 1.1's sexagesimal 1:00 and octal 017 are
+    not numbers (a number field says so), and as a name they stay the text written."""
+    config = load_config(_file(tmp_path, "payload_kg: 1e-3\nseed: 0o17\n"
+                                         "duration_s: 2.5E+0\n"))
+    assert config.payload_kg == float("1e-3") and config.seed == int("17", 8)
+    assert config.duration_s == 2.5
+    assert load_config({"seed": parse_set(["seed=0x1F"])["seed"]}).seed == int("1F", 16)
+    for text in ("1:00", "017", "1_000"):
+        with pytest.raises(ConfigError, match=rf"payload_kg='{text}': expected a number \(a "
+                                              r"number in YAML 1.1 only"):
+            load_config(_file(tmp_path, f"payload_kg: {text}\n"))
+        assert load_config(_file(tmp_path, f"name: {text}\n")).name == text
+    with pytest.raises(ConfigError, match="seed='017': expected an integer"):
+        load_config(_file(tmp_path, "seed: 017\n"))
+    # YAML 1.1's other readings are text too: yes/on are not booleans, a date is a name
+    with pytest.raises(ConfigError, match="sensors.noise='yes': expected true or false"):
+        load_config(_file(tmp_path, "sensors: {noise: yes}\n"))
+    assert load_config(_file(tmp_path, "name: 2001-13-01\n")).name == "2001-13-01"
+
+
+def test_the_builtins_read_the_same_in_both_dialects():
+    """Every built-in scenario holds only what YAML 1.1 (PyYAML's safe_load) and the 1.2
+    dialect read alike, to the type: they load as they always did."""
+    import yaml
+
+    from diablo_drake.config import builtin_dir, list_scenarios
+    from diablo_drake.yaml_io import load_yaml_text
+
+    def typed(data):
+        if isinstance(data, dict):
+            return {k: typed(v) for k, v in data.items()}
+        if isinstance(data, list):
+            return [typed(v) for v in data]
+        return (type(data).__name__, data)
+
+    for name in list_scenarios():
+        text = (builtin_dir() / f"{name}.yaml").read_text()
+        assert typed(load_yaml_text(text, name)) == typed(yaml.safe_load(text)), name
+        load_config(name, warn=False)
+
+
+# --------------------------------------------------------------------------------------------
+# Every accepted value runs: the numbers the modes, the motor and the design read
+# --------------------------------------------------------------------------------------------
+LEG_RANGE = (r"allowed \[controllers.balance.leg_length_min_m=0.06, "
+             r"controllers.balance.leg_length_max_m=0.2681\]")
+PHASE_RANGE = r"allowed \[controllers.balance.dt_s=0.001, 3600\]"
+
+
+@pytest.mark.parametrize("text, match", [
+    *[(f"modes: {{{name}: {value}}}", rf"modes.{name}={re.escape(value)}: {PHASE_RANGE}")
+      for name in ("sit_down_s", "crouch_s", "landing_s", "stand_up_s", "recovery_s",
+                   "max_thrust_s", "max_flight_s", "flight_retract_s", "airborne_s",
+                   "touchdown_s")
+      for value in ("0.0", "1e+300")],
+    *[(f"modes: {{{name}: -1.0}}", rf"modes.{name}=-1.0: {LEG_RANGE}")
+      for name in ("standing_leg_m", "crouch_leg_m", "takeoff_leg_m", "flight_leg_m",
+                   "landing_leg_m")],
+    ("modes: {crawl_leg_m: -1.0}", r"modes.crawl_leg_m=-1.0: allowed range \[0.0375, 0.2681\]"),
+    ("modes: {force_filter_s: -0.001}", r"modes.force_filter_s=-0.001: allowed range \(0, 10\]"),
+    ("modes: {force_filter_s: 0.0}", r"modes.force_filter_s=0.0: allowed range \(0, 10\]"),
+    ("modes: {flight_kp: -1.0e+300}", r"modes.flight_kp=-1e\+300: allowed range \[0, 10000\]"),
+    ("modes: {joint_kd: -1.0}", r"modes.joint_kd=-1.0: allowed range \[0, 1000\]"),
+    ("modes: {airborne_fraction: 0.0}", r"modes.airborne_fraction=0.0: allowed range \(0, 1\]"),
+    ("modes: {recovery_max_tilt_rad: 2.0}", r"modes.recovery_max_tilt_rad=2.0"),
+    ("modes: {crawl_pendulum_rad: 3.0}", r"modes.crawl_pendulum_rad=3.0: allowed range "
+                                         r"\[-1.2, 1.2\]"),
+    ("modes: {step_reflex: {crouch_s: 1.0e-300}}",
+     r"modes.step_reflex.crouch_s=1e-300: shorter than one controller tick "
+     r"\(controllers.balance.dt_s=0.001\)"),
+    ("robot: {motor: {rated_voltage_v: 0.0}}",
+     r"robot.motor.rated_voltage_v=0.0: allowed range \(0, 10000\]"),
+    ("controllers: {balance: {dt_s: 1.0e-9}}",
+     r"controllers.balance.dt_s=1e-09: allowed range \[0.0001, 0.01\]"),
+    ("controllers: {balance: {Q_diag: [1.0e-9, 1.0e-9, 1.0e-9, 1.0e-9, 1.0e-9, 1.0e-9, 1.0e-9,"
+     " 1.0e-9], R_diag: [1.0e+9, 1.0e+9]}}",
+     r"controllers.balance: Q_diag=\[1e-09, .*\] with R_diag=\[1e\+09, 1e\+09\] at "
+     r"dt_s=0.001 gives no stabilising LQR at leg length 0.2 m"),
+    ("terrain: {kind: step, start_x_m: 0.0}",
+     r"terrain.start_x_m=0.0: the step \(x from 0 to 0.5 m\) lies under the robot"),
+    ("terrain: {kind: slope, start_x_m: -1.0}", r"terrain.start_x_m=-1.0: the slope"),
+])
+def test_numbers_that_would_fail_in_the_run_are_refused(tmp_path, text, match):
+    with pytest.raises(ConfigError, match=match) as err:
+        load_config(_file(tmp_path, text + "\n"))
+    assert "\n" not in str(err.value) and str(err.value).startswith(str(tmp_path))
+    assert len(str(err.value)) < 400
+
+
+@pytest.mark.parametrize("text, named", [
+    ("modes: {force_filter_s: -0.001}", "modes.force_filter_s=-0.001"),  # was a "fall"
+    ("controllers: {balance: {Q_diag: [1, 1, 1, 1, 1, 1, 1, 0]}}", "controllers.balance: "),
+    ("terrain: {kind: step, start_x_m: 0.1}", "terrain.start_x_m=0.1"),  # fell at 0.0
+])
+def test_they_exit_2_on_simulate(tmp_path, text, named):
+    path = _file(tmp_path, text + "\n")
+    out = run_cli("simulate", str(path), "--json", "--duration", "0.05", timeout=120)
+    _one_line_exit_2(out, str(path), named)
+    assert out.stdout == ""
+
+
+def test_the_design_rule_accepts_what_scipy_stabilises():
+    """The rule (one DARE of Drake's, at 0.2 m) against scipy's own DARE on the same model:
+    accepted exactly when scipy's gain makes every closed-loop eigenvalue less than 1 in
+    magnitude (scipy raises where no stabilising solution exists)."""
+    import numpy as np
+    import scipy.linalg
+
+    from diablo_drake.config.tree import design_problem
+    from diablo_drake.control import design
+    from diablo_drake.model import planar
+    from diablo_drake.params import BalanceDesign
+
+    nominal = BalanceDesign()
+    A, B, _ = design.balance_state_space(planar.lumped_parameters(0.2))
+    Ad, Bd = design.discretize_zoh(A, B, nominal.dt_s)
+    Q0, R0 = np.array(nominal.Q_diag), np.array(nominal.R_diag)
+    cases = [(Q0, R0), (Q0 / 100, R0 * 100), (Q0 * 100, R0 / 100), (np.r_[0.0, Q0[1:]], R0),
+             (np.r_[Q0[:7], 0.0], R0), (np.r_[Q0[:6], 0.0, Q0[7]], R0), (np.zeros(8), R0),
+             (np.full(8, 1e-9), np.full(2, 1e9))]
+    for Q, R in cases:
+        try:
+            P = scipy.linalg.solve_discrete_are(Ad, Bd, np.diag(Q), np.diag(R))
+            K = np.linalg.solve(np.diag(R) + Bd.T @ P @ Bd, Bd.T @ P @ Ad)
+            stabilises = np.abs(np.linalg.eigvals(Ad - Bd @ K)).max() < 1.0
+        except (np.linalg.LinAlgError, ValueError):
+            stabilises = False
+        accepted = design_problem(BalanceDesign(Q_diag=list(Q), R_diag=list(R))) is None
+        assert accepted == stabilises, (Q, R)
+
+
+def test_a_top_level_list_is_refused_even_with_overrides(tmp_path):
+    path = _file(tmp_path, "- duration_s: 1.0\n")
+    with pytest.raises(ConfigError, match=r"<top level>: expected a mapping with keys"):
+        load_config(path, {"duration_s": 0.02})
+    _one_line_exit_2(run_cli("simulate", str(path), "--set", "duration_s=0.02", timeout=60),
+                     str(path), "<top level>: expected a mapping")
+
+
+def test_a_config_changed_after_loading_is_checked_again():
+    from diablo_drake.diagram import build_diablo_diagram
+    from diablo_drake.simulation import DiabloSimulation
+
+    config = load_config("balance")
+    config.payload_kg = -50.0
+    with pytest.raises(ConfigError, match=r"payload_kg=-50.0: allowed range \[0, 100\]"):
+        DiabloSimulation(config)
+    config = load_config("balance")
+    config.robot.motor.rated_voltage_v = 0.0  # bus_voltage_v's range is 0.25 .. 1.25 x it
+    with pytest.raises(ConfigError, match=r"robot.motor.rated_voltage_v=0.0: allowed range"):
+        build_diablo_diagram(config)
+
+
+def test_a_terrain_at_the_robots_bounds_loads():
+    from diablo_drake.model.terrain import ROBOT_HALF_LENGTH_M, TerrainConfig
+
+    ahead = load_config({"terrain": {"kind": "step", "start_x_m": ROBOT_HALF_LENGTH_M}})
+    behind = load_config({"terrain": {"kind": "step", "start_x_m": -ROBOT_HALF_LENGTH_M - 0.5,
+                                      "length_m": 0.5}})
+    assert ahead.terrain.start_x_m == pytest.approx(0.371 / 2)  # Table I's length
+    assert behind.terrain.length == 0.5
+    with pytest.raises(ConfigError, match="TerrainConfig.start_x_m=0.0: the step"):
+        TerrainConfig(kind="step", start_x_m=0.0)
+
+
+# --------------------------------------------------------------------------------------------
+# Inputs that would wait for ever
+# --------------------------------------------------------------------------------------------
+def test_a_fifo_or_a_device_is_not_read(tmp_path, capsys):
+    import os
+
+    fifo = tmp_path / "scenario.yaml"
+    os.mkfifo(fifo)
+    # nobody writes the FIFO: opened the usual way, each of these would wait for ever
+    assert main(["simulate", str(fifo), "--quiet"]) == 2
+    assert f"{fifo}: is a FIFO, not a regular file" in capsys.readouterr().err
+    assert main(["simulate", "balance", "--params", str(fifo), "--quiet"]) == 2
+    assert f"{fifo}: is a FIFO, not a regular file" in capsys.readouterr().err
+    assert main(["analyze", "--params", "/dev/zero"]) == 2
+    assert "/dev/zero: is a character device, not a regular file" in capsys.readouterr().err
+    assert main(["simulate", str(tmp_path), "--quiet"]) == 2
+    assert "is a folder, not a regular file" in capsys.readouterr().err

@@ -237,15 +237,14 @@ def _design_problem(dt, Q, R, leg_min, leg_max, where) -> str | None:
     else:
         if radius < 1.0:
             return None
-        why = (f"the closed loop's spectral radius is {radius:.9g}, not below 1" if finite
+        why = (f"closed-loop spectral radius {radius:.6g}" if finite
                else "the gain is not finite")
     def numbers(values):
         return "[" + ", ".join(f"{v:.3g}" for v in values) + "]"
 
     return clip(f"{where}: Q_diag={numbers(Q)} with R_diag={numbers(R)} at dt_s={dt:g} gives "
-                f"no stabilising LQR at leg length {leg:g} m ({why}); weight every state "
-                "(Q > 0) and keep Q against R within a few decades of the defaults (Bryson's "
-                "rule)", 390)
+                f"no stabilising LQR at leg length {leg:g} m ({why}); weight every state and "
+                "keep Q against R near the defaults", 300)
 
 
 def to_dict(config: DiabloConfig) -> dict:
