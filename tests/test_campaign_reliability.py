@@ -10,6 +10,7 @@ import csv
 import dataclasses as dc
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -288,3 +289,223 @@ def test_an_exception_in_reproduce_ends_the_pool(monkeypatch):
     pool = [p for p in psutil.Process().children(recursive=True) if p.pid not in before]
     _, alive = psutil.wait_procs(pool, timeout=5)
     assert not alive
+
+
+# -- inputs are never outputs; one campaign per --out ----------------------------------------
+@pytest.mark.parametrize("how", ["same", "symlink", "hardlink", "params", "summary"])
+def test_the_out_is_never_an_input(tmp_path, how):
+    scenario = tmp_path / "scen.yaml"
+    scenario.write_text("duration_s: 0.1\n")
+    args = ["montecarlo", str(scenario), "--n", "1", "--quiet"]
+    out = {"same": scenario, "symlink": tmp_path / "link.csv",
+           "hardlink": tmp_path / "hard.csv", "params": tmp_path / "p.csv",
+           "summary": tmp_path / "r.csv"}[how]
+    if how == "symlink":
+        out.symlink_to(scenario)
+    elif how == "hardlink":
+        os.link(scenario, out)
+    elif how == "params":
+        args = ["montecarlo", "balance", "--n", "1", "--params", str(out), "--quiet"]
+        out.write_text("duration_s: 0.1\n")
+    elif how == "summary":  # a file the campaign writes next to FILE
+        scenario = tmp_path / "r.csv.summary.json"
+        scenario.write_text("duration_s: 0.1\n")
+        args[1] = str(scenario)
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    run = subprocess.run(_cli(*args, "--out", str(out)), capture_output=True, text=True,
+                         timeout=120)
+    assert run.returncode == 2, run.stderr[-2000:]
+    assert "is the input" in run.stderr and "it would be overwritten" in run.stderr
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
+
+
+def test_a_second_campaign_on_the_same_out_exits_2_naming_the_first(tmp_path):
+    """The lock of a running campaign (held here) keeps a second one off its files: it
+    names the pid holding them and writes nothing."""
+    from diablo_drake.analysis.campaign_files import CampaignBusyError, CampaignLock
+
+    out = tmp_path / "runs.csv"
+    with CampaignLock(out) as lock:
+        assert lock.path.read_text() == f"{os.getpid()}\n"
+        with pytest.raises(CampaignBusyError, match=f"pid {os.getpid()}"):
+            CampaignLock(out).__enter__()  # another open file: flock refuses it as well
+        run = subprocess.run(_campaign(out), capture_output=True, text=True, timeout=120)
+        assert run.returncode == 2, run.stderr[-2000:]
+        assert f"another campaign (pid {os.getpid()}) is running on it" in run.stderr
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["runs.csv.lock"]
+    assert not list(tmp_path.iterdir())  # released and removed
+
+
+def test_a_lock_left_by_a_killed_campaign_is_taken_over(tmp_path):
+    from diablo_drake.analysis.campaign_files import CampaignLock
+
+    out = tmp_path / "runs.csv"
+    out.with_name("runs.csv.lock").write_text("999999\n")  # its holder died: no flock
+    with CampaignLock(out) as lock:
+        assert lock.path.read_text() == f"{os.getpid()}\n"
+
+
+def test_n_is_bounded():
+    run = subprocess.run(_cli("montecarlo", "balance", "--n", "4294967296"),
+                         capture_output=True, text=True, timeout=120)
+    assert run.returncode == 2 and "--n=4294967296: allowed range [1, 100000]" in run.stderr
+
+
+# -- waits with an end ------------------------------------------------------------------------
+def test_a_server_that_is_not_dask_exits_2_after_the_timeout(tmp_path):
+    """A socket that accepts and never answers: Dask's Client waits for ever on it."""
+    import socket
+
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen(8)
+    address = f"tcp://127.0.0.1:{server.getsockname()[1]}"
+    try:
+        run = subprocess.run(_cli("montecarlo", "balance", "--n", "2", "--scheduler", address,
+                                  "--connect-timeout", "2", "--out", str(tmp_path / "r.csv")),
+                             capture_output=True, text=True, timeout=120)
+    finally:
+        server.close()
+    assert run.returncode == 2, run.stderr[-2000:]
+    assert f"--scheduler={address}: no scheduler answered within 2 s" in run.stderr
+    assert not list(tmp_path.iterdir())
+
+
+def test_a_cluster_whose_workers_all_leave_fails_keeping_its_rows(tmp_path):
+    from dask.distributed import LocalCluster
+
+    cluster = LocalCluster(n_workers=1, processes=False, threads_per_worker=1,
+                           dashboard_address=None)
+    streamed = []
+
+    def on_row(row):
+        streamed.append(row)
+        if len(streamed) == 2:  # the scheduler stays; its only worker leaves
+            cluster.sync(next(iter(cluster.workers.values())).close)
+
+    try:
+        with pytest.raises(mc.CampaignLostError, match=r"no worker in the cluster .* for 2 s"):
+            mc.run_campaign(Planted(str(tmp_path)), 12, first_seed=4, run=planted_run,
+                            scheduler=cluster.scheduler_address, on_row=on_row,
+                            connect_timeout_s=2.0)  # seeds 1 to 3 fail on purpose
+    finally:
+        with contextlib.suppress(Exception):
+            cluster.close(timeout=5)
+    assert 2 <= len(streamed) < 12
+
+
+# -- resume is strict -------------------------------------------------------------------------
+def _partial(tmp_path, rows, duration=0.5):
+    out = tmp_path / "runs.csv"
+    mc.RowStream(out.with_name("runs.csv.partial"), mc.columns(duration), rows).close()
+    return out, out.with_name("runs.csv.partial")
+
+
+def _ok_row(seed, duration=0.5):
+    row = mc.error_row(seed, duration, None)
+    row.update(fell=False, safe_mode_entered=False, torques_finite=True, success=True,
+               max_abs_pitch_rad=0.01)
+    return row
+
+
+def _resume(out, partial, n=4, retry_errors=False, duration=0.5):
+    from diablo_drake.cli.montecarlo import resumed_rows
+
+    return resumed_rows(out, partial, mc.columns(duration), duration, range(n),
+                        retry_errors=retry_errors)
+
+
+@pytest.mark.parametrize("edit, named", [
+    (lambda text: text.replace(",0.01,", ",\x00.01,", 1), "line 2: a NUL byte"),
+    (lambda text: text.replace(",0.01,", ",abc,", 1), "line 2: max_abs_pitch_rad='abc': "
+                                                       "expected a number"),
+    (lambda text: text.replace("False", "maybe", 1), "line 2: fell='maybe': expected True "
+                                                     "or False"),
+    (lambda text: text + "\xff\xfe binary\n", "line 4: not UTF-8 text"),
+    (lambda text: text.replace("\n", "\n1,2,3\n", 2).replace("\n1,2,3\n", "\n", 1),
+     "line 3: 3 cells, the table has"),
+    (lambda text: text + "x" * 20 + ",\n", "line 4: 2 cells"),
+    (lambda text: text.replace("\n0,", "\nzero,", 1), "line 2: seed='zero'"),
+])
+def test_a_corrupt_partial_is_exit_2_naming_the_line(tmp_path, edit, named):
+    from diablo_drake.yaml_io import ConfigError
+
+    out, partial = _partial(tmp_path, [_ok_row(0), _ok_row(1)])
+    raw = edit(partial.read_text(encoding="utf-8"))
+    partial.write_bytes(raw.encode("utf-8", "surrogateescape") if "\xff" not in raw else
+                        raw.encode("latin-1", "replace"))
+    with pytest.raises(ConfigError, match=re.escape(f"{partial} {named}")):
+        _resume(out, partial)
+
+
+def test_a_corrupt_partial_exits_2_on_the_command_line(tmp_path):
+    out, partial = _partial(tmp_path, [_ok_row(0)])
+    partial.write_text(partial.read_text().replace("True", "\x00", 1))
+    run = subprocess.run(_cli("montecarlo", "balance", "--n", "2", "--duration", "0.5",
+                              "--out", str(out), "--resume"),
+                         capture_output=True, text=True, timeout=120)
+    assert run.returncode == 2, run.stderr[-2000:]
+    assert f"{partial} line 2: a NUL byte" in run.stderr and "Traceback" not in run.stderr
+
+
+@pytest.mark.parametrize("change, named", [
+    (dict(fell=True), "has success=True, but fell=True"),  # a fall written over a success
+    (dict(success=False), "has success=False, but fell=False"),
+    (dict(error="RuntimeError: x"), "has error='RuntimeError: x' and also fell=False"),
+    (dict(fell=None), "has no fell and no error"),
+])
+def test_edited_rows_are_refused(tmp_path, change, named):
+    from diablo_drake.yaml_io import ConfigError
+
+    row = _ok_row(1)
+    row.update(change)
+    out, partial = _partial(tmp_path, [_ok_row(0), row])
+    with pytest.raises(ConfigError, match=re.escape(f"row of seed 1 {named}")):
+        _resume(out, partial)
+
+
+def test_a_seed_twice_is_refused(tmp_path):
+    from diablo_drake.yaml_io import ConfigError
+
+    out, partial = _partial(tmp_path, [_ok_row(0), _ok_row(0)])
+    with pytest.raises(ConfigError, match="has two rows of seed 0"):
+        _resume(out, partial)
+
+
+def test_a_resume_file_is_size_checked_before_it_is_read(tmp_path):
+    from diablo_drake.analysis.campaign_files import table_limit
+    from diablo_drake.yaml_io import ConfigError
+
+    out, partial = _partial(tmp_path, [_ok_row(0)])
+    partial.unlink()
+    partial.symlink_to("/dev/zero")  # read, it never ends
+    with pytest.raises(ConfigError, match="is a character device, not a regular file"):
+        _resume(out, partial)
+    partial.unlink()
+    with partial.open("wb") as f:  # sparse: no disk, no memory unless read
+        f.truncate(table_limit(4) + 1)
+    with pytest.raises(ConfigError, match="larger than .* kB, more than a table of this "
+                                          "campaign holds"):
+        _resume(out, partial)
+
+
+def test_retry_errors_runs_the_error_rows_again(tmp_path):
+    error = mc.error_row(0, 0.5, "RuntimeError: an old bug")
+    out, partial = _partial(tmp_path, [error, _ok_row(1)])
+    assert [r["seed"] for r in _resume(out, partial, n=2)] == [0, 1]
+    assert [r["seed"] for r in _resume(out, partial, n=2, retry_errors=True)] == [1]
+    # without the flag the old error is kept, nothing runs, and the exit code says so
+    run = subprocess.run(_cli("montecarlo", "balance", "--n", "2", "--duration", "0.5",
+                              "--out", str(out), "--resume", "--quiet"),
+                         capture_output=True, text=True, timeout=120)
+    assert run.returncode == 1 and "an old bug" in run.stdout, run.stderr[-2000:]
+    assert _read(out)[0]["error"] == "RuntimeError: an old bug"
+    _partial(tmp_path, [error, _ok_row(1)])
+    run = subprocess.run(_cli("montecarlo", "balance", "--n", "2", "--duration", "0.5",
+                              "--workers", "1", "--out", str(out), "--resume",
+                              "--retry-errors", "--quiet"),
+                         capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr[-2000:]
+    rows = _read(out)
+    assert rows[0]["error"] == "" and rows[0]["fell"] in ("True", "False")  # run again
+    assert rows[1]["max_abs_pitch_rad"] == "0.01"  # kept as it was
