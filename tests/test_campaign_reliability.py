@@ -167,7 +167,9 @@ def test_failed_runs_become_rows_and_cost_no_other_run(tmp_path):
     assert runs == {0: 1, 1: 2, 2: 2, 3: 2, 4: 1, 5: 1}
 
 
-def test_the_scheduler_dying_keeps_the_rows_and_does_not_hang(tmp_path):
+def _broken_after_two_rows(breaking):
+    """An in-process cluster of one worker, the rows streamed from it, and an ``on_row``
+    that calls ``breaking(cluster)`` once two rows are in."""
     from dask.distributed import LocalCluster
 
     cluster = LocalCluster(n_workers=1, processes=False, threads_per_worker=1,
@@ -177,8 +179,14 @@ def test_the_scheduler_dying_keeps_the_rows_and_does_not_hang(tmp_path):
     def on_row(row):
         streamed.append(row)
         if len(streamed) == 2:
-            cluster.sync(cluster.scheduler.close)
+            breaking(cluster)
 
+    return cluster, streamed, on_row
+
+
+def test_the_scheduler_dying_keeps_the_rows_and_does_not_hang(tmp_path):
+    cluster, streamed, on_row = _broken_after_two_rows(
+        lambda cluster: cluster.sync(cluster.scheduler.close))
     t0 = time.monotonic()
     try:
         with pytest.raises(mc.CampaignLostError, match="lost the cluster"):
@@ -372,17 +380,8 @@ def test_a_server_that_is_not_dask_exits_2_after_the_timeout(tmp_path):
 
 
 def test_a_cluster_whose_workers_all_leave_fails_keeping_its_rows(tmp_path):
-    from dask.distributed import LocalCluster
-
-    cluster = LocalCluster(n_workers=1, processes=False, threads_per_worker=1,
-                           dashboard_address=None)
-    streamed = []
-
-    def on_row(row):
-        streamed.append(row)
-        if len(streamed) == 2:  # the scheduler stays; its only worker leaves
-            cluster.sync(next(iter(cluster.workers.values())).close)
-
+    cluster, streamed, on_row = _broken_after_two_rows(  # the scheduler stays, its worker goes
+        lambda cluster: cluster.sync(next(iter(cluster.workers.values())).close))
     try:
         with pytest.raises(mc.CampaignLostError, match=r"no worker in the cluster .* for 2 s"):
             mc.run_campaign(Planted(str(tmp_path)), 12, first_seed=4, run=planted_run,
