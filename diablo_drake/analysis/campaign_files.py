@@ -13,7 +13,8 @@ file that the next campaign takes over.
 Reading a table back for ``--resume`` trusts nothing in it: the file must be a regular file
 of a bounded size, UTF-8 without NUL bytes, each record with one cell per column; a record
 that breaks this is a :class:`~diablo_drake.yaml_io.ConfigError` naming its line. Only the
-last record may be cut short (a writer killed in the middle of it): it is left out.
+last record may be cut short (a writer killed in the middle of it, so no line end after it):
+it is left out.
 """
 
 from __future__ import annotations
@@ -120,12 +121,10 @@ def read_records(path: Path, limit: int) -> tuple[list[str], list[tuple[int, lis
         raise ConfigError(f"{path} line {reader.line_num}: not CSV ({err})") from None
     if header is None:
         raise ConfigError(f"{path}: empty; a campaign's table has a header line")
-    cut = not text.endswith("\n")
-    for k, (where, record) in enumerate(records):
+    if records and not text.endswith("\n"):  # a writer killed in the middle of its row
+        records.pop()
+    for where, record in records:
         if len(record) != len(header):
-            if cut and k == len(records) - 1:  # a writer killed in the middle of the row
-                records.pop()
-                break
             raise ConfigError(f"{path} line {where}: {len(record)} cells, the table has "
                               f"{len(header)} columns ({short(','.join(record))})")
     return header, records
@@ -143,7 +142,7 @@ def _typed(key: str, text: str):
             raise ValueError("expected True or False")
         return text == "True"
     if key == "seed":
-        if not text.isdigit() or int(text) >= 2**32:
+        if not (text.isascii() and text.isdigit()) or int(text) >= 2**32:
             raise ValueError("expected a seed, a whole number in [0, 2**32)")
         return int(text)
     try:
