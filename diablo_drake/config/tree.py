@@ -239,6 +239,7 @@ def _design_problem(dt, Q, R, leg_min, leg_max, where) -> str | None:
             return None
         why = (f"closed-loop spectral radius {radius:.6g}" if finite
                else "the gain is not finite")
+
     def numbers(values):
         return "[" + ", ".join(f"{v:.3g}" for v in values) + "]"
 
