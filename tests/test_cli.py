@@ -62,7 +62,7 @@ def test_bad_weights_and_unknown_keys_exit_2(tmp_path, capsys):
     bad_q.write_text("balance: {Q_diag: [-1, 1, 1, 1, 1, 1, 1, 1]}\n")
     assert main(["analyze", "--params", str(bad_q)]) == 2
     # the balance design's one validator: the same declared range as a scenario's
-    assert "balance.Q_diag[0]=-1.0: allowed range (0, 1e+09]" in capsys.readouterr().err
+    assert "balance.Q_diag[0]=-1.0: allowed range [0, 1e+09]" in capsys.readouterr().err
     unknown = tmp_path / "u.yaml"
     unknown.write_text("balance: {q_diagonal: [1]}\n")
     assert main(["analyze", "--params", str(unknown)]) == 2
