@@ -26,7 +26,8 @@ import dataclasses as dc
 import math
 from pathlib import Path
 
-from diablo_drake.fields import check, load, sibling, spec
+from diablo_drake.fields import check, sibling, spec
+from diablo_drake.loader import load
 from diablo_drake.yaml_io import read_yaml_data
 
 GRAVITY = 9.81  # m/s^2

@@ -1,6 +1,6 @@
 """The config tree :class:`DiabloConfig`, and how it is found, loaded and written out.
 
-Loading is :func:`diablo_drake.fields.load` (typed records straight from the YAML data, with
+Loading is :func:`diablo_drake.loader.load` (typed records straight from the YAML data, with
 ``yaml_load_typed``'s semantics) and checking is :func:`diablo_drake.fields.check` (the ranges
 each record declares), both in :func:`load_config`.
 """
@@ -38,18 +38,10 @@ from diablo_drake.control.commands import CommandProfile
 from diablo_drake.control.modes import ModeConfig
 from diablo_drake.control.supervisor import SupervisorConfig
 from diablo_drake.estimation.complementary import EstimatorConfig
-from diablo_drake.fields import (
-    check,
-    check_types,
-    did_you_mean,
-    is_record,
-    load,
-    record_items,
-    spec,
-    spec_of,
-)
+from diablo_drake.fields import check, is_record, record_items, spec, spec_of
 from diablo_drake.hardware.faults import Fault
 from diablo_drake.hardware.sensors import SensorNoise
+from diablo_drake.loader import check_types, did_you_mean, load
 from diablo_drake.model.terrain import TerrainConfig
 from diablo_drake.params import MAX_DURATION_S, BalanceDesign, DiabloParams
 from diablo_drake.yaml_io import (

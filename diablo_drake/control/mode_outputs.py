@@ -4,7 +4,7 @@ stack is not in charge (:class:`ModeTorque`), and the C++ switches that pass the
 the stack's torques as they are in balance (:func:`add_mode_switches`). The mode itself is
 :class:`diablo_drake.control.modes.ModeManager`'s."""
 
-# No `from __future__ import annotations`: the config loader (diablo_drake.fields.load)
+# No `from __future__ import annotations`: the config loader (diablo_drake.loader.load)
 # reads the config dataclasses' real types.
 
 import math

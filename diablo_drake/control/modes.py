@@ -32,7 +32,7 @@ off a step's far side, lifted) keeps the legs out and the wheels at their ground
 by an edge they cannot climb start the jump with the reflex's short crouch.
 """
 
-# No `from __future__ import annotations`: the config loader (diablo_drake.fields.load)
+# No `from __future__ import annotations`: the config loader (diablo_drake.loader.load)
 # reads this module's config dataclasses' real types.
 
 import dataclasses as dc

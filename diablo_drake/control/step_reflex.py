@@ -26,7 +26,7 @@ lays the head on the step; thrusting at once, with the rods leaning 0.2-0.3 rad 
 throws the robot up and onto the step.
 """
 
-# No `from __future__ import annotations`: the config loader (diablo_drake.fields.load)
+# No `from __future__ import annotations`: the config loader (diablo_drake.loader.load)
 # reads the config dataclass's real types.
 
 import dataclasses as dc

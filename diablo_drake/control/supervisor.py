@@ -31,7 +31,7 @@ own ``torque_command`` output can therefore be non-finite for up to ``check_peri
 plant of one's own must refuse it as the station's drives do.
 """
 
-# No `from __future__ import annotations`: the config loader (diablo_drake.fields.load)
+# No `from __future__ import annotations`: the config loader (diablo_drake.loader.load)
 # reads this module's config dataclasses' real types.
 
 import dataclasses as dc

@@ -19,7 +19,7 @@ speed from the wheels, x = R (pitch + hip + wheel), averaged over the two legs (
 :mod:`diablo_drake.model.kinematics`).
 """
 
-# No `from __future__ import annotations`: the config loader (diablo_drake.fields.load)
+# No `from __future__ import annotations`: the config loader (diablo_drake.loader.load)
 # reads this module's config dataclasses' real types.
 
 import dataclasses as dc

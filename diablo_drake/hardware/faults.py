@@ -21,7 +21,7 @@ Motor fault (:class:`MotorFaults`, between the motor envelope and the plant):
   driver in current limit, a hot winding).
 """
 
-# No `from __future__ import annotations`: the config loader (diablo_drake.fields.load)
+# No `from __future__ import annotations`: the config loader (diablo_drake.loader.load)
 # reads this module's config dataclasses' real types.
 
 import dataclasses as dc

@@ -2,7 +2,7 @@
 wheel track or a step across both, registered on a plant's world body (:func:`add_terrain`)
 from the same blocks the MuJoCo model is built of (:func:`terrain_boxes`)."""
 
-# No `from __future__ import annotations`: the config loader (diablo_drake.fields.load)
+# No `from __future__ import annotations`: the config loader (diablo_drake.loader.load)
 # reads TerrainConfig's real types.
 
 import dataclasses as dc
