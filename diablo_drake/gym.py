@@ -223,6 +223,11 @@ def _model_key(config) -> dict:
     return to_dict(dc.replace(config, seed=0))
 
 
+#: The longest env step: the balance's slow modes are at 2-4 rad/s, so a policy acting less
+#: often than this only watches the robot fall.
+MAX_ENV_STEP_S = 1.0
+
+
 class DiabloEnv(DrakeGymEnv):
     """DIABLO balancing under its model-based stack, as a Gymnasium environment (see the
     module docstring for the spaces, the reward, termination and reset).
@@ -265,6 +270,10 @@ class DiabloEnv(DrakeGymEnv):
                 and abs(periods - round(periods)) < 1e-6):
             raise ValueError(f"DiabloEnv: time_step={time_step!r}: must be a whole number of "
                              f"controller periods ({dt:g} s)")
+        if float(time_step) > MAX_ENV_STEP_S:
+            raise ValueError(f"DiabloEnv: time_step={time_step!r}: allowed up to "
+                             f"{MAX_ENV_STEP_S:g} s (a policy that acts less often does not "
+                             "balance the robot)")
         if render_mode not in (None, "human"):
             raise ValueError(f"DiabloEnv: render_mode={render_mode!r}: allowed None, 'human'")
         if target_speed_mps is not None and not math.isfinite(float(target_speed_mps)):

@@ -135,3 +135,29 @@ def test_command_vector_checks_fields_as_yaml_commands(fields, named):
     with pytest.raises(ValueError, match=r"^command_vector: ") as err:
         dd.command_vector(**fields)
     assert named in str(err.value)
+
+
+# --------------------------------------------------------------------------------------------
+# Small inputs refused before any work
+# --------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("argv, named", [
+    (["simulate", "balance", "--duration", "0.01", "--hold", "-1"],
+     "--hold=-1.0: allowed range [0, 3600]"),
+    (["simulate", "balance", "--duration", "0.01", "--hold", "nan"], "--hold=nan"),
+    (["teleop", "balance", "--duration", "nan"], "--duration=nan"),
+])
+def test_hold_and_teleop_durations_are_checked(capsys, argv, named):
+    from diablo_drake.cli import main
+
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and named in err[0], err
+
+
+def test_the_gym_step_is_bounded():
+    pytest.importorskip("gymnasium")
+    from diablo_drake.gym import MAX_ENV_STEP_S, DiabloEnv
+
+    with pytest.raises(ValueError, match=r"time_step=1000000.0: allowed up to 1 s"):
+        DiabloEnv(time_step=1e6)
+    assert MAX_ENV_STEP_S == 1.0

@@ -21,6 +21,8 @@ from diablo_drake.cli.options import (
     quiet_flag,
     scenario_arg,
 )
+from diablo_drake.fields import check_number
+from diablo_drake.params import MAX_DURATION_S
 from diablo_drake.progress import progress_for
 
 
@@ -71,6 +73,8 @@ def run(args) -> int:
     rate = args.realtime_rate
     if rate is not None:
         check_realtime_rate(rate)
+    if args.hold is not None:  # before the run: it comes after it
+        check_number("", "--hold", args.hold, 0.0, MAX_DURATION_S)
     end = scenario.duration_s if duration is None else duration
     try:  # a bar or lines on stderr, for runs that take more than 10 s of wall time
         with progress_for("simulate", total=end, unit="s", quiet=args.quiet,

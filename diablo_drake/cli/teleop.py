@@ -29,13 +29,15 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    from diablo_drake.config import ScenarioWarning
+    from diablo_drake.config import ScenarioWarning, check_duration
     from diablo_drake.teleop import KEYS, Teleop
     from diablo_drake.viewer import make_meshcat
 
     config = config_from_args(args, "teleop")
     rate = 1.0 if args.realtime_rate is None else args.realtime_rate
     check_realtime_rate(rate)
+    if args.duration is not None:
+        check_duration(args.duration)
     meshcat = make_meshcat()
     teleop = Teleop(config, meshcat=meshcat)
     teleop.add_controls()
