@@ -161,3 +161,28 @@ def test_the_gym_step_is_bounded():
     with pytest.raises(ValueError, match=r"time_step=1000000.0: allowed up to 1 s"):
         DiabloEnv(time_step=1e6)
     assert MAX_ENV_STEP_S == 1.0
+
+
+def test_mode_requests_are_found_by_bisection_as_the_scan_found_them():
+    """25 000 requests were a linear scan each tick; the bisection gives the scan's answer
+    (the scan, written out here, is the oracle) for times on, between and around them."""
+    import random
+
+    from diablo_drake.control.commands import CommandProfile
+
+    def scan(requests, t):
+        code = -1.0
+        for t_k, mode in requests:
+            if t >= t_k:
+                code = float(mode)
+        return code
+
+    rng = random.Random(3)
+    for requests in ([], [(0.0, 2)], [(0.5, 1), (0.5004, 3), (2.0, 4)],
+                     [(k * 0.001, rng.randrange(7)) for k in range(25000)],
+                     [(1.0, 1), (0.5, 2)]):  # out of order: the list's order decides
+        profile = CommandProfile(times=(0.0,), values={}, mode_requests=tuple(requests))
+        probes = [-1.0, 0.0, 0.5, 0.50039, 0.5004, 1.9999, 2.0, 30.0]
+        probes += [t for t, _ in requests[:50]] + [rng.uniform(0, 26) for _ in range(200)]
+        for t in probes:
+            assert profile.mode_request(t) == scan(requests, t), (requests[:3], t)

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import bisect
 import dataclasses as dc
+import functools
 import math
 
 import numpy as np
@@ -89,11 +90,19 @@ class CommandProfile:
         ])
 
     def mode_request(self, t: float) -> float:
-        code = -1.0
-        for t_k, mode in self.mode_requests:
-            if t >= t_k:
-                code = float(mode)
-        return code
+        """The code of the last request made by ``t`` (-1: none): a bisection over the
+        requests' times (a scenario may hold thousands; the controller asks every tick)."""
+        times = self._request_times
+        if times is None:  # not in time order: the last one made by t, in the list's order
+            return next((float(m) for t_k, m in reversed(self.mode_requests) if t >= t_k),
+                        -1.0)
+        k = bisect.bisect_right(times, t) - 1
+        return float(self.mode_requests[k][1]) if k >= 0 else -1.0
+
+    @functools.cached_property
+    def _request_times(self) -> tuple | None:
+        times = tuple(t_k for t_k, _ in self.mode_requests)
+        return times if all(a < b for a, b in zip(times[:-1], times[1:], strict=True)) else None
 
 
 @TemplateSystem.define("CommandSource_", T_list=SCALARS)
