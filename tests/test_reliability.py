@@ -186,3 +186,22 @@ def test_mode_requests_are_found_by_bisection_as_the_scan_found_them():
         probes += [t for t, _ in requests[:50]] + [rng.uniform(0, 26) for _ in range(200)]
         for t in probes:
             assert profile.mode_request(t) == scan(requests, t), (requests[:3], t)
+
+
+def test_a_name_with_control_characters_is_refused():
+    with pytest.raises(dd.ConfigError, match=r"name='a\\x1b\[31mred': control characters"):
+        dd.load_config({"name": "a\x1b[31mred"})
+    assert dd.load_config({"name": "straight, 2 m/s (ü)"}).name == "straight, 2 m/s (ü)"
+
+
+def test_an_html_that_cannot_be_written_is_one_line_exit_2(capsys):
+    import os
+
+    from diablo_drake.cli import main
+
+    if not os.path.exists("/dev/full"):
+        pytest.skip("no /dev/full here")
+    assert main(["simulate", "balance", "--duration", "0.01", "--html", "/dev/full",
+                 "--quiet"]) == 2
+    err = [line for line in capsys.readouterr().err.splitlines() if "warning" not in line]
+    assert err == ["diablo-drake simulate: error: No space left on device"], err

@@ -79,8 +79,8 @@ def run(args) -> int:
     try:  # a bar or lines on stderr, for runs that take more than 10 s of wall time
         with progress_for("simulate", total=end, unit="s", quiet=args.quiet,
                           after_s=10.0) as progress:
-            result = run_scenario(scenario, duration=duration, html=args.html,
-                                  meshcat=meshcat, progress=progress,
+            result = run_scenario(scenario, duration=duration, meshcat=meshcat,
+                                  progress=progress,
                                   realtime_rate=(1.0 if rate is None else rate) if meshcat
                                   else rate)
     except Exception as err:  # a software error: not a fall, not bad input
@@ -90,9 +90,12 @@ def run(args) -> int:
                               "fell": None}))
         return 1
     written, failed = {}, None
-    if args.html:
-        written["html"] = str(args.html)
     try:  # checked before the run; should one fail now, --json still prints the metrics
+        if args.html:
+            from diablo_drake.scenarios.replay import write_html
+
+            write_html(result, args.html)
+            written["html"] = str(args.html)
         if args.log:
             write_csv(result, args.log)
             written["log"] = str(args.log)

@@ -129,7 +129,10 @@ class DiabloConfig:
     def check_rules(self, prefix: str) -> str | None:
         """The rules across the tree's records: the command breakpoints (the first at t = 0,
         then sorted and spaced), the step reflex's crouch at least one controller tick, and
-        a balance design whose LQR stabilises (:func:`design_problem`)."""
+        a balance design whose LQR stabilises (:func:`design_problem`), and a name that
+        prints as it reads (no control characters: they would reach the terminal)."""
+        if any(ord(c) < 32 or 127 <= ord(c) < 160 for c in self.name):
+            return f"{prefix}name={short(self.name)}: control characters are not allowed"
         prev_t = None
         for k, point in enumerate(self.commands):
             t = float(point.t)
