@@ -4,7 +4,9 @@ their partial files) on every exit path, and exit 130 or 143."""
 from __future__ import annotations
 
 import contextlib
+import importlib.util
 import signal
+import sys
 import threading
 
 
@@ -39,3 +41,61 @@ def interrupts_raise():
     finally:
         for sig, previous in old.items():
             signal.signal(sig, previous)
+
+
+_SIGINTS: list[int] = []
+
+
+def _remember_sigint(signum, frame):
+    _SIGINTS.append(signum)
+    raise KeyboardInterrupt
+
+
+class _SigintAfterImport:
+    """A meta-path finder for ``pydrake``: its package is executed with SIGINT blocked, so
+    a Ctrl-C during it arrives once it is imported. Interrupted inside, pydrake's C++
+    start-up prints its own stack to stderr (before any Python handler could hide it)."""
+
+    names = ("pydrake",)
+
+    def find_spec(self, name, path=None, target=None):
+        if name not in self.names:
+            return None
+        sys.meta_path.remove(self)  # the real finders, once
+        try:
+            spec = importlib.util.find_spec(name)
+        finally:
+            sys.meta_path.insert(0, self)
+        if spec is not None and spec.loader is not None:
+            spec.loader = _BlockedLoader(spec.loader)
+        return spec
+
+
+class _BlockedLoader:
+    def __init__(self, loader):
+        self.loader = loader
+
+    def create_module(self, spec):
+        return self.loader.create_module(spec)
+
+    def exec_module(self, module):
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        try:
+            self.loader.exec_module(module)
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+def remember_sigint() -> None:
+    """From now on a SIGINT raises KeyboardInterrupt as Python's own handler does, and is
+    remembered (:func:`sigint_arrived`); during pydrake's import it waits until the import
+    is done. An extension module whose import it still interrupts reports it as an
+    ImportError, which is then known to be the Ctrl-C."""
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, _remember_sigint)
+        if "pydrake" not in sys.modules:
+            sys.meta_path.insert(0, _SigintAfterImport())
+
+
+def sigint_arrived() -> bool:
+    return bool(_SIGINTS)

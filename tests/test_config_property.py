@@ -184,7 +184,8 @@ def _strategy(name: str):
 def _obey_rules(tree: dict) -> None:
     """The tree's rules across records, which no single field's range says: a step or a
     slope clear of the robot at the start (TerrainConfig.check_rules), the reflex's crouch
-    at least one controller tick (DiabloConfig.check_rules)."""
+    and the gyro bias's time constant at least one controller tick, the initial mode
+    fitting the pose (DiabloConfig.check_rules)."""
     terrain = tree.get("terrain", {})
     if _get(tree, "terrain.kind") != "flat":
         start = float(_get(tree, "terrain.start_x_m"))
@@ -194,6 +195,13 @@ def _obey_rules(tree: dict) -> None:
     dt = float(_get(tree, "controllers.balance.dt_s"))
     if float(_get(tree, "modes.step_reflex.crouch_s")) < dt:
         _set(tree, "modes.step_reflex.crouch_s", dt)
+    if 0.0 < float(_get(tree, "estimator.gyro_bias_time_constant_s")) < dt:  # off or >= dt
+        _set(tree, "estimator.gyro_bias_time_constant_s", dt)
+    # the initial mode fits the pose (DiabloConfig.check_rules): else the pose's own mode
+    crawl = _get(tree, "initial.pose") == "crawl"
+    fitting = ("balance", "crawl") if crawl else ("balance", "sit_down")
+    if tree.get("modes", {}) is not None and _get(tree, "modes.initial_mode") not in fitting:
+        _set(tree, "modes.initial_mode", "crawl" if crawl else "balance")
 
 
 @st.composite

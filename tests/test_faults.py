@@ -224,7 +224,8 @@ def test_short_dropout_rides_through(tmp_path):
 
 @pytest.mark.parametrize("fault, safe", [
     ("{t: 0.8, duration_s: 0.5, kind: imu_stuck}", "imu stale"),
-    ("{t: 0.8, duration_s: 0.5, kind: encoder_stuck, target: left_knee}", None),
+    ("{t: 0.8, duration_s: 0.5, kind: encoder_stuck, target: left_knee}",
+     "left_knee encoder stale"),
     ("{t: 0.8, duration_s: 0.5, kind: motor_weak, target: left_wheel, fraction: 0.3}", None),
     ("{t: 0.8, duration_s: 0.5, kind: motor_weak, target: all, fraction: 0.0}",
      "head near the ground"),
@@ -234,3 +235,38 @@ def test_faults_ride_through_or_enter_safe_mode(tmp_path, fault, safe):
     assert m["safe_mode_reason"] == safe
     if safe is None:
         assert not m["fell"]
+
+
+@pytest.mark.parametrize("case", range(6))
+def test_a_stuck_encoder_is_caught_in_every_mode_and_from_the_start(tmp_path, case):
+    """The faults table's mode rows: the watchdog names the stuck encoder stale_s after the
+    fault (the supervisor's own periods: the first check at or after the fault sees the
+    first stuck frame, then stale_ticks repeats), in balance, sit-down, crawl, stand-up and
+    the jump's crouch."""
+    import re
+
+    from diablo_drake.analysis.faults import MODE_CASES, run_case
+    from diablo_drake.control.supervisor import SupervisorConfig
+
+    label, fault, setting = MODE_CASES[case]
+    t_fault = float(re.search(r"t: ([0-9.]+)", fault).group(1))
+    cfg = SupervisorConfig()
+    m = run_case(fault, t_fault + 0.3, tmp_path, setting)
+    motor = re.search(r"target: (\w+)", fault).group(1)
+    assert m["safe_mode_reason"] == f"{motor} encoder stale", label
+    assert m["safe_mode_time_s"] == pytest.approx(
+        t_fault + cfg.stale_ticks * cfg.check_period, abs=1e-9), label
+    assert m["torques_finite"] and m["simulator_error"] is None
+
+
+def test_without_noise_a_stuck_encoder_at_rest_is_not_told_from_a_joint_at_rest(tmp_path):
+    """The stated condition: noise-free drivers repeat their rates at rest too, so the
+    staleness checks are off without noise (the robot rides on the frozen reading)."""
+    path = tmp_path / "fault.yaml"
+    path.write_text("duration_s: 1.0\nsensors: {noise: false}\n"
+                    "faults: [{t: 0.5, duration_s: 0.5, kind: encoder_stuck, "
+                    "target: left_knee}]\n")
+    from diablo_drake.scenarios.run import run_scenario
+
+    m = run_scenario(load_scenario(path)).metrics
+    assert not m["safe_mode_entered"]

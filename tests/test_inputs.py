@@ -326,6 +326,20 @@ BAD_NUMBERS = [
     ("robot: {motor: {mass_kg: 0.0}}", r"robot.motor.mass_kg=0.0: allowed range \(0, 10000\]"),
     ("robot: {motor: {encoder_counts_per_rev: 0}}",
      r"robot.motor.encoder_counts_per_rev=0: allowed \[1, 16777216\]"),
+    # the estimator's Euler corrections step dt / tau: at most 1 (control's 1 ms period)
+    ("estimator: {attitude_time_constant_s: 0.0005}",
+     r"estimator.attitude_time_constant_s=0.0005: allowed \[controllers.balance.dt_s=0.001,"),
+    ("estimator: {heading_time_constant_s: 1.0e-6}",
+     r"estimator.heading_time_constant_s=1e-06: allowed \[controllers.balance.dt_s=0.001,"),
+    ("estimator: {gyro_bias_time_constant_s: 0.0002}",
+     r"estimator.gyro_bias_time_constant_s=0.0002: 0 \(off\) or at least one controller"),
+    # the mode at t = 0 fits the pose
+    ("modes: {initial_mode: jump}",
+     r"modes.initial_mode='jump': with initial.pose='standing' allowed \['balance', 'sit_down'\]"),
+    ("modes: {initial_mode: recovery}\ninitial: {pose: trim}",
+     r"modes.initial_mode='recovery': with initial.pose='trim'"),
+    ("modes: {initial_mode: stand_up}\ninitial: {pose: crawl}",
+     r"modes.initial_mode='stand_up': with initial.pose='crawl' allowed \['balance', 'crawl'\]"),
 ]
 
 

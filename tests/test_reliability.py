@@ -145,6 +145,10 @@ def test_command_vector_checks_fields_as_yaml_commands(fields, named):
      "--hold=-1.0: allowed range [0, 3600]"),
     (["simulate", "balance", "--duration", "0.01", "--hold", "nan"], "--hold=nan"),
     (["teleop", "balance", "--duration", "nan"], "--duration=nan"),
+    # the table's runs must outlast their latest fault (1.5 s); checked before the runs,
+    # whose own check would name a temporary file
+    (["faults", "--duration", "0.5"], "--duration=0.5: allowed (the latest fault's t=1.5,"),
+    (["faults", "--duration", "-1"], "--duration=-1.0"),
 ])
 def test_hold_and_teleop_durations_are_checked(capsys, argv, named):
     from diablo_drake.cli import main
@@ -152,6 +156,7 @@ def test_hold_and_teleop_durations_are_checked(capsys, argv, named):
     assert main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and named in err[0], err
+    assert "tmp" not in err[0]
 
 
 def test_the_gym_step_is_bounded():
@@ -205,3 +210,30 @@ def test_an_html_that_cannot_be_written_is_one_line_exit_2(capsys):
                  "--quiet"]) == 2
     err = [line for line in capsys.readouterr().err.splitlines() if "warning" not in line]
     assert err == ["diablo-drake simulate: error: No space left on device"], err
+
+
+def test_ctrl_c_at_any_moment_is_one_line_and_exit_130():
+    """SIGINT once the entry point runs, while the CLI, NumPy or Drake is still being
+    imported, or during the work: one line, exit 130 (or 0 had the command finished), never
+    a traceback. pydrake reports an interrupted import as an ImportError after logging it:
+    both are the Ctrl-C. (Before the entry point runs, a Ctrl-C interrupts Python's own
+    start-up, which prints its traceback.)"""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    start = ("import sys; import diablo_drake.entry as entry; "
+             "print('started', file=sys.stderr, flush=True); sys.exit(entry.main())")
+    for delay in (0.0, 0.05, 0.15, 0.3, 0.45, 0.6, 0.8, 1.0, 1.3, 1.7, 2.5):
+        p = subprocess.Popen([sys.executable, "-c", start, "analyze"],
+                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        assert p.stderr.readline() == "started\n"
+        time.sleep(delay)
+        p.send_signal(signal.SIGINT)
+        err = p.communicate(timeout=120)[1]
+        lines = err.strip().splitlines()
+        if p.returncode == 0:
+            continue
+        assert p.returncode == 130 and len(lines) == 1, (delay, p.returncode, err[-2000:])
+        assert lines[0].endswith("interrupted"), (delay, err)

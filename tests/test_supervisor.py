@@ -69,7 +69,8 @@ class Harness:
         for _ in range(n):
             if fresh:  # a live sensor: every frame differs
                 self.set(imu=self.imu + RNG.normal(0, 1e-3, IMU.size),
-                         estimate=self.estimate + 1e-9)
+                         estimate=self.estimate + 1e-9,
+                         joints=self.joints + RNG.normal(0, 1e-3, JOINTS.size))
             sub = self.supervisor.GetMyMutableContextFromRoot(self.ctx)
             sub.SetDiscreteState(self.supervisor.EvalUniquePeriodicDiscreteUpdate(sub))
             self.ctx.SetTime(self.ctx.get_time() + CFG.dt_s)
@@ -195,6 +196,40 @@ def test_watchdog_catches_a_repeated_frame(port, reason):
     tick_with_one_port_frozen()  # repeated for n periods = stale_s
     assert REASONS[int(h.status()["reason"])] == reason
     assert h.status()["safe_since_s"] == pytest.approx((2 + n) * CFG.dt_s)
+
+
+@pytest.mark.parametrize("motor", ACTUATORS.names)
+def test_watchdog_catches_a_frozen_encoder_and_names_it(motor):
+    """A stuck encoder's driver rate reads 0 while every other channel stays live: the
+    motor is named after stale_ticks checks, not one before."""
+    h = Harness()
+    h.tick(3)
+    i_rate = JOINTS[f"{motor}_rate"]
+    for k in range(CFG.stale_ticks + 1):
+        joints = h.joints + RNG.normal(0, 1e-3, JOINTS.size)
+        joints[i_rate] = 0.0
+        h.set(joints=joints, imu=h.imu + 1e-3, estimate=h.estimate + 1e-9)
+        h.tick(1, fresh=False)
+        # the first zero is new; it has repeated stale_ticks times after k = stale_ticks
+        assert h.status()["safe"] == (1.0 if k == CFG.stale_ticks else 0.0)
+    assert REASONS[int(h.status()["reason"])] == f"{motor} encoder stale"
+
+
+@pytest.mark.parametrize("port", ["imu", "joints"])
+def test_watchdog_counts_a_frame_stuck_from_the_start_like_any_other(port):
+    """No frame before t = 0: a frame stuck from the first check (equal to the watchdog's
+    zero-initialised state, say) trips after stale_ticks repeats, as one stuck later
+    does."""
+    h = Harness()
+    h.set(**{port: np.zeros(IMU.size if port == "imu" else JOINTS.size)})
+    for _ in range(CFG.stale_ticks):
+        assert h.status()["safe"] == 0.0
+        h.set(estimate=h.estimate + 1e-9,
+              **({"joints": h.joints + 1e-3} if port == "imu" else {"imu": h.imu + 1e-3}))
+        h.tick(1, fresh=False)
+    assert h.status()["safe"] == 0.0  # the first check saw a new frame
+    h.tick(1, fresh=False)
+    assert h.status()["safe"] == 1.0
 
 
 def test_watchdog_off_for_noise_free_sensors():

@@ -6,8 +6,9 @@ plain keyword arguments, never the parsed ones. The subcommands import the libra
 NumPy, the optional extras) inside ``run``, so that ``--help`` and a bad flag answer fast.
 
 Bad input raises an :class:`~diablo_drake.errors.InputError` (``UsageError``,
-``ConfigError``, ``DesignError``, ``RenderError``, ...): one line, exit code 2. Anything
-else is a bug: its traceback, exit code 1.
+``ConfigError``, ``DesignError``, ``RenderError``, ...): one line, exit code 2. Ctrl-C is
+one line, exit code 130 (long commands clean up first: :mod:`diablo_drake.interrupts`).
+Anything else is a bug: its traceback, exit code 1.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from diablo_drake.cli import (
 )
 from diablo_drake.cli.options import UsageError
 from diablo_drake.errors import InputError
+from diablo_drake.interrupts import sigint_arrived
 from diablo_drake.yaml_io import clip
 
 __all__ = ["UsageError", "build_parser", "main"]
@@ -77,3 +79,10 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as err:  # ours, each naming the field; a plain ValueError is a bug
         print(f"diablo-drake {args.command}: error: {clip(err, 2000)}", file=sys.stderr)
         return 2
+    except (KeyboardInterrupt, ImportError):  # Ctrl-C, also while a subcommand imports
+        # Drake, whose extension modules report it as an ImportError (known by the entry
+        # point's handler, diablo_drake.entry; an ImportError of its own is a bug)
+        if not sigint_arrived():
+            raise
+        print(f"diablo-drake {args.command}: interrupted", file=sys.stderr)
+        return 130

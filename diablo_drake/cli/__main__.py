@@ -1,5 +1,5 @@
 import sys
 
-from diablo_drake.cli import main
+from diablo_drake.entry import main
 
 sys.exit(main())

@@ -129,8 +129,10 @@ class DiabloConfig:
     def check_rules(self, prefix: str) -> str | None:
         """The rules across the tree's records: the command breakpoints (the first at t = 0,
         then sorted and spaced), the step reflex's crouch at least one controller tick, and
-        a balance design whose LQR stabilises (:func:`design_problem`), and a name that
-        prints as it reads (no control characters: they would reach the terminal)."""
+        a balance design whose LQR stabilises (:func:`design_problem`), a name that
+        prints as it reads (no control characters: they would reach the terminal), the gyro
+        bias's time constant off or at least a tick, and the initial mode fitting the
+        initial pose."""
         if any(ord(c) < 32 or 127 <= ord(c) < 160 for c in self.name):
             return f"{prefix}name={short(self.name)}: control characters are not allowed"
         prev_t = None
@@ -152,7 +154,30 @@ class DiabloConfig:
             return (f"{prefix}modes.step_reflex.crouch_s={short(self.modes.step_reflex.crouch_s)}"
                     f": shorter than one controller tick (controllers.balance.dt_s="
                     f"{self.dt_s:g})")
+        tau = self.estimator.gyro_bias_time_constant_s
+        if 0.0 < tau < self.dt_s:  # an Euler step of dt / tau > 1 (control's period)
+            return (f"{prefix}estimator.gyro_bias_time_constant_s={short(tau)}: 0 (off) or "
+                    f"at least one controller period (controllers.balance.dt_s="
+                    f"{self.dt_s:g})")
+        if (problem := self._initial_mode_problem(prefix)):
+            return problem
         return design_problem(self.controllers.balance, f"{prefix}controllers.balance")
+
+    def _initial_mode_problem(self, prefix: str) -> str | None:
+        """The mode at t = 0 must fit the initial pose: standing (or trim) starts balancing
+        or sitting down; ``pose: crawl`` starts crawling (``modes.initial_mode`` crawl, or
+        left at its default). Other pairs start a mode from a pose it does not begin in
+        (standing in crawl slams the legs folded; a jump at t = 0 comes before the
+        estimator has settled; stand-up, recovery and safe begin seated)."""
+        if self.modes is None:
+            return None
+        mode, pose = self.modes.initial_mode, self.initial.pose
+        allowed = ("balance", "crawl") if pose == "crawl" else ("balance", "sit_down")
+        if mode in allowed:
+            return None
+        return (f"{prefix}modes.initial_mode={mode!r}: with initial.pose={pose!r} allowed "
+                f"{list(allowed)}" + (" (balance: the pose decides)" if pose == "crawl"
+                                      else ""))
 
     def __repr__(self) -> str:
         changed = _diff(to_dict(DiabloConfig()), to_dict(self))

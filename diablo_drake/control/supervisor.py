@@ -10,9 +10,14 @@ plant's truth):
   lowest roller estimated within ``min_clearance_m`` of the ground (wheel radius + leg
   length x cos(rod) + the roller's height under the hips at this pitch);
 * **watchdog**: an estimate, torque command or operator command (the controller's
-  ``command`` input, before any shaping) that is not finite, or an estimate or an IMU
-  frame repeated bit for bit for ``stale_s`` (a real sensor's noise never repeats a frame;
-  off when the simulated sensors are noise-free, whose frames can repeat at rest).
+  ``command`` input, before any shaping) that is not finite, or an estimate, an IMU frame
+  or a motor driver's rate repeated bit for bit for ``stale_s`` (a real sensor's noise
+  never repeats a frame; off when the simulated sensors are noise-free, whose frames can
+  repeat at rest). The rate is the encoder's tell: a stuck encoder's count stops moving,
+  so its driver's rate reads exactly zero (or repeats), in every mode and from t = 0,
+  while a moving or resting joint's rate carries the driver's noise. Its count alone
+  cannot tell: at rest a healthy encoder repeats its count too. Without sensor noise a
+  stuck encoder at rest is indistinguishable from a joint at rest, and the check is off.
 
 Any of these latches **safe mode** (a real robot needs a reset to leave it): every joint
 and wheel is velocity-damped, ``tau = -c * rate``, limited to ``safe_torque_nm``, from the
@@ -60,21 +65,28 @@ REASONS = (
     "imu stale",
     "torque command not finite",
     "operator command not finite",
+    *(f"{name} encoder stale" for name in ACTUATORS.names),
 )
 _CODE = {name: k for k, name in enumerate(REASONS)}
 
 # Two state groups. Status: [safe, reason, entered at (s; -1: never)], the status output
 # itself (a state output port: no Python call to read it). Watchdog: [stale estimate ticks,
-# stale IMU ticks], then the previous estimate and IMU frame (for the staleness check).
+# stale IMU ticks], then the previous estimate and IMU frame (for the staleness check), then
+# each motor's stale rate ticks and its previous rate (ACTUATORS' order).
 _SAFE, _REASON, _T_SAFE = range(3)
 _N_EST, _N_IMU = range(2)
 _HEAD = 2
 _EST = slice(_HEAD, _HEAD + ESTIMATE.size)
 _IMU = slice(_EST.stop, _EST.stop + IMU.size)
-_WATCHDOG_SIZE = _IMU.stop
+_N_RATE = slice(_IMU.stop, _IMU.stop + ACTUATORS.size)
+_RATE = slice(_N_RATE.stop, _N_RATE.stop + ACTUATORS.size)
+_WATCHDOG_SIZE = _RATE.stop
 WATCHDOG_STATE_FIELDS = ("stale_estimate_ticks", "stale_imu_ticks",
                          *(f"last_{n}" for n in ESTIMATE.names),
-                         *(f"last_{n}" for n in IMU.names))
+                         *(f"last_{n}" for n in IMU.names),
+                         *(f"stale_{n}_rate_ticks" for n in ACTUATORS.names),
+                         *(f"last_{n}_rate" for n in ACTUATORS.names))
+_J_RATES = tuple(JOINTS[f"{name}_rate"] for name in ACTUATORS.names)
 STATUS = ("safe", "reason", "safe_since_s")  # the status output's entries
 # The torque_route output, which torque goes to the motors: the index of that input port of
 # add_supervisor's PortSwitch (its port 0 is the selector).
@@ -235,7 +247,11 @@ def SafetySupervisor_(T):
             # a NaN speed error as the largest deceleration). Unconnected: not checked.
             self.operator_port = self.DeclareVectorInputPort("operator_command", COMMAND.size)
             self.status_state = self.DeclareDiscreteState(np.array([0.0, 0.0, -1.0]))
-            self.watchdog_state = self.DeclareDiscreteState(np.zeros(_WATCHDOG_SIZE))
+            # no frame yet: NaN never equals a reading, so a frame stuck from t = 0 counts
+            # from its first check, as one stuck later does
+            watchdog = np.zeros(_WATCHDOG_SIZE)
+            watchdog[_EST] = watchdog[_IMU] = watchdog[_RATE] = math.nan
+            self.watchdog_state = self.DeclareDiscreteState(watchdog)
             self.state_groups = {self.status_state: StateGroup("status", STATUS),
                                  self.watchdog_state: StateGroup("watchdog",
                                                                  WATCHDOG_STATE_FIELDS)}
@@ -281,13 +297,17 @@ def SafetySupervisor_(T):
             old = values(context.get_discrete_state(self.watchdog_state).CopyToVector())
             est_v = values(self.estimate_port.Eval(context))
             imu_v = values(self.imu_port.Eval(context))
-            n_est, n_imu = old[_N_EST], old[_N_IMU]
+            joints = values(self.joints_port.Eval(context))
+            rates = [joints[i] for i in _J_RATES]
+            n_est, n_imu, n_rate = old[_N_EST], old[_N_IMU], old[_N_RATE]
             if cfg.check_stale:
                 # list == on fresh float lists is np.array_equal: no entry is the same
                 # object as its old one, so a NaN never equals itself
                 n_est = n_est + 1.0 if est_v == old[_EST] else 0.0
                 n_imu = n_imu + 1.0 if imu_v == old[_IMU] else 0.0
-            watchdog = [n_est, n_imu, *est_v, *imu_v]
+                n_rate = [n + 1.0 if r == r_old else 0.0
+                          for n, r, r_old in zip(n_rate, rates, old[_RATE], strict=True)]
+            watchdog = [n_est, n_imu, *est_v, *imu_v, *n_rate, *rates]
             new = None  # the status, if it changes (most ticks it does not)
             if status[_SAFE] == 1.0:
                 if value_of(self.command_port.Eval(context)[_C_MODE]) == MODE["recovery"]:
@@ -295,7 +315,7 @@ def SafetySupervisor_(T):
                     # takes it from here (fold, stand up); the watchdog stays on
                     new = [0.0, status[_REASON], status[_T_SAFE]]
             elif status[_SAFE] == 0.0:
-                reason = self._check(context, est_v, n_est, n_imu)
+                reason = self._check(context, est_v, n_est, n_imu, n_rate)
                 if reason:
                     new = [1.0, float(_CODE[reason]), value_of(context.get_time())]
             constants = self._constants
@@ -303,7 +323,7 @@ def SafetySupervisor_(T):
             if new is not None:
                 discrete_state.set_value(self.status_state, constants(new))
 
-        def _check(self, context, estimate, n_est, n_imu) -> str:
+        def _check(self, context, estimate, n_est, n_imu, n_rate) -> str:
             cfg = self.config
             if not _finite(estimate):
                 return "estimate not finite"
@@ -316,6 +336,9 @@ def SafetySupervisor_(T):
                 return "estimate stale"
             if n_imu >= cfg.stale_ticks:
                 return "imu stale"
+            for name, n in zip(ACTUATORS.names, n_rate, strict=True):
+                if n >= cfg.stale_ticks:
+                    return f"{name} encoder stale"
             return fall_reason(estimate, self.command_port.Eval(context).tolist(), cfg,
                                self.geometry)
 

@@ -29,7 +29,7 @@ import numpy as np
 from pydrake.systems.framework import EventStatus, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from diablo_drake.fields import spec
+from diablo_drake.fields import at, spec
 from diablo_drake.params import GRAVITY, Geometry
 from diablo_drake.signals import ACCEL, ESTIMATE, GYRO, HEADING, IMU, JOINTS, SIDES
 from diablo_drake.systems import (
@@ -77,13 +77,18 @@ ESTIMATE_GROUP = StateGroup("estimate", tuple(ESTIMATE.names), {
        for name in ("leg_length", "leg_rate", "knee")}})
 
 
+_ONE_TICK = at("controllers.balance.dt_s", label="controllers.balance.dt_s")
+
+
 @dc.dataclass
 class EstimatorConfig:
     # The controller period, set by the builder (controllers.balance.dt_s); not a YAML field.
     dt_s: float = dc.field(default=0.001, metadata={"yaml": False})
     # Attitude crossover [est]: 0.5 s trusts the gyro over the accelerometer for motions
     # faster than ~0.3 Hz; a 0.005 rad/s gyro bias then costs 0.0025 rad of pitch.
-    attitude_time_constant_s: float = spec(0.5, lo=0.0, hi=1e12, lo_open=True)
+    # Each correction below is an Euler step x += (dt / tau) (u - x): at least one
+    # controller period keeps dt / tau <= 1 (no overshoot; beyond 2 it diverges).
+    attitude_time_constant_s: float = spec(0.5, lo=_ONE_TICK, hi=1e12)
     # Low-pass on the differentiated hip speed used to correct the accelerometer [est].
     accel_filter_time_constant_s: float = spec(0.02, lo=0.0, hi=10.0, lo_open=True)
     # Accelerometer readings this far from 1 g are ignored (impacts, free fall).
@@ -105,7 +110,8 @@ class EstimatorConfig:
     # 2e-4 rad/s. The x and y biases are left to the attitude filter's accelerometer pull
     # (refining them against a zero rate slowed the balance's position modes by 25 %).
     # 0 turns it off.
-    gyro_bias_time_constant_s: float = spec(2.0, lo=0.0, hi=1e6)
+    gyro_bias_time_constant_s: float = spec(2.0, lo=0.0, hi=1e6,
+                                            note="0 (off) or at least controllers.balance.dt_s")
     # |each wheel's ground speed| below this is "still"
     still_speed_mps: float = spec(0.05, lo=0.0, hi=10.0, lo_open=True)
     # |each body rate (less bias)| and the odometry yaw rate
@@ -120,7 +126,7 @@ class EstimatorConfig:
     # model leaves out, and stays 3x slower than the yaw-split loop's slowest closed-loop
     # pole (-3.0 rad/s at 0.20 m: control/antisymmetric.py), so the loop sees the
     # correction as a slow move of its reference.
-    heading_time_constant_s: float = spec(1.0, lo=0.0, hi=1e6, lo_open=True)
+    heading_time_constant_s: float = spec(1.0, lo=_ONE_TICK, hi=1e6)
     # The heading at boot (what the estimate's zero yaw is) is averaged over this long
     # first (with a heading input): one reading would be 0.03 rad off (the compass's white
     # noise), and the robot would turn by that as the correction sets in. Over T the mean
