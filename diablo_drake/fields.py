@@ -110,11 +110,11 @@ class Spec:
         allowed; ``record`` and ``root`` resolve :class:`Ref` ends."""
         if self.choices is not None:
             if value not in self.choices:
-                _fail(src, f"{name}={short(value)}: allowed {list(self.choices)}")
+                fail(src, f"{name}={short(value)}: allowed {list(self.choices)}")
             return
         if self.size is not None:
             if not isinstance(value, list | tuple) or len(value) != self.size:
-                _fail(src, f"{name}={short(value)}: expected {self.size} numbers"
+                fail(src, f"{name}={short(value)}: expected {self.size} numbers"
                       + (f" {self.note}" if self.note else ""))
             item = dc.replace(self, size=None, note="")
             for i, v in enumerate(value):
@@ -125,7 +125,7 @@ class Spec:
         lo, hi = self.bounds(record, root)
         if self.integer:
             if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
-                _fail(src, f"{name}={short(value)}: allowed [{_whole(lo)}, {_whole(hi)}]"
+                fail(src, f"{name}={short(value)}: allowed [{_whole(lo)}, {_whole(hi)}]"
                       + (f" ({self.note})" if self.note else ""))
             return
         check_number(src, name, value, lo, hi, self.lo_open, self.hi_open,
@@ -167,7 +167,8 @@ def _whole(x) -> str:
     return str(int(x)) if math.isfinite(x) else f"{x:g}"
 
 
-def _fail(src: str, message: str):
+def fail(src: str, message: str):
+    """Raise the :class:`ConfigError` of ``message`` about the file (or source) ``src``."""
     raise ConfigError(f"{src}: {message}" if src else message)
 
 
@@ -180,7 +181,7 @@ def check_number(src, name, value, lo, hi, lo_open=False, hi_open=False, lo_labe
     except (TypeError, ValueError, OverflowError):
         v = None
     if v is None:
-        _fail(src, f"{name}={short(value)}: must be a number")
+        fail(src, f"{name}={short(value)}: must be a number")
     if (math.isfinite(v) and (v > lo if lo_open else v >= lo)
             and (v < hi if hi_open else v <= hi)):
         return v
@@ -191,7 +192,7 @@ def check_number(src, name, value, lo, hi, lo_open=False, hi_open=False, lo_labe
     else:
         allowed = (f"allowed range {'(' if lo_open else '['}{lo:g}, {hi:g}"
                    f"{')' if hi_open else ']'}")
-    _fail(src, f"{name}={short(value)}: {allowed}")
+    fail(src, f"{name}={short(value)}: {allowed}")
 
 
 def spec(default=dc.MISSING, *, default_factory=dc.MISSING, yaml: bool = True, **allowed):
@@ -235,6 +236,11 @@ def declare_struct(cls, settable: dict[str, Spec], derived: dict[str, str]) -> N
     for cache in (_yaml_fields, _hints, _yaml_names):
         cache.cache_clear()
     copyreg.pickle(cls, _reduce_struct)  # a config crosses to campaign workers by pickle
+
+
+def derived_fields(cls) -> dict[str, str]:
+    """A declared Drake struct's fields that the build sets: name -> why (else empty)."""
+    return _STRUCTS[cls][1] if cls in _STRUCTS else {}
 
 
 def _reduce_struct(struct):
@@ -343,14 +349,18 @@ def record_items(record) -> list[tuple[str, object]]:
     return items
 
 
-def _field_type(cls, key):
+def field_type(cls, key):
+    """The type a record's field holds (a registered controller's config class, for an
+    :class:`OpenRecord`'s registered key)."""
     hints = _hints(cls)
     if key in hints:
         return hints[key]
     return cls._registry[key]
 
 
-def _allowed_names(cls) -> tuple[str, ...]:
+def field_names(cls) -> tuple[str, ...]:
+    """The keys a file may give a record: its YAML fields (and an OpenRecord's registered
+    names)."""
     names = _yaml_names(cls)
     if issubclass(cls, OpenRecord):
         names += tuple(cls._registry)
@@ -372,7 +382,7 @@ def check(record, src: str = "", prefix: str = "", root=None) -> None:
             declared.check(src, name, value, record, root)
         if declared is not None and declared.together \
                 and (value is None) != (getattr(record, declared.together) is None):
-            _fail(src, f"{prefix.rstrip('.')}: set both {f.name} and {declared.together}, "
+            fail(src, f"{prefix.rstrip('.')}: set both {f.name} and {declared.together}, "
                        "or neither")
         if is_record(value):
             check(value, src, name + ".", root)
@@ -390,13 +400,13 @@ def check(record, src: str = "", prefix: str = "", root=None) -> None:
     rules = getattr(record, "check_rules", None)
     message = rules(prefix) if rules is not None else None
     if message:
-        _fail(src, message)
+        fail(src, message)
 
 
 def _check_finite(src, name, value) -> None:
     # a silent NaN is worse than an error
     if isinstance(value, float) and not math.isfinite(value):
-        _fail(src, f"{name}={short(value)}: must be finite")
+        fail(src, f"{name}={short(value)}: must be finite")
 
 
 @functools.cache

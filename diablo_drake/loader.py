@@ -9,13 +9,7 @@ import re
 import types
 import typing
 
-from diablo_drake.fields import (
-    _STRUCTS,
-    _allowed_names,
-    _fail,
-    _field_type,
-    is_record,
-)
+from diablo_drake.fields import derived_fields, fail, field_names, field_type, is_record
 from diablo_drake.yaml_io import short
 
 
@@ -47,7 +41,7 @@ def _build(schema, data, default):
     if is_record(schema):
         out = copy.deepcopy(default) if default is not None else schema()
         for key, value in data.items():
-            setattr(out, key, _build(_field_type(schema, key), value, getattr(out, key)))
+            setattr(out, key, _build(field_type(schema, key), value, getattr(out, key)))
         return out
     if typing.get_origin(schema) is list:
         (item,) = typing.get_args(schema)
@@ -85,34 +79,34 @@ def check_types(source, schema, data, where: str = "") -> None:
         return
     label = where or "<top level>"
     if is_record(schema):
-        names = _allowed_names(schema)
-        derived = _STRUCTS[schema][1] if schema in _STRUCTS else {}
+        names = field_names(schema)
+        derived = derived_fields(schema)
         if not isinstance(data, dict):
-            _fail(source, f"{label}: expected a mapping with keys {sorted(names)}, got "
+            fail(source, f"{label}: expected a mapping with keys {sorted(names)}, got "
                           f"{short(data)}")
         for key, value in data.items():
             name = f"{where}.{key}" if where else str(key)
             if key in derived:
-                _fail(source, f"{name}: {derived[key]}")
+                fail(source, f"{name}: {derived[key]}")
             if key not in names:
-                _fail(source, f"unknown key {short(name)} (allowed at {label}: "
+                fail(source, f"unknown key {short(name)} (allowed at {label}: "
                               f"{', '.join(names)}){did_you_mean(key, names)}")
-            check_types(source, _field_type(schema, key), value, name)
+            check_types(source, field_type(schema, key), value, name)
     elif typing.get_origin(schema) is list:
         if not isinstance(data, list):
-            _fail(source, f"{label}={short(data)}: expected a list")
+            fail(source, f"{label}={short(data)}: expected a list")
         for k, item in enumerate(data):
             check_types(source, typing.get_args(schema)[0], item, f"{where}[{k}]")
     elif schema is bool:
         if not isinstance(data, bool):
-            _fail(source, f"{label}={short(data)}: expected true or false")
+            fail(source, f"{label}={short(data)}: expected true or false")
     elif schema is int:
         if isinstance(data, bool) or not isinstance(data, int):
-            _fail(source, f"{label}={short(data)}: expected an integer{_text_not_number(data)}")
+            fail(source, f"{label}={short(data)}: expected an integer{_text_not_number(data)}")
     elif schema is float:
         if isinstance(data, bool) or not isinstance(data, int | float):
-            _fail(source, f"{label}={short(data)}: expected a number{_text_not_number(data)}")
+            fail(source, f"{label}={short(data)}: expected a number{_text_not_number(data)}")
         if isinstance(data, int) and not -1e300 < data < 1e300:
-            _fail(source, f"{label}={short(data)}: must be finite")
+            fail(source, f"{label}={short(data)}: must be finite")
     elif schema is str and not isinstance(data, str):
-        _fail(source, f"{label}={short(data)}: expected a string")
+        fail(source, f"{label}={short(data)}: expected a string")

@@ -10,6 +10,7 @@ dozen examples, well under a minute."""
 import contextlib
 import io
 import math
+import re
 import tempfile
 import typing
 import warnings
@@ -393,9 +394,15 @@ def test_a_refused_field_is_refused_by_the_property_drawing():
     """The drawing is not vacuous: a value just past a declared end is refused."""
     with pytest.raises(ConfigError, match=r"payload_kg=100.5: allowed range \[0, 100\]"):
         load_config({"payload_kg": 100.5})
-    assert _bounds("payload_kg", {}) == (0.0, 100.0)
-    lo, hi = _bounds("controllers.balance.leg_length_max_m", {})
-    assert lo == pytest.approx(0.06, abs=1e-5) and hi == pytest.approx(0.2681)
+    # the drawing's ends are the loader's: each end loads, a step past it is refused
+    for name in ("payload_kg", "supervisor.min_clearance_m"):  # closed ends, no dependants
+        for end, past in zip(_bounds(name, {}), (-1e-3, 1e-3), strict=True):
+            tree = {}
+            _set(tree, name, end)
+            load_config(tree, warn=False)
+            _set(tree, name, end + past)
+            with pytest.raises(ConfigError, match=re.escape(name)):
+                load_config(tree, warn=False)
 
 
 def test_the_generators_cover_the_schema():

@@ -165,7 +165,8 @@ def test_the_gym_step_is_bounded():
 
     with pytest.raises(ValueError, match=r"time_step=1000000.0: allowed up to 1 s"):
         DiabloEnv(time_step=1e6)
-    assert MAX_ENV_STEP_S == 1.0
+    env = DiabloEnv(time_step=MAX_ENV_STEP_S)  # the bound itself is a step
+    assert env.controller_periods_per_step * env.base_config.dt_s == pytest.approx(MAX_ENV_STEP_S)
 
 
 def test_mode_requests_are_found_by_bisection_as_the_scan_found_them():
