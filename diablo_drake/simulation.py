@@ -139,6 +139,13 @@ class DiabloSimulation:
         self.plant = self.built.plant
         self.simulator = Simulator(self.diagram)
         self.context = self.simulator.get_mutable_context()
+        self.contacts = None  # the wheels' contacts at each plant step, with terrain blocks
+        if len(self.built.robot.terrain_geometry_ids) > 1:
+            from diablo_drake.scenarios.contacts import ContactRecorder
+
+            self.contacts = ContactRecorder(
+                self.plant, self.plant.GetMyContextFromRoot(self.context), self.built.robot)
+            self.simulator.set_monitor(self.contacts.monitor)
         self.build_time_s = time.perf_counter() - t0
 
     def __repr__(self) -> str:
@@ -224,6 +231,8 @@ class DiabloSimulation:
                 port.FixValue(self.context, command_vector(
                     leg_length_m=float(self.config.initial.leg_length_m)))
         self.failure = None
+        if self.contacts is not None:
+            self.contacts.clear()
         self.simulator.Initialize()
 
     def run(self, duration_s: float | None = None, *, progress=None) -> SimulationResult:
@@ -283,6 +292,7 @@ class DiabloSimulation:
                ) -> SimulationResult:
         """The result of the run so far (logs, truth, metrics)."""
         from diablo_drake.scenarios import metrics as mx
+        from diablo_drake.scenarios.contacts import obstacle_metrics
 
         end = self.context.get_time() if duration_s is None else duration_s
         logs = self._logs()
@@ -293,6 +303,9 @@ class DiabloSimulation:
             logs["estimate"].data, logs["command"].data, duration_s=end,
             wall_time_s=wall_time_s, failure=self.failure, build_time_s=self.build_time_s,
             status=logs["supervisor"].data if "supervisor" in logs else None)
+        metrics.update(obstacle_metrics(self.contacts, self.config.terrain,
+                                        fell=bool(metrics["fell"]),
+                                        safe_mode=bool(metrics.get("safe_mode_entered"))))
         return SimulationResult(self.config, metrics, logs, truth, wall_time_s, end,
                                 self.failure)
 
