@@ -1,4 +1,4 @@
-"""The spacewalk's frequency x speed map (issue 14.2): split-wave frequency 0.2 .. 1.0 Hz x
+"""The spacewalk's frequency x speed map: split-wave frequency 0.2 .. 1.0 Hz x
 speed 1.0, 1.5, 2.0 m/s, with the heading held and with the head counter-yawing
 (:mod:`diablo_drake.analysis.spacewalk_map`).
 

@@ -105,3 +105,29 @@ def test_the_monitor_changes_no_log(obstacle_runs):
     for name, log in with_monitor.logs.items():
         np.testing.assert_array_equal(log.data, plain.logs[name].data, err_msg=name)
     assert plain.metrics["impacts"] == 0  # nothing recorded without it
+
+
+def test_the_obstacle_map_cells_load_and_classify():
+    """Each cell is a valid scenario: the step at the cell's distance and height with a 2 m
+    top, the speed commanded, and the run long enough to reach the step plus AFTER_S."""
+    from diablo_drake.analysis.obstacle_map import (
+        AFTER_S,
+        COMMAND_S,
+        TOP_LENGTH_M,
+        Cell,
+        cell_overrides,
+        outcome,
+    )
+    from diablo_drake.config import load_config
+
+    cell = Cell(0.06, 0.3, 2.0)
+    config = load_config("obstacle", cell_overrides(cell, seed=3), warn=False)
+    t = config.terrain
+    assert (t.kind, t.height_m, t.start_x_m, t.length_m) == ("step", 0.06, 2.0, TOP_LENGTH_M)
+    assert config.commands[-1].speed_mps == 0.3 and config.seed == 3
+    assert config.duration_s == pytest.approx(COMMAND_S + 2.0 / 0.3 + AFTER_S, abs=1e-3)
+    base = dict(crossed=False, safe_stop=False, fell=False)
+    assert outcome({**base, "crossed": True}) == "crossed"
+    assert outcome({**base, "safe_stop": True}) == "safe stop"
+    assert outcome({**base, "fell": True}) == "fell"
+    assert outcome(base) == "neither"
