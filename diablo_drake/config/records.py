@@ -125,6 +125,16 @@ class Sensors:
 
 
 @dc.dataclass
+class WheelConfig:
+    """The wheel motor's construction (model/wheel_rotor.py)."""
+
+    # The share of the wheel link's mass that spins (the rotor and tyre); the rest is the
+    # stator, fixed to the shin. 1: the maker's file, which lumps the whole hub motor into
+    # the wheel (the default until a rotor is measured: model/wheel_rotor.py says why).
+    spinning_mass_fraction: float = spec(1.0, lo=0.1, hi=1.0)
+
+
+@dc.dataclass
 class RobotConfig:
     """The robot's variations (the controllers keep the nominal design). Its geometry and
     mass properties are the model file's (``models/diablo.urdf``); the motors' figures are
@@ -140,6 +150,7 @@ class RobotConfig:
                                         lo_open=True, hi_open=True, note="or null")
     motor_torque_scale: list[float] = spec([1.0] * 6, size=6, lo=0.0, hi=2.0,
                                            note="per motor, ACTUATORS order")
+    wheel: WheelConfig = dc.field(default_factory=WheelConfig)
 
 
 @dc.dataclass

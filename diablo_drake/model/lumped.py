@@ -20,10 +20,12 @@ from pydrake.geometry import Sphere
 from diablo_drake.model import robot
 
 
-@functools.lru_cache(maxsize=1)
-def _plant():
-    """A floating-base plant (no terrain) built once; its diagram context is reused."""
-    builder, plant, scene_graph, handles = robot.build_plant(terrain=None)
+@functools.lru_cache(maxsize=2)
+def _plant(spinning_mass_fraction: float = 1.0):
+    """A floating-base plant (no terrain) built once per wheel-motor split; its diagram
+    context is reused."""
+    builder, plant, scene_graph, handles = robot.build_plant(
+        terrain=None, spinning_mass_fraction=spinning_mass_fraction)
     diagram = builder.Build()
     context = diagram.CreateDefaultContext()
     return diagram, plant, scene_graph, handles, context
@@ -34,7 +36,9 @@ def body_groups(handles) -> dict[str, list]:
     legs = [handles.leg(s) for s in robot.SIDES]
     return {
         "head": [handles.head, handles.battery, *handles.roller_links.values()],
-        "leg": [b for leg in legs for b in (leg.hip_link, leg.thigh, leg.shin, leg.coupler_link)],
+        # a split wheel motor's stator turns with the shin (model/wheel_rotor.py)
+        "leg": [b for leg in legs for b in (leg.hip_link, leg.thigh, leg.shin, leg.coupler_link,
+                                            leg.stator_link) if b is not None],
         "wheel": [leg.wheel_link for leg in legs],
     }
 
@@ -56,7 +60,8 @@ def _wheel_radius(plant, scene_graph, wheel_body) -> float:
     raise RuntimeError(f"{wheel_body.name()} has no sphere collision geometry")
 
 
-def lumped_planar_parameters(leg_length_m: float, pitch_rad: float = 0.0) -> dict[str, float]:
+def lumped_planar_parameters(leg_length_m: float, pitch_rad: float = 0.0, *,
+                             spinning_mass_fraction: float = 1.0) -> dict[str, float]:
     """Parameters of the 2D wheel-leg-head model at leg length ``leg_length_m`` (m).
 
     Keys (SI units, angles in rad):
@@ -76,13 +81,17 @@ def lumped_planar_parameters(leg_length_m: float, pitch_rad: float = 0.0) -> dic
 
     The leg's shape relative to the rod does not depend on the head pitch, so ``pitch_rad``
     changes nothing but the configuration it is evaluated in (kept for checks).
+    ``spinning_mass_fraction``: the wheel motor's split (:mod:`diablo_drake.model.
+    wheel_rotor`; its stator is then part of the leg). The controllers' design takes the
+    model file's lumped wheel (1).
     """
-    return dict(_lumped(float(leg_length_m), float(pitch_rad)))
+    return dict(_lumped(float(leg_length_m), float(pitch_rad), float(spinning_mass_fraction)))
 
 
 @functools.lru_cache(maxsize=256)
-def _lumped(leg_length_m: float, pitch_rad: float) -> tuple:
-    _, plant, scene_graph, handles, root_context = _plant()
+def _lumped(leg_length_m: float, pitch_rad: float, spinning_mass_fraction: float = 1.0
+            ) -> tuple:
+    _, plant, scene_graph, handles, root_context = _plant(spinning_mass_fraction)
     context = plant.GetMyMutableContextFromRoot(root_context)
     robot.standing_state(plant, context, handles, leg_length_m=leg_length_m,
                          pendulum_rad=0.0, pitch_rad=pitch_rad)

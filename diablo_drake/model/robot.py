@@ -130,6 +130,7 @@ class LegHandles:
     wheel_link: object
     actuators: dict
     ball_constraint: object | None
+    stator_link: object | None = None  # the wheel motor's stator, when split from the wheel
 
 
 @dc.dataclass
@@ -177,13 +178,15 @@ def add_diablo(
     parser: Parser | None = None,
     head_mass_scale: float = 1.0,
     head_com_offset_m=(0.0, 0.0, 0.0),
+    spinning_mass_fraction: float = 1.0,
 ) -> DiabloHandles:
     """Add DIABLO (and the terrain, unless ``terrain=None``) to an unfinalised plant.
 
     Bases: ``planar=True`` a PlanarJoint in the world's x-z plane (x, z, pitch);
     ``floating_base=True`` (default) a 6-DoF QuaternionFloatingJoint; else the head is
     welded to the world at ``X_WH`` (default 0.6 m up, level). ``loop_closure=False`` removes
-    the two ball constraints from the model file (open-chain legs).
+    the two ball constraints from the model file (open-chain legs). The head and wheel
+    keywords vary the model file (:func:`varied_model_text`).
     """
     if plant.is_finalized():
         raise ValueError("add_diablo: the plant is already finalised")
@@ -191,7 +194,7 @@ def add_diablo(
         parser = Parser(plant)
     parser.package_map().AddPackageXml(str(PACKAGE_XML))
     ids_before = set(plant.GetConstraintIds())
-    text = varied_model_text(head_mass_scale, head_com_offset_m)
+    text = varied_model_text(head_mass_scale, head_com_offset_m, spinning_mass_fraction)
     if text is None:
         (model,) = parser.AddModelsFromUrl(MODEL_URL)
     else:  # a variation of the robot is a variation of its model file
@@ -240,6 +243,8 @@ def add_diablo(
             wheel_link=plant.GetBodyByName(f"{side}_wheel", model),
             actuators=a,
             ball_constraint=ball.get(side),
+            stator_link=(plant.GetBodyByName(f"{side}_wheel_stator", model)
+                         if plant.HasBodyNamed(f"{side}_wheel_stator", model) else None),
         )
     rollers = {r: plant.GetJointByName(f"{r}_roller_joint", model) for r in ROLLERS}
     roller_links = {r: plant.GetBodyByName(f"{r}_roller", model) for r in ROLLERS}
@@ -314,20 +319,26 @@ def head_variation_urdf(mass_scale: float, com_offset_m) -> str:
     return text[:start] + new + text[end:]
 
 
-def varied_model_text(head_mass_scale: float = 1.0, head_com_offset_m=(0.0, 0.0, 0.0)):
-    """The model file's text for a varied head, or ``None`` for the nominal head.
+def varied_model_text(head_mass_scale: float = 1.0, head_com_offset_m=(0.0, 0.0, 0.0),
+                      spinning_mass_fraction: float = 1.0):
+    """The model file's text for a varied head or a split wheel motor
+    (:mod:`diablo_drake.model.wheel_rotor`), or ``None`` for the nominal file.
 
-    The one "nominal file or varied head" decision: :func:`add_diablo` loads the nominal
+    The one "nominal file or varied one" decision: :func:`add_diablo` loads the nominal
     file by its package URL (``None``), and :func:`diablo_drake.mujoco.model.urdf_text`
-    reads the same file, so the two never disagree on which model a head gives.
+    reads the same file, so the two never disagree on which model a config gives.
     """
-    if head_mass_scale == 1.0 and not any(head_com_offset_m):
+    from diablo_drake.model.wheel_rotor import split_wheel_model
+
+    if head_mass_scale == 1.0 and not any(head_com_offset_m) and spinning_mass_fraction == 1.0:
         return None
-    return head_variation_urdf(head_mass_scale, head_com_offset_m)
+    return split_wheel_model(head_variation_urdf(head_mass_scale, head_com_offset_m),
+                             spinning_mass_fraction)
 
 
 def head_options(robot_config) -> dict:
-    """:func:`add_diablo`'s head keywords of a ``RobotConfig`` (``config.robot``).
+    """:func:`add_diablo`'s model keywords (the head's, the wheel motor's split) of a
+    ``RobotConfig`` (``config.robot``).
 
     Plain floats and a tuple, so every plant built from one config (the station's, the
     MuJoCo mirror's) gets the same head from the same conversion.
@@ -335,6 +346,7 @@ def head_options(robot_config) -> dict:
     return {
         "head_mass_scale": float(robot_config.head_mass_scale),
         "head_com_offset_m": tuple(float(v) for v in robot_config.head_com_offset_m),
+        "spinning_mass_fraction": float(robot_config.wheel.spinning_mass_fraction),
     }
 
 
