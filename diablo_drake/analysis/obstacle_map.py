@@ -124,8 +124,8 @@ def plot_obstacle_map(rows, path: str | Path) -> Path:
     heights = sorted({r["height_m"] for r in rows})
     speeds = sorted({r["speed_mps"] for r in rows})
     starts = sorted({r["start_x_m"] for r in rows})
-    fig, axes = plt.subplots(1, len(starts), figsize=(4.6 * len(starts), 1.4 + 1.0 * len(heights)),
-                             squeeze=False)
+    fig, axes = plt.subplots(1, len(starts), squeeze=False,
+                             figsize=(max(7.0, 4.6 * len(starts)), 1.8 + 1.0 * len(heights)))
     for ax, start in zip(axes[0], starts, strict=True):
         for r in rows:
             if r["start_x_m"] != start:
@@ -148,9 +148,10 @@ def plot_obstacle_map(rows, path: str | Path) -> Path:
         ax.set_title(f"step {start:g} m ahead")
     fig.legend(handles=[Patch(color=c, label=k) for k, c in _COLORS.items()],
                loc="lower center", ncol=4, fontsize=8, frameon=False)
-    fig.suptitle("obstacle map, no jump command (the step reflex alone), noise on: impacts "
-                 "with the edge, max slip 0.5 s after the last one (m/s)", fontsize=9)
-    fig.tight_layout(rect=(0, 0.07, 1, 0.94))
+    fig.suptitle("obstacle map, no jump command (the step reflex alone), noise on:\n"
+                 "impacts with the edge, max slip from 0.5 s after the last one (m/s)",
+                 fontsize=9)
+    fig.tight_layout(rect=(0, 0.08, 1, 0.92))
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
     plt.close(fig)
