@@ -175,3 +175,19 @@ def test_the_child_ends_with_its_parent_killed():
         assert not alive, f"orphaned: {alive}"
     finally:
         parent.kill()
+
+
+def test_a_recycled_child_leaves_no_pipe_open():
+    """A child closed after its last call closes both its pipes (an open one was a
+    ResourceWarning at the interpreter's exit)."""
+    import gc
+    import math
+    import warnings
+
+    from diablo_drake.analysis import recycled
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        assert recycled.call(math.sqrt, 4.0, calls_per_child=1) == 2.0
+        gc.collect()
+    assert not [w for w in caught if issubclass(w.category, ResourceWarning)], caught

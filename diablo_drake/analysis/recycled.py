@@ -68,6 +68,8 @@ class _Child:
         except (OSError, subprocess.TimeoutExpired):
             self.proc.kill()
             self.proc.wait()
+        finally:
+            self.proc.stdout.close()  # else a ResourceWarning when it is collected
 
 
 def call(fn, *args, calls_per_child: int):
