@@ -224,7 +224,7 @@ def test_ctrl_c_at_any_moment_is_one_line_and_exit_130():
     import sys
     import time
 
-    start = ("import sys; import diablo_drake.entry as entry; "
+    start = ("import sys; import diablo_drake.__main__ as entry; "
              "print('started', file=sys.stderr, flush=True); sys.exit(entry.main())")
     for delay in (0.0, 0.05, 0.15, 0.3, 0.45, 0.6, 0.8, 1.0, 1.3, 1.7, 2.5):
         p = subprocess.Popen([sys.executable, "-c", start, "analyze"],

@@ -81,7 +81,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except (KeyboardInterrupt, ImportError):  # Ctrl-C, also while a subcommand imports
         # Drake, whose extension modules report it as an ImportError (known by the entry
-        # point's handler, diablo_drake.entry; an ImportError of its own is a bug)
+        # point's handler, diablo_drake.__main__; an ImportError of its own is a bug)
         if not sigint_arrived():
             raise
         print(f"diablo-drake {args.command}: interrupted", file=sys.stderr)

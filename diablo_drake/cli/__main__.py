@@ -1,5 +1,5 @@
 import sys
 
-from diablo_drake.entry import main
+from diablo_drake.__main__ import main
 
 sys.exit(main())
