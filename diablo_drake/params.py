@@ -27,6 +27,7 @@ import math
 from pathlib import Path
 
 from diablo_drake.fields import check, sibling, spec
+from diablo_drake.hardware.thermal import ThermalConfig
 from diablo_drake.loader import load
 from diablo_drake.yaml_io import read_yaml_data
 
@@ -113,6 +114,12 @@ class Motor:
                                 hi=sibling("rated_voltage_v", scale=1.25, label=None))
     envelope: str = spec("table2", choices=ENVELOPES,
                          note="table2: Table II's rated point on the curve")
+    # The windings' heating (hardware/thermal.py: the network, its calibration, derating).
+    thermal: ThermalConfig = dc.field(default_factory=ThermalConfig)
+    # [est] The share of braking energy the battery takes back, once the bus has fed the
+    # other motors (scenarios/motor_load.py). 0: none (a driver that clamps its bus with a brake
+    # resistor; the paper does not say DIABLO's drivers regenerate): the conservative figure.
+    braking_return_efficiency: float = spec(0.0, lo=0.0, hi=1.0)
 
     @property
     def no_load_speed_radps(self) -> float:

@@ -39,6 +39,8 @@ class SimulationResult:
     wall_time_s: float  # simulation only (Simulator.AdvanceTo)
     duration_s: float  # requested
     failure: tuple | None = None  # (time s, one-line message) if the simulator threw
+    # where the six motors' rates sit in the state log's rows (ACTUATORS order)
+    rate_rows: list | None = None
 
     @property
     def config(self) -> DiabloConfig:
@@ -58,6 +60,12 @@ class SimulationResult:
 
         cols = mx.log_columns(self.times, self.truth, self.logs["torque"].data,
                               self.logs["estimate"].data, self.logs["command"].data)
+        if self.rate_rows is not None:  # windings' temperatures, the battery's power
+            from diablo_drake.scenarios.motor_load import motor_load_columns
+
+            cols.update(motor_load_columns(
+                self.times, self.logs["torque"].data, self.logs["state"].data[self.rate_rows],
+                self.scenario.robot.motor, self.scenario.world.ambient_c))
         if "supervisor" in self.logs:
             cols["safe_mode"] = self.logs["supervisor"].data[0]
         if "mode" in self.logs:  # control/modes.py MODES code, and the jump's phase
@@ -292,9 +300,11 @@ class DiabloSimulation:
             self.config.name, logs["state"].times, truth, logs["torque"].data,
             logs["estimate"].data, logs["command"].data, duration_s=end,
             wall_time_s=wall_time_s, failure=self.failure, build_time_s=self.build_time_s,
-            status=logs["supervisor"].data if "supervisor" in logs else None)
+            status=logs["supervisor"].data if "supervisor" in logs else None,
+            joint_rates=logs["state"].data[self.built.actuated_velocities],
+            motor=self.config.robot.motor, ambient_c=self.config.world.ambient_c)
         return SimulationResult(self.config, metrics, logs, truth, wall_time_s, end,
-                                self.failure)
+                                self.failure, self.built.actuated_velocities)
 
     # -- analysis --------------------------------------------------------------------------
     def linearize(self, *, settle_s: float = 3.0, inputs=(), outputs=()):

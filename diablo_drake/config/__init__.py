@@ -48,6 +48,7 @@ from diablo_drake.config.records import (
     Sensors,
     SplitGains,
     SplitWave,
+    World,
     YawGains,
 )
 from diablo_drake.config.schema import allowed, schema_fields, schema_markdown, schema_rows
@@ -73,7 +74,7 @@ __all__ = [
     "MIN_BREAKPOINT_SPAN_S", "NOMINAL_LEG_LENGTH_M", "POSES", "REQUESTABLE_MODES",
     "TILT_LIMIT_RAD", "CommandPoint", "ControllersConfig", "DiabloConfig", "HeightGains",
     "Initial", "NoiseModel", "Push", "RobotConfig", "RollGains", "Scenario", "ScenarioWarning",
-    "Sensors", "SplitGains", "SplitWave", "YawGains", "_limits", "_read_yaml", "allowed",
+    "Sensors", "SplitGains", "SplitWave", "World", "YawGains", "_limits", "_read_yaml", "allowed",
     "builtin_dir", "check_duration", "command_defaults", "command_limit_warnings",
     "command_profile", "describe_scenarios", "list_scenarios", "load_config", "merge",
     "parse_set", "resolve", "schema_fields", "schema_markdown", "schema_rows", "to_dict",

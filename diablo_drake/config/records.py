@@ -12,6 +12,7 @@ from diablo_drake.control.balance import LeanPlanning
 from diablo_drake.control.speed_shaper import SpeedShaping
 from diablo_drake.fields import OpenRecord, Spec, at, declare_struct, spec
 from diablo_drake.hardware.sensors import SensorNoise
+from diablo_drake.hardware.thermal import DEFAULT_AMBIENT_C
 from diablo_drake.model.terrain import TERRAIN_FRICTION
 from diablo_drake.params import MAX_DURATION_S, BalanceDesign, Motor
 
@@ -122,6 +123,16 @@ class Sensors:
 
     def sensor_noise(self) -> SensorNoise:
         return SensorNoise(enabled=bool(self.noise), **dc.asdict(self.noise_model))
+
+
+@dc.dataclass
+class World:
+    """The robot's surroundings beyond the terrain."""
+
+    # The air the motors shed their heat to (hardware/thermal.py); the default is the motors'
+    # rating ambient. Table II's operating range is -15 to 45 C; the field allows a margin.
+    ambient_c: float = spec(DEFAULT_AMBIENT_C, lo=-40.0, hi=60.0, unit="C",
+                            note="Table II operates -15 to 45")
 
 
 @dc.dataclass

@@ -32,6 +32,7 @@ from diablo_drake.config.records import (
     ScenarioWarning,
     Sensors,
     SplitWave,
+    World,
     plant_config,
 )
 from diablo_drake.control.commands import CommandProfile
@@ -71,6 +72,7 @@ class DiabloConfig:
     commands: list[CommandPoint] = dc.field(default_factory=list)
     split_wave: SplitWave = dc.field(default_factory=SplitWave)
     terrain: TerrainConfig = dc.field(default_factory=TerrainConfig)
+    world: World = dc.field(default_factory=World)
     payload_kg: float = spec(0.0, lo=0.0, hi=MAX_PAYLOAD_KG)
     pushes: list[Push] = dc.field(default_factory=list)
     sensors: Sensors = dc.field(default_factory=Sensors)

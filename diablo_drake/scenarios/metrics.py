@@ -18,10 +18,12 @@ import math
 
 import numpy as np
 
+from diablo_drake.hardware.thermal import DEFAULT_AMBIENT_C
 from diablo_drake.model import robot
 from diablo_drake.model.terrain import SLOPE_WIDTH_M, TerrainConfig
-from diablo_drake.params import GRAVITY
+from diablo_drake.params import GRAVITY, Motor
 from diablo_drake.scenarios.config import TILT_LIMIT_RAD
+from diablo_drake.scenarios.motor_load import motor_load_metrics
 from diablo_drake.signals import ACTUATORS, COMMAND, ESTIMATE
 
 FALL_ANGLE_RAD = TILT_LIMIT_RAD  # |pitch| or |rod angle| beyond this: fallen
@@ -233,10 +235,13 @@ def heading_drift(times, yaw, yaw_rate_command) -> float | None:
 
 
 def compute_metrics(name, times, truth, torque, estimate, command, *, duration_s,
-                    wall_time_s, failure=None, build_time_s=None, status=None) -> dict:
+                    wall_time_s, failure=None, build_time_s=None, status=None,
+                    joint_rates=None, motor=None, ambient_c=DEFAULT_AMBIENT_C) -> dict:
     """The ``--json`` object. ``torque``/``estimate``/``command``: the logs' data (rows are
     ``ACTUATORS``/``ESTIMATE``/``COMMAND``), sampled at ``times`` like ``truth``;
-    ``status``: the supervisor's log, if any."""
+    ``status``: the supervisor's log, if any; ``joint_rates`` (``ACTUATORS`` rows), the
+    ``motor`` (``params.Motor``, default Table II's) and ``ambient_c``: the motors' heat and
+    energy (:mod:`diablo_drake.scenarios.motor_load`; no rates: no energy)."""
     times = np.asarray(times)
     fell, fell_time, reason = fall_check(times, truth, failure, seated(command))
     simulated = float(times[-1]) if len(times) else 0.0
@@ -296,6 +301,8 @@ def compute_metrics(name, times, truth, torque, estimate, command, *, duration_s
         "min_body_clearance_m": float(np.min(truth["body_clearance"])),
         "torques_finite": bool(np.all(np.isfinite(torque))),
         **safe_mode_metrics(times, status),
+        **motor_load_metrics(times, torque, joint_rates, truth["speed"], motor or Motor(),
+                             ambient_c),
     }
 
 
