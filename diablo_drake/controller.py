@@ -30,7 +30,7 @@ import functools
 
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, PassThrough
+from pydrake.systems.primitives import ConstantVectorSource, MatrixGain, PassThrough
 
 from diablo_drake.config import (
     NOMINAL_LEG_LENGTH_M,
@@ -292,7 +292,11 @@ def build_controller(config: DiabloConfig, controllers: dict | None = None,
             # noise-free sensors can repeat a frame at rest
             check_stale=supervisor_config.check_stale and config.noise.enabled)
         # the torque passes by a C++ switch: no Python call per tick while it is normal
-        supervisor, switch = add_supervisor(builder, supervisor_config, geometry)
+        derate = config.robot.motor.thermal.derate
+        supervisor, switch = add_supervisor(builder, supervisor_config, geometry,
+                                            derate=derate)
+        if derate:  # the drivers' derating, reported in the status
+            builder.ExportInput(supervisor.GetInputPort("motor_derate"), "motor_derate")
         for port, source in (("torque_command", stack_torque), ("estimate", estimate),
                              ("command", shaped)):
             builder.Connect(source, supervisor.GetInputPort(port))
@@ -307,7 +311,13 @@ def build_controller(config: DiabloConfig, controllers: dict | None = None,
         status = builder.AddNamedSystem(
             "no_supervisor", ConstantVectorSource(np.zeros(len(STATUS)))).get_output_port()
     if "mode_manager" in systems:
-        builder.Connect(status, systems["mode_manager"].GetInputPort("supervisor_status"))
+        mode_status = status
+        if status.size() > len(STATUS):  # the derating entries are not the mode manager's
+            safety = builder.AddNamedSystem("safety_status", MatrixGain(
+                np.eye(len(STATUS), status.size())))
+            builder.Connect(status, safety.get_input_port())
+            mode_status = safety.get_output_port()
+        builder.Connect(mode_status, systems["mode_manager"].GetInputPort("supervisor_status"))
         mode = systems["mode_manager"].GetOutputPort("mode")
     else:
         no_mode = np.zeros(MODE_STATE.size)

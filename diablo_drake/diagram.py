@@ -131,6 +131,9 @@ def build_diablo_diagram(config: DiabloConfig | str | None = None, *, meshcat=No
             builder.Connect(station.GetOutputPort(spec.output),
                             controller.GetInputPort(spec.output))
     builder.Connect(station.GetOutputPort("measured_torque"), controller.GetInputPort("torque"))
+    if controller.HasInputPort("motor_derate") and station.HasOutputPort("motor_derate"):
+        builder.Connect(station.GetOutputPort("motor_derate"),
+                        controller.GetInputPort("motor_derate"))
     if inject_torque:
         from pydrake.systems.primitives import Adder
 

@@ -13,7 +13,9 @@ controller, a visualiser or a test needs::
                                          ├─ measured_torque (the last step's, ACTUATORS)
                                          ├─ query_object   (for MeshcatVisualizer)
                                          ├─ contact_results
-                                         └─ body_poses
+                                         ├─ body_poses
+                                         ├─ motor_derate   (derate on: envelope scales)
+                                         └─ winding_c      (derate on: windings, C)
 
 ``torque_command`` is the six motor commands (N m, ``ACTUATORS`` order) before the motors'
 torque-speed envelope; ``applied_spatial_force`` (optional) adds forces on bodies to the
@@ -40,7 +42,7 @@ from pydrake.systems.primitives import MatrixGain
 from diablo_drake.config import DiabloConfig
 from diablo_drake.hardware.delay import SensorDelay
 from diablo_drake.hardware.faults import MOTOR_KINDS, SENSOR_KINDS, MotorFaults, SensorFaults
-from diablo_drake.hardware.motor import MotorModel
+from diablo_drake.hardware.motor import MotorModel, MotorThermal
 from diablo_drake.hardware.registry import (  # noqa: F401 (imu_bias, streams: re-exported)
     ENCODER_NOISE_STREAM,
     IMU_NOISE_STREAM,
@@ -220,8 +222,10 @@ def build_station(config: DiabloConfig, meshcat=None, sensors: dict | None = Non
         systems[stage_name] = stage
 
     # Motors -> plant, by actuator name.
+    derated = r.motor.thermal.derate and not lin
     motors = builder.AddNamedSystem(
-        "motors", MotorModel(r.motor, np.asarray(r.motor_torque_scale, dtype=float)))
+        "motors", MotorModel(r.motor, np.asarray(r.motor_torque_scale, dtype=float),
+                             derated))
     builder.ExportInput(motors.GetInputPort("torque_command"), "torque_command")
     joint_rates = builder.AddNamedSystem(
         "joint_rates", MatrixGain(robot.joint_rate_matrix(plant, handles)))
@@ -247,6 +251,14 @@ def build_station(config: DiabloConfig, meshcat=None, sensors: dict | None = Non
     builder.Connect(plant.get_net_actuation_output_port(), measured.get_input_port())
     systems.update(motors=motors, joint_rates=joint_rates, actuation_order=actuation,
                    measured_torque=measured)
+    if derated:  # the windings in the loop: the drivers derate and report it
+        thermal = builder.AddNamedSystem("motor_thermal",
+                                         MotorThermal(r.motor, config.world.ambient_c))
+        builder.Connect(torque, thermal.GetInputPort("torque"))
+        builder.Connect(thermal.GetOutputPort("derate"), motors.GetInputPort("envelope_scale"))
+        builder.ExportOutput(thermal.GetOutputPort("derate"), "motor_derate")
+        builder.ExportOutput(thermal.GetOutputPort("winding_c"), "winding_c")
+        systems["motor_thermal"] = thermal
 
     # External forces: the pushes and the optional input. Without pushes (and in the
     # linearisation build, which has none) the plant's own optional port is exported: a

@@ -76,6 +76,9 @@ WATCHDOG_STATE_FIELDS = ("stale_estimate_ticks", "stale_imu_ticks",
                          *(f"last_{n}" for n in ESTIMATE.names),
                          *(f"last_{n}" for n in IMU.names))
 STATUS = ("safe", "reason", "safe_since_s")  # the status output's entries
+# With thermal derating on (robot.motor.thermal.derate) the status goes on: the least
+# envelope scale the drivers report (1: none) and when derating began (-1: not derating).
+DERATE_STATUS = ("derate_scale", "derated_since_s")
 # The torque_route output, which torque goes to the motors: the index of that input port of
 # add_supervisor's PortSwitch (its port 0 is the selector).
 ROUTE_COMMAND, ROUTE_SAFE = 1, 2
@@ -196,6 +199,7 @@ def SafetySupervisor_(T):
             - joints
             - imu
             - operator_command (optional)
+            - motor_derate (with derate)
             output_ports:
             - status
             - torque_route
@@ -210,13 +214,17 @@ def SafetySupervisor_(T):
         (the selector of :func:`add_supervisor`'s switch); ``safe_torque``: the damped
         safe-mode torques, from the joints' rates. The status is discrete state updated
         every ``check_period_s``; the outputs are memoryless maps of it and of the inputs.
+        With ``derate`` (thermal derating on) ``motor_derate`` carries the drivers' envelope
+        scales and the status goes on with ``DERATE_STATUS``, the least of them and since
+        when it has been under 1 (unconnected: 1).
         """
 
         def _construct(self, config: SupervisorConfig = None, geometry: Geometry = None,
-                       converter=None):
+                       derate: bool = False, converter=None):
             LeafSystem_[T].__init__(self, converter)
             self.config = config or SupervisorConfig()
             self.geometry = geometry or Geometry()
+            self.derate = bool(derate)
             # Lists of Python floats in the update: this runs at every check, and elementwise
             # list work is several times cheaper than small numpy arrays (same values, same
             # tests). The state is stored back as constants: the mode is a decision, it
@@ -234,9 +242,13 @@ def SafetySupervisor_(T):
             # even where shaping turns it into a finite one (the speed shaper's clamps read
             # a NaN speed error as the largest deceleration). Unconnected: not checked.
             self.operator_port = self.DeclareVectorInputPort("operator_command", COMMAND.size)
-            self.status_state = self.DeclareDiscreteState(np.array([0.0, 0.0, -1.0]))
+            status_names, initial = STATUS, [0.0, 0.0, -1.0]
+            if self.derate:  # the drivers' envelope scales (MotorThermal's derate)
+                self.derate_port = self.DeclareVectorInputPort("motor_derate", ACTUATORS.size)
+                status_names, initial = STATUS + DERATE_STATUS, initial + [1.0, -1.0]
+            self.status_state = self.DeclareDiscreteState(np.array(initial))
             self.watchdog_state = self.DeclareDiscreteState(np.zeros(_WATCHDOG_SIZE))
-            self.state_groups = {self.status_state: StateGroup("status", STATUS),
+            self.state_groups = {self.status_state: StateGroup("status", status_names),
                                  self.watchdog_state: StateGroup("watchdog",
                                                                  WATCHDOG_STATE_FIELDS)}
             self.DeclarePeriodicDiscreteUpdateEvent(self.config.check_period, 0.0,
@@ -254,7 +266,8 @@ def SafetySupervisor_(T):
                 prerequisites_of_calc={self.joints_port.ticket()})
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(self, other.config, other.geometry, converter=converter)
+            Impl._construct(self, other.config, other.geometry, other.derate,
+                            converter=converter)
 
         def safe_torque(self, joints):
             """Velocity damping from the encoders' rates, limited; 0 for a bad rate."""
@@ -298,10 +311,24 @@ def SafetySupervisor_(T):
                 reason = self._check(context, est_v, n_est, n_imu)
                 if reason:
                     new = [1.0, float(_CODE[reason]), value_of(context.get_time())]
+            if self.derate:
+                new = self._derating(context, status, new)
             constants = self._constants
             discrete_state.set_value(self.watchdog_state, constants(watchdog))
             if new is not None:
                 discrete_state.set_value(self.status_state, constants(new))
+
+        def _derating(self, context, status, new):
+            """The status with the drivers' least envelope scale and its start appended
+            (None: unchanged)."""
+            scale = min(self._values(self.derate_port.Eval(context))) \
+                if self.derate_port.HasValue(context) else 1.0
+            since = -1.0 if scale >= 1.0 else \
+                (status[4] if status[4] >= 0.0 else value_of(context.get_time()))
+            head = status[:3] if new is None else new
+            if new is None and [scale, since] == status[3:]:
+                return None
+            return head + [scale, since]
 
         def _check(self, context, estimate, n_est, n_imu) -> str:
             cfg = self.config
@@ -326,7 +353,7 @@ SafetySupervisor = SafetySupervisor_[None]
 
 
 def add_supervisor(builder, config: SupervisorConfig, geometry: Geometry,
-                   name: str = "supervisor"):
+                   name: str = "supervisor", derate: bool = False):
     """Add a :class:`SafetySupervisor` and the C++ ``PortSwitch`` that routes the motors'
     torque by its ``torque_route``: the controller's command (switch input ``command``) or
     the safe torque (``safe``). The caller connects the supervisor's inputs and the switch's
@@ -334,7 +361,7 @@ def add_supervisor(builder, config: SupervisorConfig, geometry: Geometry,
     ``switch.get_output_port()``. No Python call per tick: the safe torque is evaluated only
     in safe mode.
     """
-    supervisor = builder.AddNamedSystem(name, SafetySupervisor(config, geometry))
+    supervisor = builder.AddNamedSystem(name, SafetySupervisor(config, geometry, derate))
     assert (ROUTE_COMMAND, ROUTE_SAFE) == (1, 2)  # add_port_switch's order
     switch = add_port_switch(
         builder, f"{name}_switch", ACTUATORS.size,

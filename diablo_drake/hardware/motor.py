@@ -29,9 +29,10 @@ import dataclasses as dc
 import math
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem_
+from pydrake.systems.framework import LeafSystem, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
+from diablo_drake.hardware.thermal import ThermalNetwork, derate_scale
 from diablo_drake.params import ENVELOPES, Motor
 from diablo_drake.signals import ACTUATORS
 from diablo_drake.systems import SCALARS, as_array, clamp, value_of
@@ -84,9 +85,10 @@ class TorqueEnvelope:
                           power_w=self.power_w * scale)
 
 
-def available_torque(torque, speed, envelope: TorqueEnvelope):
+def available_torque(torque, speed, envelope: TorqueEnvelope, scale: float | None = None):
     """Clamp ``torque`` to the envelope at joint ``speed`` (rad/s): the driving limit when
-    torque and speed have one sign, the ceiling when braking. A command that is not a
+    torque and speed have one sign, the ceiling when braking; ``scale`` (thermal derating)
+    multiplies the limit, as :meth:`TorqueEnvelope.scaled` would. A command that is not a
     number gives no torque: the drive refuses it (a supervisor, where there is one, trips on
     it at its next check)."""
     tau = value_of(torque)
@@ -94,6 +96,8 @@ def available_torque(torque, speed, envelope: TorqueEnvelope):
         return 0.0 if isinstance(torque, float) else type(torque)(0.0)
     driving = tau * value_of(speed) > 0.0
     limit = envelope.driving_limit(value_of(speed)) if driving else envelope.ceiling_nm
+    if scale is not None:
+        limit = limit * scale
     return clamp(torque, -limit, limit)
 
 
@@ -112,32 +116,100 @@ def MotorModel_(T):
             - torque
 
         All vectors in ``ACTUATORS`` order (N m; rad/s). ``torque_scale`` (per motor, 1 by
-        default) models a weak or derated motor.
+        default) models a weak or derated motor. With ``derated`` the system has a third
+        input, ``envelope_scale`` (per motor, :class:`MotorThermal`'s ``derate``), that
+        multiplies the envelope.
         """
 
-        def _construct(self, motor: Motor = None, torque_scale=None, converter=None):
+        def _construct(self, motor: Motor = None, torque_scale=None, derated: bool = False,
+                       converter=None):
             LeafSystem_[T].__init__(self, converter)
             self.motor = motor or Motor()
             self.torque_scale = np.ones(6) if torque_scale is None else np.asarray(torque_scale)
+            self.derated = bool(derated)
             nominal = TorqueEnvelope.from_motor(self.motor)
             self._envelopes = [nominal.scaled(float(s)) for s in self.torque_scale]
             self.command_port = self.DeclareVectorInputPort("torque_command", ACTUATORS.size)
             self.rates_port = self.DeclareVectorInputPort("joint_rates", ACTUATORS.size)
+            if self.derated:
+                self.scale_port = self.DeclareVectorInputPort("envelope_scale", ACTUATORS.size)
             self.DeclareVectorOutputPort("torque", ACTUATORS.size, self._calc)
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(self, other.motor, other.torque_scale, converter=converter)
+            Impl._construct(self, other.motor, other.torque_scale, other.derated,
+                            converter=converter)
 
         def _calc(self, context, output):
             # Lists of Python floats (or AutoDiffXd): cheaper scalar work than numpy scalars.
             command = self.command_port.Eval(context).tolist()
             rates = self.rates_port.Eval(context).tolist()
+            scales = self.scale_port.Eval(context).tolist() if self.derated else \
+                [None] * ACTUATORS.size
             output.SetFromVector(as_array([
-                available_torque(tau, w, envelope)
-                for tau, w, envelope in zip(command, rates, self._envelopes, strict=True)
+                available_torque(tau, w, envelope, scale)
+                for tau, w, envelope, scale in zip(command, rates, self._envelopes, scales,
+                                                   strict=True)
             ]))
 
     return Impl
 
 
 MotorModel = MotorModel_[None]
+
+
+class MotorThermal(LeafSystem):
+    """The six windings' thermal networks in the loop, for derating
+    (``robot.motor.thermal.derate``; hardware/thermal.py gives the network).
+
+    .. pydrake_system::
+
+        name: MotorThermal
+        input_ports:
+        - torque
+        output_ports:
+        - winding_c
+        - derate
+
+    ``torque``: the applied torques (``ACTUATORS``, N m), sampled every
+    ``thermal.update_period_s`` and held over it (the network's exact zero-order-hold step);
+    ``winding_c``: the windings' temperatures (C); ``derate``: the envelope's scale per motor
+    (:func:`~diablo_drake.hardware.thermal.derate_scale`). Both outputs are functions of the
+    state alone, so the loop through the motors has no algebraic part.
+    """
+
+    def __init__(self, motor: Motor, ambient_c: float):
+        from scipy.linalg import expm
+
+        super().__init__()
+        self.network = ThermalNetwork.from_motor(motor)
+        self.config = motor.thermal
+        self.ambient_c = float(ambient_c)
+        period = float(self.config.update_period_s)
+        A, B = self.network.A, self.network.B
+        self._phi = expm(A * period)
+        self._gamma = np.linalg.solve(A, (self._phi - np.eye(2)) @ B)
+        n = ACTUATORS.size
+        self.torque_port = self.DeclareVectorInputPort("torque", n)
+        # [winding rises (6), housing rises (6)] above the ambient, K
+        self.DeclareDiscreteState(np.zeros(2 * n))
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+        state = {self.xd_ticket()}
+        self.DeclareVectorOutputPort(
+            "winding_c", n, lambda c, o: o.SetFromVector(self.ambient_c + self._rises(c)[0]),
+            prerequisites_of_calc=state)
+        self.DeclareVectorOutputPort(
+            "derate", n, lambda c, o: o.SetFromVector(np.array([
+                derate_scale(self.ambient_c + w, self.config) for w in self._rises(c)[0]])),
+            prerequisites_of_calc=state)
+
+    def _rises(self, context):
+        x = context.get_discrete_state_vector().CopyToVector()
+        return x[:ACTUATORS.size], x[ACTUATORS.size:]
+
+    def _update(self, context, discrete_state):
+        winding, housing = self._rises(context)
+        power = self.network.copper_loss_w(np.nan_to_num(self.torque_port.Eval(context)))
+        phi, gamma = self._phi, self._gamma
+        discrete_state.set_value(np.concatenate([
+            phi[0, 0] * winding + phi[0, 1] * housing + gamma[0] * power,
+            phi[1, 0] * winding + phi[1, 1] * housing + gamma[1] * power]))

@@ -302,7 +302,7 @@ def compute_metrics(name, times, truth, torque, estimate, command, *, duration_s
         "torques_finite": bool(np.all(np.isfinite(torque))),
         **safe_mode_metrics(times, status),
         **motor_load_metrics(times, torque, joint_rates, truth["speed"], motor or Motor(),
-                             ambient_c),
+                             ambient_c, status),
     }
 
 

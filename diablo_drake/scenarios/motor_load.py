@@ -67,11 +67,26 @@ def motor_load_columns(times, torque, rates, motor, ambient_c: float) -> dict:
     return cols
 
 
-def motor_load_metrics(times, torque, rates, speed, motor, ambient_c: float) -> dict:
+def derate_metrics(status) -> dict:
+    """``derate_min_scale`` (the least envelope scale the drivers reported) and
+    ``derated_time_s`` (when derating first began), from the supervisor's ``status`` log;
+    None unless thermal derating is on (the status has ``supervisor.DERATE_STATUS``)."""
+    out = {"derate_min_scale": None, "derated_time_s": None}
+    if status is None or status.shape[0] <= 3 or not status.shape[1]:
+        return out
+    scale = status[3]
+    out["derate_min_scale"] = float(np.min(scale))
+    if np.any(scale < 1.0):
+        out["derated_time_s"] = float(status[4, int(np.argmax(scale < 1.0))])
+    return out
+
+
+def motor_load_metrics(times, torque, rates, speed, motor, ambient_c: float,
+                       status=None) -> dict:
     """The ``--json`` keys of this module (its docstring): ``max_winding_c`` (per actuator),
-    ``time_to_thermal_limit_s`` (None: the run ends below the limit), ``ambient_c``, and
-    the energy metrics (None without ``rates``). ``speed``: the wheels' midpoint's forward
-    speed per sample."""
+    ``time_to_thermal_limit_s`` (None: the run ends below the limit), ``ambient_c``, the
+    energy metrics (None without ``rates``) and :func:`derate_metrics` of ``status``.
+    ``speed``: the wheels' midpoint's forward speed per sample."""
     times = np.asarray(times, float)
     torque = np.nan_to_num(np.asarray(torque, float))
     temps = winding_temperatures(times, torque, motor, ambient_c)
@@ -84,6 +99,7 @@ def motor_load_metrics(times, torque, rates, speed, motor, ambient_c: float) -> 
         "thermal_limit_c": float(network.limit_c),
         "time_to_thermal_limit_s": time_to_thermal_limit(times, temps, network.limit_c),
         "rated_bus_current_a": float(motor.rated_current_a),
+        **derate_metrics(status),
     }
     keys = ("electrical_energy_j", "copper_loss_j", "shaft_work_j", "distance_m",
             "energy_per_m_j", "mean_bus_current_a", "max_motor_mean_bus_current_a")
