@@ -21,7 +21,13 @@ from pathlib import Path
 
 import numpy as np
 
-from diablo_drake.scenarios.claims import ALL_CLAIMS, Claim
+from diablo_drake.scenarios.claims import ALL_CLAIMS as PAPER_CLAIMS
+from diablo_drake.scenarios.claims import Claim
+from diablo_drake.scenarios.thermal_claims import THERMAL_CLAIMS
+
+#: Every row of the report: the claims of ``claims.py``, then the motors' heat
+#: (``thermal_claims.py``).
+ALL_CLAIMS: tuple[Claim, ...] = PAPER_CLAIMS + THERMAL_CLAIMS
 
 
 def paper_scenarios() -> list[str]:
@@ -145,6 +151,8 @@ EXTRA_FIGURES = (
     ("obstacle_reflex.png", "The step reflex on the 8 cm step (`obstacle`): the robot's "
                             "height and its wheels' speed at the edge, and when it fired"),
     ("spacewalk_map.png", "The spacewalk's frequency x speed map (`scripts/spacewalk_map.py`)"),
+    ("thermal_sensitivity.png", "How the thermal rows move with the network's parameters "
+                                "(`scripts/thermal_sensitivity.py`)"),
 )
 
 
