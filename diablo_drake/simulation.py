@@ -147,6 +147,13 @@ class DiabloSimulation:
         self.plant = self.built.plant
         self.simulator = Simulator(self.diagram)
         self.context = self.simulator.get_mutable_context()
+        self.contacts = None  # the wheels' contacts at each plant step, with terrain blocks
+        if len(self.built.robot.terrain_geometry_ids) > 1:
+            from diablo_drake.scenarios.contacts import ContactRecorder
+
+            self.contacts = ContactRecorder(
+                self.plant, self.plant.GetMyContextFromRoot(self.context), self.built.robot)
+            self.simulator.set_monitor(self.contacts.monitor)
         self.build_time_s = time.perf_counter() - t0
 
     def __repr__(self) -> str:
@@ -232,6 +239,8 @@ class DiabloSimulation:
                 port.FixValue(self.context, command_vector(
                     leg_length_m=float(self.config.initial.leg_length_m)))
         self.failure = None
+        if self.contacts is not None:
+            self.contacts.clear()
         self.simulator.Initialize()
 
     def run(self, duration_s: float | None = None, *, progress=None) -> SimulationResult:
@@ -291,6 +300,7 @@ class DiabloSimulation:
                ) -> SimulationResult:
         """The result of the run so far (logs, truth, metrics)."""
         from diablo_drake.scenarios import metrics as mx
+        from diablo_drake.scenarios.contacts import obstacle_metrics
 
         end = self.context.get_time() if duration_s is None else duration_s
         logs = self._logs()
@@ -303,6 +313,9 @@ class DiabloSimulation:
             status=logs["supervisor"].data if "supervisor" in logs else None,
             joint_rates=logs["state"].data[self.built.actuated_velocities],
             motor=self.config.robot.motor, ambient_c=self.config.world.ambient_c)
+        metrics.update(obstacle_metrics(self.contacts, self.config.terrain,
+                                        fell=bool(metrics["fell"]),
+                                        safe_mode=bool(metrics.get("safe_mode_entered"))))
         return SimulationResult(self.config, metrics, logs, truth, wall_time_s, end,
                                 self.failure, self.built.actuated_velocities)
 
