@@ -91,6 +91,15 @@ def format_summary(m: dict) -> str:
         f"{f(m['max_estimation_error_pendulum_rad'])} rad",
         f"  loops      max closure error {f(m['max_loop_closure_error_m'], '.2e')} m",
     ]
+    if m.get("max_winding_c_any") is not None:
+        limit = m["time_to_thermal_limit_s"]
+        lines.append(
+            f"  motors     hottest winding {m['max_winding_c_any']:.1f} C (limit "
+            f"{m['thermal_limit_c']:.0f} C" + ("" if limit is None else
+                                                f", reached at {limit:.1f} s") + ")"
+            + ("" if m.get("electrical_energy_j") is None else
+               f"; energy {m['electrical_energy_j']:.0f} J, mean bus current "
+               f"{m['mean_bus_current_a']:.2f} A"))
     if m.get("safe_mode_entered"):
         lines.append(f"  supervisor safe mode at t={m['safe_mode_time_s']:.3f} s "
                      f"({m['safe_mode_reason']})")
