@@ -43,10 +43,12 @@ from diablo_drake.systems import (
 )
 
 # Internal filter state: up vector (3), yaw, x offset (x reads 0 at start), the hip's
-# previous forward speed, filtered forward acceleration, the gyro's z bias; with a heading
-# input, the heading read at boot (what the estimate's zero yaw is).
-_UP, _YAW, _X0, _V_PREV, _A_FWD, _BIAS_Z, _HEADING0 = slice(0, 3), 3, 4, 5, 6, 7, 8
-FILTER_FIELDS = ("up_x", "up_y", "up_z", "yaw", "x0", "v_prev", "a_fwd", "gyro_bias_z")
+# previous forward speed, filtered forward acceleration, the gyro's z bias, the number of
+# its refinements so far (capped where the gain reaches dt / tau); with a heading input,
+# the heading read at boot (what the estimate's zero yaw is).
+_UP, _YAW, _X0, _V_PREV, _A_FWD, _BIAS_Z, _BIAS_N, _HEADING0 = slice(0, 3), 3, 4, 5, 6, 7, 8, 9
+FILTER_FIELDS = ("up_x", "up_y", "up_z", "yaw", "x0", "v_prev", "a_fwd", "gyro_bias_z",
+                 "gyro_bias_samples")
 HEADING_FILTER_FIELDS = (*FILTER_FIELDS, "heading0")
 #: The estimator's optional inputs (a registered sensor with that output feeds one), with
 #: their layouts.
@@ -60,7 +62,8 @@ FILTER_GROUP = StateGroup("filter", FILTER_FIELDS, {
     "x0": Coordinate("estimator x offset", 1),
     "v_prev": Coordinate("estimator accel filter", 1),
     "a_fwd": Coordinate("estimator accel filter", 1),
-    "gyro_bias_z": Coordinate("estimator gyro bias", -1)})
+    "gyro_bias_z": Coordinate("estimator gyro bias", -1),
+    "gyro_bias_samples": Coordinate("estimator gyro bias", 1)})
 # With a heading input: heading0 is constant after boot; turning the robot with it is the
 # heading symmetry the compass leaves (docs/sensors.md).
 HEADING_FILTER_GROUP = StateGroup("filter", HEADING_FILTER_FIELDS, {
@@ -96,20 +99,48 @@ class EstimatorConfig:
     # and the robot tracked its speed command that much slow. A real robot calibrates the
     # same number from a measured run.
     tyre_deflection_m: float = spec(0.0011, lo=0.0, hi=0.05)
-    # The gyro's z bias [est], refined while the robot stands still (wheels, legs and body
-    # all but at rest), as a real robot recalibrates its gyro at rest, against the wheels'
-    # odometry: the yaw loop turns the robot until the gyro (less its estimated bias) reads
-    # zero, so the gyro alone cannot see its own z bias, but the wheels see the turn. Left
-    # uncorrected, the 0.003 rad/s z bias of `balance` turned the robot 0.19 rad a minute.
-    # The time constant 2 s averages the odometry's noise (0.01 rad/s at 1 kHz) to about
-    # 2e-4 rad/s. The x and y biases are left to the attitude filter's accelerometer pull
-    # (refining them against a zero rate slowed the balance's position modes by 25 %).
-    # 0 turns it off.
+    # The gyro's z bias [est], refined against the wheels' differential odometry while the
+    # wheels grip (the traction test below, `wheels_grip`), standing or driving: the yaw
+    # loop turns the robot until the gyro (less its estimated bias) reads zero, so the gyro
+    # alone cannot see its own z bias, but the wheels see the turn. Left uncorrected, the
+    # 0.003 rad/s z bias of `balance` turned the robot 0.19 rad a minute, and refined only
+    # while standing, straight-2ms drifted 0.147 rad/min once it drove. The time constant
+    # 2 s averages the odometry's noise (0.01 rad/s at 1 kHz) to about 2e-4 rad/s. The x
+    # and y biases are left to the attitude filter's accelerometer pull (refining them
+    # against a zero rate slowed the balance's position modes by 25 %). 0 turns it off.
     gyro_bias_time_constant_s: float = spec(2.0, lo=0.0, hi=1e6)
+    # false: refine the z bias only while the robot stands still (wheels, legs and body all
+    # but at rest: the two `still_` fields), against the wheels' own speeds; true: whenever
+    # the wheels grip and turn slower than `still_rate_radps`.
+    gyro_bias_while_driving: bool = True
     # |each wheel's ground speed| below this is "still"
     still_speed_mps: float = spec(0.05, lo=0.0, hi=10.0, lo_open=True)
-    # |each body rate (less bias)| and the odometry yaw rate
+    # |each body rate (less bias)| and the odometry yaw rate. Driving, the odometry's yaw
+    # rate must stay under it for the bias to be refined: the odometry's scale (the rolling
+    # radius over the track) is known to about 1 %, which at 0.1 rad/s is 0.001 rad/s of
+    # bias, a fifth of its 1-sigma; in a 3 rad/s turn it would be 0.03 rad/s.
     still_rate_radps: float = spec(0.1, lo=0.0, hi=10.0, lo_open=True)
+    # The traction test's forward-acceleration gate (`wheels_grip`): the wheels grip while
+    # the forward acceleration they imply (the accelerometer compensation's `a_fwd`) and
+    # the IMU's own forward acceleration differ by less than this. Measured at 1 kHz with
+    # the noise on, balance and straight-2ms: 99.9 % of ticks under 1.1 m/s^2, all under
+    # 1.2 (the differentiated wheel rates' noise through the 20 ms filter, and the head's
+    # own rotation about the hips); wheels spinning up in the air read 8 to 13 m/s^2, and
+    # a wheel stopped by a step's edge more. A pitch error e adds g e, so the gate is
+    # also open until the estimate is 0.2 rad off; beyond that the accelerometer is still
+    # used, uncompensated, and pulls the estimate back in.
+    slip_accel_mps2: float = spec(2.0, lo=0.0, hi=1e6, lo_open=True)
+    # Without traction (wheels_grip false) the accelerometer is used, uncompensated, only
+    # this close to 1 g. Its norm is sqrt(g^2 + a^2) under a horizontal acceleration a, so
+    # 0.02 admits at most a = g sqrt(2 * 0.02) = 0.2 g, the same 0.2 rad of pitch as the
+    # forward gate: a hop's push and tuck read 0.7 to 1.4 g, a free fall 0.1 to 0.2 g, and
+    # a robot held up with its wheels spinning 1 g, which is then where up is.
+    slip_trust_band: float = spec(0.02, lo=0.0, hi=10.0)
+    # The traction test's yaw gate, for the bias refinement: the gyro's yaw rate (less the
+    # estimated bias) and the odometry's differ by less than this, which is 20 sigma of
+    # the gyro's z bias (0.005 rad/s) and 10 of the odometry's noise: a wheel slipping
+    # sideways or spinning alone reads more, and a bias larger than this is not learnt.
+    slip_yaw_rate_radps: float = spec(0.1, lo=0.0, hi=10.0, lo_open=True)
     # The heading correction's time constant, read only with a heading input (a compass
     # registered: hardware/compass.py). The correction is a complementary filter: the gyro
     # for fast turns, the compass for the slow drift. Its error from a gyro drift d is
@@ -240,18 +271,26 @@ class ComplementaryFilter:
             a_fwd = f[_A_FWD]
             pitch0, roll0 = prev[_PITCH], prev[_ROLL]
 
+        # Traction: the wheels' speeds tell the head's acceleration only while they grip
+        # (wheels_grip). Without it (in the air, slipping, in an impact) the head's
+        # acceleration is unknown, and the reading is used as it is only within
+        # slip_trust_band of 1 g (a robot held up with its wheels spinning, or standing with
+        # a pitch estimate so far off that the gate stays shut).
+        sp, cp = sin(pitch0), cos(pitch0)
+        sr, cr = sin(roll0), cos(roll0)
+        grip = not initializing and wheels_grip((ax, ay, az), a_fwd, (sp, cp, sr, cr), cfg)
         # Accelerometer, less the head's horizontal acceleration (in the IMU frame).
-        if cfg.accel_compensation and not initializing:
+        if cfg.accel_compensation and grip:
             a_lat = prev[_SPEED] * prev[_YAW_RATE]
-            sp, cp = sin(pitch0), cos(pitch0)
-            sr, cr = sin(roll0), cos(roll0)
             # forward in the IMU frame (cp, sp sr, sp cr); lateral (0, cr, -sr)
             ax = ax - a_fwd * cp - a_lat * (0.0 * cr)
             ay = ay - a_fwd * (sp * sr) - a_lat * cr
             az = az - a_fwd * (sp * cr) - a_lat * -sr
         norm = np.sqrt(_dot3(ax, ay, az))
         up = up_pred
-        if not initializing and abs(value_of(norm) / GRAVITY - 1.0) < cfg.accel_trust_band:
+        band = cfg.accel_trust_band if grip else min(cfg.accel_trust_band,
+                                                    cfg.slip_trust_band)
+        if not initializing and abs(value_of(norm) / GRAVITY - 1.0) < band:
             k = dt / cfg.attitude_time_constant_s
             up = tuple(p + k * (a / norm - p)
                        for p, a in zip(up_pred, (ax, ay, az), strict=True))
@@ -273,17 +312,25 @@ class ComplementaryFilter:
         x_raw = 0.5 * (left[5] + right[5])
         x0 = x_raw if initializing else f[_X0]
         speed = 0.5 * (left[6] + right[6])
-        # Forward speed of the hips (the IMU): wheels plus the legs' swing.
-        v_hip = speed + sum(
-            leg[4] * sin(leg[0]) + leg[2] * cos(leg[0]) * leg[1]
-            for leg in (left, right)) * 0.5
+        # Forward speed of the head above each wheel (the wheel's, less its leg's swing
+        # relative to the head), and of the hips (the IMU): their mean.
+        v_left, v_right = (leg[6] + leg[4] * sin(leg[0]) + leg[2] * cos(leg[0]) * leg[1]
+                           for leg in (left, right))
+        v_hip = 0.5 * (v_left + v_right)
         if initializing:
             a_fwd_new = a_fwd
         else:
             k = dt / (cfg.accel_filter_time_constant_s + dt)
             a_fwd_new = a_fwd + k * ((v_hip - f[_V_PREV]) / dt - a_fwd)
 
-        bias_z = self._refine_bias(bias_z, (gx, gy, gz), left, right, initializing)
+        samples = 0.0 * ax if initializing else f[_BIAS_N]
+        if initializing:
+            pass
+        elif cfg.gyro_bias_while_driving:
+            bias_z, samples = self._refine_bias(bias_z, samples, yaw_rate, (v_left, v_right),
+                                                cp / cr, grip)
+        else:
+            bias_z = self._refine_bias_standing(bias_z, (gx, gy, gz), left, right)
 
         estimate = [None] * ESTIMATE.size
         for name, value in (
@@ -297,7 +344,7 @@ class ComplementaryFilter:
         for leg, index in zip((left, right), _LEG_INDEX, strict=True):
             for k, i in enumerate(index):  # _LEG_KEYS: the first five of a leg's tuple
                 estimate[i] = leg[k]
-        filter_state = [up[0], up[1], up[2], yaw, x0, v_hip, a_fwd_new, bias_z]
+        filter_state = [up[0], up[1], up[2], yaw, x0, v_hip, a_fwd_new, bias_z, samples]
         if self.heading:
             filter_state.append(heading0)
         return estimate, filter_state
@@ -316,11 +363,49 @@ class ComplementaryFilter:
         error = wrap_angle(heading - heading0 - yaw)
         return yaw + (cfg.dt_s / cfg.heading_time_constant_s) * error, heading0
 
-    def _refine_bias(self, bias_z, rates, left, right, initializing):
-        """The gyro's z bias, moved toward the reading less the wheels' yaw rate while
-        the robot stands still (``rates``: the body rates, z less the bias)."""
+    def _refine_bias(self, bias_z, samples, yaw_rate, head_speeds, cp_over_cr, grip):
+        """(bias, samples): the gyro's z bias, moved toward what makes the gyro's yaw rate
+        (``yaw_rate``, less the bias) the wheels' differential odometry's, while the wheels
+        grip (:func:`wheels_grip`, ``grip``), the odometry turns slower than
+        ``still_rate_radps`` and the two yaw rates agree within ``slip_yaw_rate_radps``.
+
+        The gain is 1 / (n + 1) at the n-th refinement (``samples``, from 0) until it falls
+        to dt / tau (``gyro_bias_time_constant_s``), then dt / tau: the first estimates
+        are the running mean of the gyro less the odometry, as a Kalman filter's gain for a
+        constant whose prior (0.005 rad/s) is no tighter than one tick's odometry noise
+        (0.01 rad/s), and the later ones a low-pass that follows a bias as it wanders.
+        With dt / tau alone the heading turned by b tau during the convergence, 0.0064 rad
+        at the 0.0032 rad/s of straight-2ms, most of its drift over its 6 s; with the
+        running mean the standing start's 0.5 s bring the estimate within 0.0005 rad/s.
+
+        The odometry's yaw rate is the difference of the head's forward speeds above the
+        two wheels (``head_speeds``: each wheel's ground speed less its leg's swing, so the
+        legs' split does not read as a turn) over the track, ``2 half_track``. A z bias b
+        reads cos(roll) / cos(pitch) b in the Euler yaw rate, so the innovation is scaled
+        back by cos(pitch) / cos(roll) (``cp_over_cr``): the estimate's error then decays
+        as (1 - dt / tau)^n whatever the head's pitch (the head held at 1 rad reads the
+        bias at 1.85 times in the yaw rate)."""
         cfg = self.config
-        if initializing or not cfg.gyro_bias_time_constant_s > 0.0:
+        if not cfg.gyro_bias_time_constant_s > 0.0 or not grip:
+            return bias_z, samples
+        odometry_yaw_rate = (head_speeds[1] - head_speeds[0]) / (2.0 * self.geometry.half_track_m)
+        innovation = yaw_rate - odometry_yaw_rate
+        if not (abs(value_of(odometry_yaw_rate)) < cfg.still_rate_radps
+                and abs(value_of(innovation)) < cfg.slip_yaw_rate_radps):
+            return bias_z, samples
+        floor = cfg.dt_s / cfg.gyro_bias_time_constant_s
+        if value_of(samples) + 1.0 < 1.0 / floor:
+            gain, samples = 1.0 / (samples + 1.0), samples + 1.0
+        else:  # the cap: constant from here (an eigenvalue 0 for a linearisation)
+            gain, samples = 0.0 * samples + floor, 0.0 * samples + math.ceil(1.0 / floor)
+        return bias_z + gain * cp_over_cr * innovation, samples
+
+    def _refine_bias_standing(self, bias_z, rates, left, right):
+        """``gyro_bias_while_driving`` false: the gyro's z bias, moved toward the reading
+        less the wheels' yaw rate while the robot stands still (``rates``: the body rates,
+        z less the bias)."""
+        cfg = self.config
+        if not cfg.gyro_bias_time_constant_s > 0.0:
             return bias_z
         half_track = self.geometry.half_track_m
         odometry_yaw_rate = (right[6] - left[6]) / (2.0 * half_track)
@@ -335,6 +420,34 @@ class ComplementaryFilter:
         k = cfg.dt_s / cfg.gyro_bias_time_constant_s
         # rates[2] is the reading less the bias: reading - odometry - bias
         return bias_z + k * (rates[2] - odometry_yaw_rate)
+
+
+def wheels_grip(accel, a_wheels, tilt, config: EstimatorConfig) -> bool:
+    """The traction test: do the wheels carry the robot without slipping?
+
+    Named signals: ``accel``, the accelerometer's reading (IMU frame, m/s^2); ``a_wheels``,
+    the head's forward acceleration that the wheel and leg encoders imply (the filter's
+    ``a_fwd``: the hips' forward speed, differentiated and low-passed); ``tilt``,
+    (sin, cos of pitch, sin, cos of roll) of the attitude the reading is taken at. From
+    them: the IMU's forward acceleration ``a_imu``, the reading's component along the
+    head's forward horizontal direction, (cp, sp sr, sp cr) in the IMU frame (gravity has
+    none along it). True when both
+
+    * the reading is within ``accel_trust_band`` of 1 g: a robot in the air reads
+      nearly 0 g, an impact several g, and neither is carried by its wheels; and
+    * |a_imu - a_wheels| < ``slip_accel_mps2``: wheels spinning up in the air or on
+      a slipping ground, or stopped against a step's edge while the head goes on, imply
+      an acceleration the head does not have.
+
+    A slip of one wheel alone is the yaw gate's (``slip_yaw_rate_radps``, the bias
+    refinement's): the wheels' speed difference against the gyro's yaw rate."""
+    ax, ay, az = accel
+    sp, cp, sr, cr = tilt
+    norm = np.sqrt(_dot3(ax, ay, az))
+    if not abs(value_of(norm) / GRAVITY - 1.0) < config.accel_trust_band:
+        return False
+    a_imu = ax * cp + (ay * sr + az * cr) * sp
+    return abs(value_of(a_imu - a_wheels)) < config.slip_accel_mps2
 
 
 @TemplateSystem.define("StateEstimator_", T_list=SCALARS)
