@@ -319,8 +319,10 @@ def test_a_sensor_named_as_a_controller_is_refused():
 def test_the_compass_bounds_the_heading_drift_driving_straight():
     """straight-2ms turns at a drift d without the compass. With it, the heading's change
     over the run is bounded by the filter's lag d tau plus three sigmas of its reference
-    (the compass noise averaged over the window and half the window's gyro drift)."""
-    config = dd.load_config("straight-2ms", warn=False)
+    (the compass noise averaged over the window and half the window's gyro drift). The gyro's
+    z bias refined only while standing, so that straight-2ms drifts without the compass."""
+    config = dd.load_config("straight-2ms", {"estimator": {"gyro_bias_while_driving": False}},
+                            warn=False)
     off = dd.DiabloSimulation(config).run()
     on = dd.DiabloSimulation(config, sensors=_with(compass=compass())).run()
     minutes = (off.times[-1] - off.times[0]) / 60.0
