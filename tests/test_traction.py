@@ -180,3 +180,43 @@ def test_held_up_with_spinning_wheels_the_accelerometer_still_pulls():
     e = _spin_up(law, _reading(0.1, 0.0), ticks, 110.0)
     k = DT / cfg.attitude_time_constant_s
     assert e[ESTIMATE["pitch"]] == pytest.approx(0.1 * (1.0 - (1.0 - k) ** ticks), rel=0.01)
+
+
+# --------------------------------------------------------------------------------------------
+# Closed loop: the figures docs/estimation.md gives
+# --------------------------------------------------------------------------------------------
+@pytest.mark.slow
+def test_straight_2ms_holds_its_heading_on_both_engines():
+    """straight-2ms under 0.03 rad/min of heading drift on Drake and in the MuJoCo loop,
+    which call the same law; the bias refined only while standing drifts 0.145."""
+    pytest.importorskip("mujoco")
+    from diablo_drake.mujoco.crosscheck import resolve
+    from diablo_drake.mujoco.loop import MujocoLoop
+    from diablo_drake.scenarios.run import run_scenario
+
+    config = resolve("straight-2ms")
+    for result in (run_scenario(config, duration=config.duration_s),
+                   MujocoLoop(config).run(config.duration_s)):
+        assert not result.metrics["fell"]
+        assert abs(result.metrics["heading_drift_radpm"]) < 0.03
+
+
+@pytest.mark.slow
+def test_pitch_estimate_through_the_step_and_the_drop():
+    """obstacle: the 8 cm step at 1 m/s, then the 8 cm drop off its far side (its top is
+    0.5 m long). The robot turned 5 mrad before the ramp (a square hit defeats the step
+    reflex: docs/estimation.md): it crosses, and the pitch estimate stays within 0.03 rad
+    of the truth through the impact, the hop, the drop and the landings."""
+    import diablo_drake as dd
+
+    command = {"leg_length_m": 0.20, "pitch_rad": 0.0, "roll_rad": 0.0, "split_rad": 0.0}
+    config = dd.load_config("obstacle", {"commands": [
+        {"t": 0.0, "speed_mps": 0.0, "yaw_rate_radps": 0.0, **command},
+        {"t": 0.2, "speed_mps": 0.0, "yaw_rate_radps": 0.005},
+        {"t": 1.2, "yaw_rate_radps": 0.0}, {"t": 1.7, "speed_mps": 1.0}]}, warn=False)
+    result = dd.DiabloSimulation(config).run()
+    m = result.metrics
+    assert not m["fell"]
+    terrain = config.terrain
+    assert result.truth["x"][-1] > terrain.start_x_m + terrain.length + 0.3  # off the drop
+    assert m["max_estimation_error_pitch_rad"] < 0.03
