@@ -163,7 +163,8 @@ def test_report_of_a_custom_law_says_what_it_leaves_out(memoryless):
     assert r["unaccounted_modes"] == [] and r["closed_loop_stable"] is True
     # a neutral mode's repr is one short line, its data in attributes
     mode = memoryless.neutral_modes[0]
-    assert "\n" not in repr(mode) and len(repr(mode)) < 200 and mode.vector.shape == (80,)
+    assert "\n" not in repr(mode) and len(repr(mode)) < 200
+    assert mode.vector.shape == (len(memoryless.state_names),)
 
 
 def test_controllability_repr_is_short():
