@@ -203,7 +203,9 @@ def test_diagram_loop_broken_at_the_balance_torque(standing, modal):
     loop = diagram_loop(op.built, lin)
     closed = np.sort(np.abs(np.linalg.eigvals(loop.closed())))[::-1]
     expected = np.sort([m.magnitude for m in modal.modes])[::-1]
-    np.testing.assert_allclose(closed, expected, atol=1e-9)
+    # held entries that carry no derivative are eigenvalues at 0, several of them: a
+    # double one moves by about sqrt(machine epsilon) (1e-8) under rounding
+    np.testing.assert_allclose(closed, expected, atol=1e-8)
     for i in range(2):
         m = siso_margins(channel_loop(loop, i))
         assert m.gain_margin[0] < 1.0 < m.gain_margin[1]

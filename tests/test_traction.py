@@ -104,7 +104,7 @@ def test_the_z_bias_converges_while_driving_as_its_recursion_says(pitch):
     mean of b + e_n for tau / dt updates, then b_n+1 = b_n + (dt / tau)(b + e_n - b_n). The
     head held at 1 rad reads the bias as b / cos(pitch) in the yaw rate; the innovation's
     scaling by cos(pitch) keeps the recursion that of b."""
-    cfg = EstimatorConfig(dt_s=DT, gyro_bias_time_constant_s=0.05)
+    cfg = EstimatorConfig(dt_s=DT, gyro_bias_time_constant_s=0.05, gyro_bias_while_driving=True)
     b = 0.004
     biases, estimate = _drive(cfg, b, pitch, 200)
     np.testing.assert_allclose(biases, b, rtol=1e-9)
@@ -132,7 +132,7 @@ def test_standing_only_refinement_leaves_the_bias_while_driving():
 def test_a_wheel_slipping_alone_is_not_read_as_a_bias():
     """One wheel spinning 1 m/s faster than the other (an odometry turn of 2 rad/s), the gyro
     reading no turn: the yaw gate (and the odometry's turn rate) keep the bias at zero."""
-    cfg = EstimatorConfig(dt_s=DT)
+    cfg = EstimatorConfig(dt_s=DT, gyro_bias_while_driving=True)  # the yaw gate
     law = ComplementaryFilter(cfg)
     R = cfg.rolling_radius(Geometry())
     rates = (1.0 / R, 2.0 / R)
@@ -187,14 +187,15 @@ def test_held_up_with_spinning_wheels_the_accelerometer_still_pulls():
 # --------------------------------------------------------------------------------------------
 @pytest.mark.slow
 def test_straight_2ms_holds_its_heading_on_both_engines():
-    """straight-2ms under 0.03 rad/min of heading drift on Drake and in the MuJoCo loop,
-    which call the same law; the bias refined only while standing drifts 0.145."""
+    """straight-2ms with the z bias refined while driving: under 0.03 rad/min of heading
+    drift on Drake and in the MuJoCo loop, which call the same law; the bias refined only
+    while standing (the default) drifts 0.145."""
     pytest.importorskip("mujoco")
     from diablo_drake.mujoco.crosscheck import resolve
     from diablo_drake.mujoco.loop import MujocoLoop
     from diablo_drake.scenarios.run import run_scenario
 
-    config = resolve("straight-2ms")
+    config = resolve("straight-2ms").replace({"estimator": {"gyro_bias_while_driving": True}})
     for result in (run_scenario(config, duration=config.duration_s),
                    MujocoLoop(config).run(config.duration_s)):
         assert not result.metrics["fell"]
@@ -204,16 +205,11 @@ def test_straight_2ms_holds_its_heading_on_both_engines():
 @pytest.mark.slow
 def test_pitch_estimate_through_the_step_and_the_drop():
     """obstacle: the 8 cm step at 1 m/s, then the 8 cm drop off its far side (its top is
-    0.5 m long). The robot turned 5 mrad before the ramp (a square hit defeats the step
-    reflex: docs/estimation.md): it crosses, and the pitch estimate stays within 0.03 rad
-    of the truth through the impact, the hop, the drop and the landings."""
+    0.5 m long): it crosses, and the pitch estimate stays within 0.03 rad of the truth
+    through the impact, the hop, the drop and the landings."""
     import diablo_drake as dd
 
-    command = {"leg_length_m": 0.20, "pitch_rad": 0.0, "roll_rad": 0.0, "split_rad": 0.0}
-    config = dd.load_config("obstacle", {"commands": [
-        {"t": 0.0, "speed_mps": 0.0, "yaw_rate_radps": 0.0, **command},
-        {"t": 0.2, "speed_mps": 0.0, "yaw_rate_radps": 0.005},
-        {"t": 1.2, "yaw_rate_radps": 0.0}, {"t": 1.7, "speed_mps": 1.0}]}, warn=False)
+    config = dd.load_config("obstacle", warn=False)
     result = dd.DiabloSimulation(config).run()
     m = result.metrics
     assert not m["fell"]

@@ -117,8 +117,12 @@ class EstimatorConfig:
                                             note="0 (off) or at least controllers.balance.dt_s")
     # false: refine the z bias only while the robot stands still (wheels, legs and body all
     # but at rest: the two `still_` fields), against the wheels' own speeds; true: whenever
-    # the wheels grip and turn slower than `still_rate_radps`.
-    gyro_bias_while_driving: bool = True
+    # the wheels grip and turn slower than `still_rate_radps` (straight-2ms drifts 0.018
+    # rad/min, not 0.147: docs/estimation.md). Off by default: with the heading held, both
+    # wheels meet an edge square and spin against it, which the step reflex (it reads the
+    # odometry's speed loss) does not see, and the 8 cm `obstacle` row falls; it needs a
+    # blocked-wheel cue first.
+    gyro_bias_while_driving: bool = False
     # |each wheel's ground speed| below this is "still"
     still_speed_mps: float = spec(0.05, lo=0.0, hi=10.0, lo_open=True)
     # |each body rate (less bias)| and the odometry yaw rate. Driving, the odometry's yaw
@@ -335,8 +339,9 @@ class ComplementaryFilter:
         elif cfg.gyro_bias_while_driving:
             bias_z, samples = self._refine_bias(bias_z, samples, yaw_rate, (v_left, v_right),
                                                 cp / cr, grip)
-        else:
+        else:  # the count is not read: held as a constant (no derivative, no neutral mode)
             bias_z = self._refine_bias_standing(bias_z, (gx, gy, gz), left, right)
+            samples = 0.0 * ax
 
         estimate = [None] * ESTIMATE.size
         for name, value in (
