@@ -117,6 +117,15 @@ def _ramp(c, t, ramp):
     return c
 
 
+def mode_command(command, mode_state, config: ModeConfig, t: float):
+    """The command shaper's output at time ``t``: :func:`shaped_command` with the phase's
+    leg-length ramp, if it has one (``COMMAND`` layout, a list)."""
+    c, ramp = shaped_command(command, mode_state, config)
+    if ramp is not None:
+        c = _ramp(c, t, ramp)
+    return c
+
+
 @TemplateSystem.define("CommandShaper_", T_list=SCALARS)
 def CommandShaper_(T):
     class Impl(LeafSystem_[T]):
@@ -147,11 +156,9 @@ def CommandShaper_(T):
 
         def _calc(self, context, output):
             # (in the controller a balancing tick does not evaluate this: add_mode_switches)
-            c, ramp = shaped_command(self.command_port.Eval(context),
-                                     self.mode_port.Eval(context), self.config)
-            if ramp is not None:
-                c = _ramp(c, value_of(context.get_time()), ramp)
-            output.SetFromVector(as_array(c))
+            output.SetFromVector(as_array(mode_command(
+                self.command_port.Eval(context), self.mode_port.Eval(context), self.config,
+                value_of(context.get_time()))))
 
     return Impl
 

@@ -196,6 +196,178 @@ def leg_forces(estimate, torque, link_length: float) -> list:
     return out
 
 
+class ModeLaw:
+    """The mode manager's law: the contact estimate and the transitions, on plain values.
+    :class:`ModeManager` holds its state and calls :meth:`step` at each tick; the MuJoCo
+    loop (``diablo_drake/mujoco/loop.py``) calls the same object.
+
+    ``link_length_m``: the thigh and shin length (the VMC map); ``unsprung_mass_kg``: a
+    wheel's mass; ``weight_n``: the robot's weight the legs carry standing."""
+
+    def __init__(self, config: ModeConfig = None, link_length_m: float = 0.14,
+                 unsprung_mass_kg: float = 2.95, weight_n: float = 224.6):
+        self.config = config or ModeConfig()
+        self.link_length_m = link_length_m
+        self.unsprung_mass_kg = unsprung_mass_kg
+        self.weight_n = weight_n
+
+    def initial_state(self) -> np.ndarray:
+        """The state at the start: the configured mode, no request, at rest on the legs."""
+        initial = np.zeros(MODE_STATE.size)
+        initial[MODE_STATE["mode"]] = MODE[self.config.initial_mode]
+        initial[MODE_STATE["last_request"]] = -1.0
+        initial[MODE_STATE["specific_force"]] = GRAVITY  # at rest
+        initial[MODE_STATE["force_left"]] = initial[MODE_STATE["force_right"]] = \
+            0.5 * self.weight_n
+        return initial
+
+    # The transitions are decisions on doubles (their derivatives are zero almost
+    # everywhere); the force estimate and its filter carry the scalar type.
+    def step(self, t, s, estimate, command, torque, status, imu):
+        """The state (``MODE_STATE``, a list) after the tick at ``t`` from ``s``, on the
+        inputs of :class:`ModeManager`'s ports (``ESTIMATE``, the speed-shaped ``COMMAND``,
+        the measured torques, the supervisor's status, ``IMU``)."""
+        cfg, M = self.config, _M
+        # a list of Python floats (AutoDiffXd): cheaper entry reads than an array
+        s = s.tolist() if isinstance(s, np.ndarray) else list(s)
+        dt = cfg.dt_s
+        # ---- contact estimate
+        forces = leg_forces(estimate, torque, self.link_length_m)
+        pitch = value_of(estimate[_E["pitch"]])  # + tips the nose down, about +y
+        f_z = (-math.sin(pitch) * imu[_I["accel_x"]]
+               + math.cos(pitch) * imu[_I["accel_z"]])
+        a = dt / (cfg.force_filter_s + dt)
+        ground = []
+        for force, (i_rate, i_rod, m_rate, m_force) in zip(
+                forces, _CONTACT_SIDES, strict=True):
+            rate = estimate[i_rate]
+            accel = (rate - s[m_rate]) / dt
+            s[m_rate] = rate
+            theta = value_of(estimate[i_rod])
+            raw = force + self.unsprung_mass_kg * (f_z - accel * math.cos(theta))
+            # one low-pass on the whole balance: F and L'' stay consistent (a filter on
+            # L'' alone lags the motors' F and reads a retracting leg as a landing)
+            ground.append(s[m_force] + a * (raw - s[m_force]))
+            s[m_force] = ground[-1]
+        load = value_of(ground[0] + ground[1]) / self.weight_n
+        f = math.sqrt(sum(value_of(imu[_I[k]]) ** 2
+                          for k in ("accel_x", "accel_y", "accel_z")))
+        s[M["specific_force"]] = value_of(s[M["specific_force"]]) \
+            + a * (f - value_of(s[M["specific_force"]]))
+        f_g = value_of(s[M["specific_force"]]) / GRAVITY
+        # the accelerometer agrees with a flight: free fall, or lifted (held up by a hand)
+        imu_allows_airborne = f_g < cfg.freefall_fraction or f_g >= cfg.lifted_fraction
+        airborne = value_of(s[M["airborne"]]) > 0.5
+        if int(value_of(s[M["mode"]])) not in (MODE["balance"], MODE["jump"]):
+            # seated or fallen: the rollers or the head carry the weight, not the legs
+            s[M["airborne"]] = s[M["air_ticks"]] = s[M["ground_ticks"]] = 0.0
+        elif airborne:
+            s[M["ground_ticks"]] = s[M["ground_ticks"]] + 1 \
+                if load > cfg.touchdown_fraction else 0
+            if value_of(s[M["ground_ticks"]]) * dt >= cfg.touchdown_s:
+                s[M["airborne"]], s[M["ground_ticks"]] = 0.0, 0.0
+        else:
+            s[M["air_ticks"]] = s[M["air_ticks"]] + 1 \
+                if load < cfg.airborne_fraction and imu_allows_airborne else 0
+            if value_of(s[M["air_ticks"]]) * dt >= cfg.airborne_s:
+                s[M["airborne"]], s[M["air_ticks"]] = 1.0, 0.0
+        self._transition(t, s, estimate, command, status)
+        return s
+
+    def _edge(self, t, s, estimate, command):
+        """The step reflex's decision, confirmed over ``step_reflex.confirm_s``."""
+        cfg, M = self.config.step_reflex, _M
+        v_cmd = command[_C["speed"]]
+        loss = speed_loss(cfg, v_cmd, estimate[_E["speed"]])
+        if loss < 0.5 * cfg.speed_loss_fraction:
+            s[M["on_speed_s"]] = t
+        hit = edge_detected(cfg, loss, v_cmd, estimate[_E["pitch_rate"]],
+                            t - value_of(s[M["on_speed_s"]]))
+        s[M["edge_ticks"]] = value_of(s[M["edge_ticks"]]) + 1.0 if hit else 0.0
+        return value_of(s[M["edge_ticks"]]) * self.config.dt_s >= cfg.confirm_s - 1e-9
+
+    def _enter(self, t, s, mode, phase, estimate):
+        M = _M
+        L = measured_leg_length(estimate)
+        if mode != value_of(s[M["mode"]]):
+            s[M["mode_start_s"]] = t
+        s[M["mode"]], s[M["phase"]] = float(mode), float(phase)
+        s[M["phase_start_s"]], s[M["phase_start_leg_m"]] = t, L
+        s[M["flown"]] = 0.0  # set once the contact estimate sees this phase airborne
+        s[M["unplanned"]] = 0.0  # a flight the jump did not start (set by the caller)
+        if mode != MODE["jump"]:
+            s[M["reflex"]] = 0.0  # the reflex's hop is over
+        # the wheels keep the ground speed they leave it with (land rolling, not braked)
+        s[M["flight_speed"]] = value_of(estimate[_E["speed"]])
+        for side in SIDES:  # the hips hold the rods where they are (flight)
+            s[M[f"hip_hold_{side}"]] = value_of(estimate[_E[f"pendulum_{side}"]]) \
+                - value_of(estimate[_E["pitch"]])
+
+    def _transition(self, t, s, estimate, command, status):
+        cfg, M = self.config, _M
+        mode, phase = int(value_of(s[M["mode"]])), int(value_of(s[M["phase"]]))
+        in_phase = t - value_of(s[M["phase_start_s"]])
+        leg = measured_leg_length(estimate)
+        airborne = value_of(s[M["airborne"]]) > 0.5
+        if airborne:
+            s[M["flown"]] = 1.0
+        request = int(round(value_of(command[_C["mode_request"]])))
+        new_request = request != int(value_of(s[M["last_request"]]))
+        s[M["last_request"]] = float(request)
+        safe = value_of(status[0]) > 0.5
+        # ---- a fall (the supervisor latched): recovery if the head lies level
+        if safe and mode not in (MODE["recovery"], MODE["safe"], MODE["crawl"]):
+            self._enter(t, s, MODE["safe"], 0, estimate)
+            return
+        if mode == MODE["safe"]:
+            level = (abs(value_of(estimate[_E["pitch"]])) < cfg.recovery_max_tilt_rad
+                     and abs(value_of(estimate[_E["roll"]]))
+                     < cfg.recovery_max_tilt_rad)
+            rates = max(abs(value_of(estimate[_E[k]]))
+                        for k in ("pitch_rate", "roll_rate", "speed"))
+            if level and rates < 0.05 and t - value_of(s[M["mode_start_s"]]) > 0.5:
+                self._enter(t, s, MODE["recovery"], 0, estimate)
+            return
+        # ---- requests from the scenario
+        if new_request and request >= 0:
+            allowed = {MODE["stand_up"]: (MODE["crawl"],),
+                       MODE["sit_down"]: (MODE["balance"],),
+                       MODE["jump"]: (MODE["balance"],),
+                       MODE["crawl"]: (MODE["crawl"],),
+                       MODE["balance"]: (MODE["balance"],)}
+            if mode in allowed.get(request, ()):
+                self._enter(t, s, request, PHASE["crouch"], estimate)
+                return
+        # ---- automatic transitions
+        if mode == MODE["stand_up"] and in_phase >= cfg.stand_up_s:
+            self._enter(t, s, MODE["balance"], 0, estimate)
+        elif mode == MODE["sit_down"] and in_phase >= cfg.sit_down_s:
+            self._enter(t, s, MODE["crawl"], 0, estimate)
+        elif mode == MODE["recovery"] and in_phase >= cfg.recovery_s:
+            self._enter(t, s, MODE["stand_up"], 0, estimate)
+        elif mode == MODE["balance"] and self._edge(t, s, estimate, command):
+            # the step reflex: a hop, with its own (almost empty) crouch
+            self._enter(t, s, MODE["jump"], PHASE["crouch"], estimate)
+            s[M["reflex"]] = 1.0
+        elif mode == MODE["balance"] and airborne:
+            # lifted, thrown, or rolled off a step: hold the legs out, land
+            self._enter(t, s, MODE["jump"], PHASE["flight"], estimate)
+            s[M["unplanned"]] = 1.0
+        elif mode == MODE["jump"]:
+            crouch_s = cfg.step_reflex.crouch_s if value_of(s[M["reflex"]]) > 0.5 \
+                else cfg.crouch_s
+            if phase == PHASE["crouch"] and in_phase >= crouch_s:
+                self._enter(t, s, MODE["jump"], PHASE["thrust"], estimate)
+            elif phase == PHASE["thrust"] and (airborne or leg >= cfg.takeoff_leg_m
+                                               or in_phase >= cfg.max_thrust_s):
+                self._enter(t, s, MODE["jump"], PHASE["flight"], estimate)
+            elif phase == PHASE["flight"] and not airborne and (
+                    value_of(s[M["flown"]]) > 0.5 or in_phase > cfg.max_flight_s):
+                self._enter(t, s, MODE["jump"], PHASE["landing"], estimate)
+            elif phase == PHASE["landing"] and in_phase >= cfg.landing_s:
+                self._enter(t, s, MODE["balance"], 0, estimate)
+
+
 @TemplateSystem.define("ModeManager_", T_list=SCALARS)
 def ModeManager_(T):
     class Impl(LeafSystem_[T]):
@@ -236,13 +408,8 @@ def ModeManager_(T):
             self.torque_port = self.DeclareVectorInputPort("torque", ACTUATORS.size)
             self.status_port = self.DeclareVectorInputPort("supervisor_status", 3)
             self.imu_port = self.DeclareVectorInputPort("imu", IMU.size)
-            initial = np.zeros(MODE_STATE.size)
-            initial[MODE_STATE["mode"]] = MODE[self.config.initial_mode]
-            initial[MODE_STATE["last_request"]] = -1.0
-            initial[MODE_STATE["specific_force"]] = GRAVITY  # at rest
-            initial[MODE_STATE["force_left"]] = initial[MODE_STATE["force_right"]] = \
-                0.5 * weight_n
-            self.state = self.DeclareDiscreteState(initial)
+            self.law = ModeLaw(self.config, link_length_m, unsprung_mass_kg, weight_n)
+            self.state = self.DeclareDiscreteState(self.law.initial_state())
             self.state_groups = {self.state: StateGroup("mode", tuple(MODE_STATE.names))}
             self.DeclarePeriodicDiscreteUpdateEvent(self.config.dt_s, 0.0, self._update)
             self.DeclareStateOutputPort("mode", self.state)
@@ -271,150 +438,12 @@ def ModeManager_(T):
                             self.imu_port.Eval(context).tolist())
             discrete_state.get_mutable_vector(self.state).SetFromVector(new)
 
-        # The transitions are decisions on doubles (their derivatives are zero almost
-        # everywhere); the force estimate and its filter carry the scalar type.
         def step(self, t, s, estimate, command, torque, status, imu):
-            cfg, M = self.config, _M
-            # a list of Python floats (AutoDiffXd): cheaper entry reads than an array
-            s = s.tolist() if isinstance(s, np.ndarray) else list(s)
-            dt = cfg.dt_s
-            # ---- contact estimate
-            forces = leg_forces(estimate, torque, self.link_length_m)
-            pitch = value_of(estimate[_E["pitch"]])  # + tips the nose down, about +y
-            f_z = (-math.sin(pitch) * imu[_I["accel_x"]]
-                   + math.cos(pitch) * imu[_I["accel_z"]])
-            a = dt / (cfg.force_filter_s + dt)
-            ground = []
-            for force, (i_rate, i_rod, m_rate, m_force) in zip(
-                    forces, _CONTACT_SIDES, strict=True):
-                rate = estimate[i_rate]
-                accel = (rate - s[m_rate]) / dt
-                s[m_rate] = rate
-                theta = value_of(estimate[i_rod])
-                raw = force + self.unsprung_mass_kg * (f_z - accel * math.cos(theta))
-                # one low-pass on the whole balance: F and L'' stay consistent (a filter on
-                # L'' alone lags the motors' F and reads a retracting leg as a landing)
-                ground.append(s[m_force] + a * (raw - s[m_force]))
-                s[m_force] = ground[-1]
-            load = value_of(ground[0] + ground[1]) / self.weight_n
-            f = math.sqrt(sum(value_of(imu[_I[k]]) ** 2
-                              for k in ("accel_x", "accel_y", "accel_z")))
-            s[M["specific_force"]] = value_of(s[M["specific_force"]]) \
-                + a * (f - value_of(s[M["specific_force"]]))
-            f_g = value_of(s[M["specific_force"]]) / GRAVITY
-            # the accelerometer agrees with a flight: free fall, or lifted (held up by a hand)
-            imu_allows_airborne = f_g < cfg.freefall_fraction or f_g >= cfg.lifted_fraction
-            airborne = value_of(s[M["airborne"]]) > 0.5
-            if int(value_of(s[M["mode"]])) not in (MODE["balance"], MODE["jump"]):
-                # seated or fallen: the rollers or the head carry the weight, not the legs
-                s[M["airborne"]] = s[M["air_ticks"]] = s[M["ground_ticks"]] = 0.0
-            elif airborne:
-                s[M["ground_ticks"]] = s[M["ground_ticks"]] + 1 \
-                    if load > cfg.touchdown_fraction else 0
-                if value_of(s[M["ground_ticks"]]) * dt >= cfg.touchdown_s:
-                    s[M["airborne"]], s[M["ground_ticks"]] = 0.0, 0.0
-            else:
-                s[M["air_ticks"]] = s[M["air_ticks"]] + 1 \
-                    if load < cfg.airborne_fraction and imu_allows_airborne else 0
-                if value_of(s[M["air_ticks"]]) * dt >= cfg.airborne_s:
-                    s[M["airborne"]], s[M["air_ticks"]] = 1.0, 0.0
-            self._transition(t, s, estimate, command, status)
+            """One tick of the law (:meth:`ModeLaw.step`), in the system's scalar type."""
+            s = self.law.step(t, s, estimate, command, torque, status, imu)
             if T is float:  # already floats (1 us a tick saved on the copy)
                 return s
             return [v if not isinstance(v, float) else T(v) for v in s]
-
-        def _edge(self, t, s, estimate, command):
-            """The step reflex's decision, confirmed over ``step_reflex.confirm_s``."""
-            cfg, M = self.config.step_reflex, _M
-            v_cmd = command[_C["speed"]]
-            loss = speed_loss(cfg, v_cmd, estimate[_E["speed"]])
-            if loss < 0.5 * cfg.speed_loss_fraction:
-                s[M["on_speed_s"]] = t
-            hit = edge_detected(cfg, loss, v_cmd, estimate[_E["pitch_rate"]],
-                                t - value_of(s[M["on_speed_s"]]))
-            s[M["edge_ticks"]] = value_of(s[M["edge_ticks"]]) + 1.0 if hit else 0.0
-            return value_of(s[M["edge_ticks"]]) * self.config.dt_s >= cfg.confirm_s - 1e-9
-
-        def _enter(self, t, s, mode, phase, estimate):
-            M = _M
-            L = measured_leg_length(estimate)
-            if mode != value_of(s[M["mode"]]):
-                s[M["mode_start_s"]] = t
-            s[M["mode"]], s[M["phase"]] = float(mode), float(phase)
-            s[M["phase_start_s"]], s[M["phase_start_leg_m"]] = t, L
-            s[M["flown"]] = 0.0  # set once the contact estimate sees this phase airborne
-            s[M["unplanned"]] = 0.0  # a flight the jump did not start (set by the caller)
-            if mode != MODE["jump"]:
-                s[M["reflex"]] = 0.0  # the reflex's hop is over
-            # the wheels keep the ground speed they leave it with (land rolling, not braked)
-            s[M["flight_speed"]] = value_of(estimate[_E["speed"]])
-            for side in SIDES:  # the hips hold the rods where they are (flight)
-                s[M[f"hip_hold_{side}"]] = value_of(estimate[_E[f"pendulum_{side}"]]) \
-                    - value_of(estimate[_E["pitch"]])
-
-        def _transition(self, t, s, estimate, command, status):
-            cfg, M = self.config, _M
-            mode, phase = int(value_of(s[M["mode"]])), int(value_of(s[M["phase"]]))
-            in_phase = t - value_of(s[M["phase_start_s"]])
-            leg = measured_leg_length(estimate)
-            airborne = value_of(s[M["airborne"]]) > 0.5
-            if airborne:
-                s[M["flown"]] = 1.0
-            request = int(round(value_of(command[_C["mode_request"]])))
-            new_request = request != int(value_of(s[M["last_request"]]))
-            s[M["last_request"]] = float(request)
-            safe = value_of(status[0]) > 0.5
-            # ---- a fall (the supervisor latched): recovery if the head lies level
-            if safe and mode not in (MODE["recovery"], MODE["safe"], MODE["crawl"]):
-                self._enter(t, s, MODE["safe"], 0, estimate)
-                return
-            if mode == MODE["safe"]:
-                level = (abs(value_of(estimate[_E["pitch"]])) < cfg.recovery_max_tilt_rad
-                         and abs(value_of(estimate[_E["roll"]]))
-                         < cfg.recovery_max_tilt_rad)
-                rates = max(abs(value_of(estimate[_E[k]]))
-                            for k in ("pitch_rate", "roll_rate", "speed"))
-                if level and rates < 0.05 and t - value_of(s[M["mode_start_s"]]) > 0.5:
-                    self._enter(t, s, MODE["recovery"], 0, estimate)
-                return
-            # ---- requests from the scenario
-            if new_request and request >= 0:
-                allowed = {MODE["stand_up"]: (MODE["crawl"],),
-                           MODE["sit_down"]: (MODE["balance"],),
-                           MODE["jump"]: (MODE["balance"],),
-                           MODE["crawl"]: (MODE["crawl"],),
-                           MODE["balance"]: (MODE["balance"],)}
-                if mode in allowed.get(request, ()):
-                    self._enter(t, s, request, PHASE["crouch"], estimate)
-                    return
-            # ---- automatic transitions
-            if mode == MODE["stand_up"] and in_phase >= cfg.stand_up_s:
-                self._enter(t, s, MODE["balance"], 0, estimate)
-            elif mode == MODE["sit_down"] and in_phase >= cfg.sit_down_s:
-                self._enter(t, s, MODE["crawl"], 0, estimate)
-            elif mode == MODE["recovery"] and in_phase >= cfg.recovery_s:
-                self._enter(t, s, MODE["stand_up"], 0, estimate)
-            elif mode == MODE["balance"] and self._edge(t, s, estimate, command):
-                # the step reflex: a hop, with its own (almost empty) crouch
-                self._enter(t, s, MODE["jump"], PHASE["crouch"], estimate)
-                s[M["reflex"]] = 1.0
-            elif mode == MODE["balance"] and airborne:
-                # lifted, thrown, or rolled off a step: hold the legs out, land
-                self._enter(t, s, MODE["jump"], PHASE["flight"], estimate)
-                s[M["unplanned"]] = 1.0
-            elif mode == MODE["jump"]:
-                crouch_s = cfg.step_reflex.crouch_s if value_of(s[M["reflex"]]) > 0.5 \
-                    else cfg.crouch_s
-                if phase == PHASE["crouch"] and in_phase >= crouch_s:
-                    self._enter(t, s, MODE["jump"], PHASE["thrust"], estimate)
-                elif phase == PHASE["thrust"] and (airborne or leg >= cfg.takeoff_leg_m
-                                                   or in_phase >= cfg.max_thrust_s):
-                    self._enter(t, s, MODE["jump"], PHASE["flight"], estimate)
-                elif phase == PHASE["flight"] and not airborne and (
-                        value_of(s[M["flown"]]) > 0.5 or in_phase > cfg.max_flight_s):
-                    self._enter(t, s, MODE["jump"], PHASE["landing"], estimate)
-                elif phase == PHASE["landing"] and in_phase >= cfg.landing_s:
-                    self._enter(t, s, MODE["balance"], 0, estimate)
 
     return Impl
 

@@ -181,6 +181,102 @@ def _finite(values) -> bool:
         return all(math.isfinite(value_of(v)) for v in values)
 
 
+class SupervisorLaw:
+    """The supervisor's law on plain values: the checks, the latch and the safe torque.
+    :class:`SafetySupervisor` holds its state and calls :meth:`update` at each check; the
+    MuJoCo loop (``diablo_drake/mujoco/loop.py``) calls the same object."""
+
+    def __init__(self, config: SupervisorConfig = None, geometry: Geometry = None):
+        self.config = config or SupervisorConfig()
+        self.geometry = geometry or Geometry()
+
+    @staticmethod
+    def initial_status() -> np.ndarray:
+        """``STATUS`` at the start: normal, no reason, never safe."""
+        return np.array([0.0, 0.0, -1.0])
+
+    @staticmethod
+    def initial_watchdog() -> np.ndarray:
+        """The watchdog's state at the start (``WATCHDOG_STATE_FIELDS``)."""
+        return np.zeros(_WATCHDOG_SIZE)
+
+    def safe_torque(self, joints, zero=0.0):
+        """Velocity damping from the encoders' rates, limited; ``zero`` for a bad rate."""
+        cfg = self.config
+        out = []
+        for name in ACTUATORS.names:
+            rate = joints[JOINTS[f"{name}_rate"]]
+            c = cfg.wheel_damping_nms if name.endswith("wheel") else cfg.joint_damping_nms
+            if not math.isfinite(value_of(rate)):
+                out.append(zero)
+                continue
+            out.append(clamp(-c * rate, -cfg.safe_torque_nm, cfg.safe_torque_nm))
+        return out
+
+    def update(self, t, status, old, est_v, imu_v, inputs):
+        """One check at time ``t``: ``(watchdog, status)`` from the held ``status``
+        (``STATUS``) and watchdog ``old``, the estimate and IMU frame (lists of floats,
+        fresh each call) and ``inputs``, read only where a test needs them: ``torque()``
+        (the torque command), ``operator()`` (the command as received, or None when not
+        connected) and ``command()`` (the shaped command). ``status`` is None when it does
+        not change (most checks)."""
+        cfg = self.config
+        n_est, n_imu = old[_N_EST], old[_N_IMU]
+        if cfg.check_stale:
+            # list == on fresh float lists is np.array_equal: no entry is the same
+            # object as its old one, so a NaN never equals itself
+            n_est = n_est + 1.0 if est_v == old[_EST] else 0.0
+            n_imu = n_imu + 1.0 if imu_v == old[_IMU] else 0.0
+        watchdog = [n_est, n_imu, *est_v, *imu_v]
+        new = None  # the status, if it changes (most ticks it does not)
+        if status[_SAFE] == 1.0:
+            if value_of(inputs.command()[_C_MODE]) == MODE["recovery"]:
+                # the mode manager found the robot at rest, level on its rollers, and
+                # takes it from here (fold, stand up); the watchdog stays on
+                new = [0.0, status[_REASON], status[_T_SAFE]]
+        elif status[_SAFE] == 0.0:
+            reason = self._check(est_v, n_est, n_imu, inputs)
+            if reason:
+                new = [1.0, float(_CODE[reason]), t]
+        return watchdog, new
+
+    def _check(self, estimate, n_est, n_imu, inputs) -> str:
+        cfg = self.config
+        if not _finite(estimate):
+            return "estimate not finite"
+        if not _finite(inputs.torque()):
+            return "torque command not finite"
+        operator = inputs.operator()
+        if operator is not None and not _finite(operator):
+            return "operator command not finite"
+        if n_est >= cfg.stale_ticks:
+            return "estimate stale"
+        if n_imu >= cfg.stale_ticks:
+            return "imu stale"
+        command = inputs.command()
+        return fall_reason(estimate, command.tolist() if isinstance(command, np.ndarray)
+                           else list(command), cfg, self.geometry)
+
+
+class _PortInputs:
+    """:meth:`SupervisorLaw.update`'s lazily read inputs, from a supervisor's ports."""
+
+    __slots__ = ("context", "system")
+
+    def __init__(self, system, context):
+        self.system, self.context = system, context
+
+    def torque(self):
+        return self.system.torque_port.Eval(self.context)
+
+    def operator(self):
+        port = self.system.operator_port
+        return port.Eval(self.context) if port.HasValue(self.context) else None
+
+    def command(self):
+        return self.system.command_port.Eval(self.context)
+
+
 @TemplateSystem.define("SafetySupervisor_", T_list=SCALARS)
 def SafetySupervisor_(T):
     class Impl(LeafSystem_[T]):
@@ -234,8 +330,9 @@ def SafetySupervisor_(T):
             # even where shaping turns it into a finite one (the speed shaper's clamps read
             # a NaN speed error as the largest deceleration). Unconnected: not checked.
             self.operator_port = self.DeclareVectorInputPort("operator_command", COMMAND.size)
-            self.status_state = self.DeclareDiscreteState(np.array([0.0, 0.0, -1.0]))
-            self.watchdog_state = self.DeclareDiscreteState(np.zeros(_WATCHDOG_SIZE))
+            self.law = SupervisorLaw(self.config, self.geometry)
+            self.status_state = self.DeclareDiscreteState(self.law.initial_status())
+            self.watchdog_state = self.DeclareDiscreteState(self.law.initial_watchdog())
             self.state_groups = {self.status_state: StateGroup("status", STATUS),
                                  self.watchdog_state: StateGroup("watchdog",
                                                                  WATCHDOG_STATE_FIELDS)}
@@ -257,17 +354,9 @@ def SafetySupervisor_(T):
             Impl._construct(self, other.config, other.geometry, converter=converter)
 
         def safe_torque(self, joints):
-            """Velocity damping from the encoders' rates, limited; 0 for a bad rate."""
-            cfg = self.config
-            out = []
-            for name in ACTUATORS.names:
-                rate = joints[JOINTS[f"{name}_rate"]]
-                c = cfg.wheel_damping_nms if name.endswith("wheel") else cfg.joint_damping_nms
-                if not math.isfinite(value_of(rate)):
-                    out.append(T(0.0))
-                    continue
-                out.append(clamp(-c * rate, -cfg.safe_torque_nm, cfg.safe_torque_nm))
-            return out
+            """Velocity damping from the encoders' rates, limited; 0 for a bad rate
+            (:meth:`SupervisorLaw.safe_torque`)."""
+            return self.law.safe_torque(joints, T(0.0))
 
         def _calc_route(self, context, output):
             safe = context.get_discrete_state(self.status_state).GetAtIndex(_SAFE)
@@ -275,49 +364,17 @@ def SafetySupervisor_(T):
                                             else ROUTE_COMMAND))
 
         def _update(self, context, discrete_state):
-            cfg = self.config
             values = self._values
             status = values(context.get_discrete_state(self.status_state).CopyToVector())
             old = values(context.get_discrete_state(self.watchdog_state).CopyToVector())
             est_v = values(self.estimate_port.Eval(context))
             imu_v = values(self.imu_port.Eval(context))
-            n_est, n_imu = old[_N_EST], old[_N_IMU]
-            if cfg.check_stale:
-                # list == on fresh float lists is np.array_equal: no entry is the same
-                # object as its old one, so a NaN never equals itself
-                n_est = n_est + 1.0 if est_v == old[_EST] else 0.0
-                n_imu = n_imu + 1.0 if imu_v == old[_IMU] else 0.0
-            watchdog = [n_est, n_imu, *est_v, *imu_v]
-            new = None  # the status, if it changes (most ticks it does not)
-            if status[_SAFE] == 1.0:
-                if value_of(self.command_port.Eval(context)[_C_MODE]) == MODE["recovery"]:
-                    # the mode manager found the robot at rest, level on its rollers, and
-                    # takes it from here (fold, stand up); the watchdog stays on
-                    new = [0.0, status[_REASON], status[_T_SAFE]]
-            elif status[_SAFE] == 0.0:
-                reason = self._check(context, est_v, n_est, n_imu)
-                if reason:
-                    new = [1.0, float(_CODE[reason]), value_of(context.get_time())]
+            watchdog, new = self.law.update(value_of(context.get_time()), status, old, est_v,
+                                            imu_v, _PortInputs(self, context))
             constants = self._constants
             discrete_state.set_value(self.watchdog_state, constants(watchdog))
             if new is not None:
                 discrete_state.set_value(self.status_state, constants(new))
-
-        def _check(self, context, estimate, n_est, n_imu) -> str:
-            cfg = self.config
-            if not _finite(estimate):
-                return "estimate not finite"
-            if not _finite(self.torque_port.Eval(context)):
-                return "torque command not finite"
-            if self.operator_port.HasValue(context) and \
-                    not _finite(self.operator_port.Eval(context)):
-                return "operator command not finite"
-            if n_est >= cfg.stale_ticks:
-                return "estimate stale"
-            if n_imu >= cfg.stale_ticks:
-                return "imu stale"
-            return fall_reason(estimate, self.command_port.Eval(context).tolist(), cfg,
-                               self.geometry)
 
     return Impl
 

@@ -38,6 +38,20 @@ def delay_taps(delay_s: float, dt_s: float) -> tuple[int, float, int]:
     return n, a, n + (1 if a > 0.0 else 0)
 
 
+def delayed_frame(frame, n: int, a: float):
+    """The delay line's output, ``(1 - a) u[k - n] + a u[k - n - 1]`` (:func:`delay_taps`),
+    with ``frame(j)`` giving ``u[k - j]`` (an array; j = 0: the input now)."""
+    out = frame(n)
+    if a > 0.0:
+        out = (1.0 - a) * out + a * frame(n + 1)
+    return out
+
+
+def shifted_buffer(now, buffer, frame_size: int):
+    """The buffer after a tick: ``now`` first, the oldest frame dropped."""
+    return np.concatenate([now, buffer[:-frame_size]])
+
+
 @TemplateSystem.define("SensorDelay_", T_list=SCALARS)
 def SensorDelay_(T):
     class Impl(LeafSystem_[T]):
@@ -113,17 +127,14 @@ def SensorDelay_(T):
         def _delayed(self, context):
             if value_of(context.get_discrete_state(self.filled_state).GetAtIndex(0)) < 0.5:
                 return self._input(context)
-            out = self._frame(context, self.n)
-            if self.a > 0.0:
-                out = (1.0 - self.a) * out + self.a * self._frame(context, self.n + 1)
-            return out
+            return delayed_frame(lambda j: self._frame(context, j), self.n, self.a)
 
         def _update(self, context, discrete_state):
             if self.size == 0:
                 return
             buf = context.get_discrete_state(self.buffer_state).CopyToVector()
-            shifted = np.concatenate([self._input(context), buf[:-self.frame_size]])
-            discrete_state.set_value(self.buffer_state, as_array(shifted))
+            discrete_state.set_value(self.buffer_state, as_array(
+                shifted_buffer(self._input(context), buf, self.frame_size)))
 
         def _initialize(self, context, state):
             from pydrake.systems.framework import EventStatus

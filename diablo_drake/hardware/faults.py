@@ -185,6 +185,38 @@ def _plan(faults, channels) -> tuple:
     return tuple(plan)
 
 
+def sensor_plan(faults, channels=None) -> tuple:
+    """The sensor faults of ``faults`` on the frames of ``channels`` (default the IMU's and
+    the encoders'), as :func:`faulted_frame` reads them; :class:`FaultError` for an unknown
+    sensor or target."""
+    return _plan(faults, DEFAULT_CHANNELS if channels is None else tuple(channels))
+
+
+def faulted_frame(plan, t, u: list, last, zero=0.0, nan=math.nan) -> list:
+    """The frame ``u`` (the sensors' channels in order, a list, changed in place and
+    returned) with the faults of ``plan`` (:func:`sensor_plan`) active at ``t`` applied:
+    ``last`` is the frame passed on at the tick before (what a stuck channel repeats)."""
+    for fault, kind, indices, zeroed in plan:
+        if not fault.active(t):
+            continue
+        for i in indices:
+            u[i] = {"dropout": zero, "nan": nan, "stuck": last[i]}[kind]
+        for i in zeroed:
+            u[i] = zero
+    return u
+
+
+def weakened_torque(faults, stall_torque_nm: float, t, tau: list) -> list:
+    """The motor torques ``tau`` (``ACTUATORS``, a list, changed in place and returned)
+    with the ``motor_weak`` faults of ``faults`` active at ``t`` applied."""
+    for fault in faults:
+        if fault.kind in MOTOR_KINDS and fault.active(t):
+            limit = fault.fraction * stall_torque_nm
+            for m in fault.motors():
+                tau[m] = clamp(tau[m], -limit, limit)
+    return tau
+
+
 @TemplateSystem.define("SensorFaults_", T_list=SCALARS)
 def SensorFaults_(T):
     class Impl(LeafSystem_[T]):
@@ -236,17 +268,9 @@ def SensorFaults_(T):
 
         def frame(self, context):
             """The faulted frame (the sensors' channels in order) at the context's time."""
-            u = list(self._input(context))
-            last = context.get_discrete_state(self.last_state).CopyToVector()
-            t = context.get_time()
-            for fault, kind, indices, zeroed in self._plan:
-                if not fault.active(t):
-                    continue
-                for i in indices:
-                    u[i] = {"dropout": T(0.0), "nan": T(math.nan), "stuck": last[i]}[kind]
-                for i in zeroed:
-                    u[i] = T(0.0)
-            return u
+            return faulted_frame(self._plan, context.get_time(), list(self._input(context)),
+                                 context.get_discrete_state(self.last_state).CopyToVector(),
+                                 T(0.0), T(math.nan))
 
         def _update(self, context, discrete_state):
             discrete_state.set_value(self.last_state, as_array(self.frame(context)))
@@ -292,14 +316,9 @@ def MotorFaults_(T):
             Impl._construct(self, other.faults, other.stall_torque_nm, converter=converter)
 
         def _calc(self, context, output):
-            tau = list(self.torque_port.Eval(context))
-            t = context.get_time()
-            for fault in self.faults:
-                if fault.active(t):
-                    limit = fault.fraction * self.stall_torque_nm
-                    for m in fault.motors():
-                        tau[m] = clamp(tau[m], -limit, limit)
-            output.SetFromVector(as_array(tau))
+            output.SetFromVector(as_array(weakened_torque(
+                self.faults, self.stall_torque_nm, context.get_time(),
+                list(self.torque_port.Eval(context)))))
 
     return Impl
 
