@@ -182,16 +182,35 @@ def make_estimator(config: DiabloConfig, geometry: Geometry, inputs=()):
                           inputs=tuple(inputs))
 
 
-def make_mode_manager(config: DiabloConfig, geometry: Geometry):
-    """``(mode manager, its ModeConfig)`` as the controller runs them: at the controller
-    period, and starting in crawl when the robot starts seated on its rollers."""
+def mode_manager_args(config: DiabloConfig, geometry: Geometry) -> tuple:
+    """The mode manager's arguments as the controller runs it (``ModeManager`` and
+    ``ModeLaw`` take them alike): its ModeConfig at the controller period, starting in
+    crawl when the robot starts seated on its rollers; the link length, a wheel's mass and
+    the weight the legs carry (the nominal robot's and the payload's)."""
     modes = dc.replace(config.modes, dt_s=config.dt_s,
                        initial_mode="crawl" if config.initial.pose == "crawl"
                        else config.modes.initial_mode)
     lumped = _lumped()
-    manager = ModeManager(modes, geometry.thigh_length_m, 0.5 * lumped.m_wheel,
-                          (nominal_mass_kg() + config.payload_kg) * lumped.g)
-    return manager, modes
+    return (modes, geometry.thigh_length_m, 0.5 * lumped.m_wheel,
+            (nominal_mass_kg() + config.payload_kg) * lumped.g)
+
+
+def make_mode_manager(config: DiabloConfig, geometry: Geometry):
+    """``(mode manager, its ModeConfig)`` as the controller runs them: at the controller
+    period, and starting in crawl when the robot starts seated on its rollers."""
+    args = mode_manager_args(config, geometry)
+    return ModeManager(*args), args[0]
+
+
+def supervisor_config(config: DiabloConfig):
+    """The supervisor's config as the controller runs it (at the controller period, the
+    staleness test off for noise-free sensors), or None when it has none."""
+    if config.linearization or config.supervisor is None:
+        return None
+    return dc.replace(
+        config.supervisor, dt_s=config.dt_s,
+        # noise-free sensors can repeat a frame at rest
+        check_stale=config.supervisor.check_stale and config.noise.enabled)
 
 
 def build_controller(config: DiabloConfig, controllers: dict | None = None,
@@ -285,14 +304,10 @@ def build_controller(config: DiabloConfig, controllers: dict | None = None,
             builder.Connect(source, mode_torque.GetInputPort(port))
         builder.ConnectInput("joints", mode_torque.GetInputPort("joints"))
         stack_torque = mode_torque_out
-    supervisor_config = None if config.linearization else config.supervisor
-    if supervisor_config is not None:
-        supervisor_config = dc.replace(
-            supervisor_config, dt_s=dt,
-            # noise-free sensors can repeat a frame at rest
-            check_stale=supervisor_config.check_stale and config.noise.enabled)
+    supervising = supervisor_config(config)
+    if supervising is not None:
         # the torque passes by a C++ switch: no Python call per tick while it is normal
-        supervisor, switch = add_supervisor(builder, supervisor_config, geometry)
+        supervisor, switch = add_supervisor(builder, supervising, geometry)
         for port, source in (("torque_command", stack_torque), ("estimate", estimate),
                              ("command", shaped)):
             builder.Connect(source, supervisor.GetInputPort(port))

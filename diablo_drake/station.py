@@ -111,15 +111,25 @@ class StationParts:
     sensors: dict = dc.field(default_factory=dict)  # the registered sensors (name -> spec)
 
 
-def _add_payload(plant, handles, mass_kg):
-    """A payload box welded on top of the head (0.2 x 0.15 x 0.1 m, uniform)."""
-    g = handles.geometry
-    size = np.array([0.20, 0.15, 0.10])
+#: The payload: a uniform box (m) welded on top of the head, its centre this high above
+#: the head frame's origin (:func:`payload_height_m`); no collision geometry.
+PAYLOAD_SIZE_M = (0.20, 0.15, 0.10)
+
+
+def payload_height_m(geometry) -> float:
+    """The payload box's centre above the head frame's origin (m)."""
+    return geometry.head_top_above_hip_m + PAYLOAD_SIZE_M[2] / 2
+
+
+def add_payload(plant, handles, mass_kg):
+    """A payload box welded on top of the head of an unfinalised ``plant``
+    (``PAYLOAD_SIZE_M``, uniform)."""
+    size = np.array(PAYLOAD_SIZE_M)
     body = plant.AddRigidBody(
         "payload", handles.model_instance,
         SpatialInertia(mass_kg, np.zeros(3), UnitInertia.SolidBox(*size)))
     plant.WeldFrames(handles.head.body_frame(), body.body_frame(),
-                     RigidTransform([0.0, 0.0, g.head_top_above_hip_m + size[2] / 2]))
+                     RigidTransform([0.0, 0.0, payload_height_m(handles.geometry)]))
     return body
 
 
@@ -187,7 +197,7 @@ def build_station(config: DiabloConfig, meshcat=None, sensors: dict | None = Non
         terrain=config.terrain, **robot.head_options(r))
     plant.set_name("plant")
     if config.payload_kg > 0:
-        _add_payload(plant, handles, config.payload_kg)
+        add_payload(plant, handles, config.payload_kg)
     plant.Finalize()
     if r.wheel_friction is not None:
         set_wheel_friction(plant, scene_graph, handles, r.wheel_friction)

@@ -19,20 +19,56 @@ import numpy as np
 
 from diablo_drake.scenarios.run import json_safe
 
-#: The cross-checked scenarios: the built-ins of the same names, and ``pushes``.
+#: The cross-checked scenarios: the built-ins of the same names, ``pushes``, the fault cases
+#: (:data:`FAULT_CASES`) and ``delay-10ms``. Any other built-in or YAML file runs as well.
 SCENARIOS = ("balance", "straight-2ms", "yaw-turn", "slope-single-leg", "height-change",
-             "pushes")
+             "pushes", "payload", "jump", "obstacle", "obstacle-jump", "step-2cm", "step-3cm",
+             "recovery", "stand-up", "sit-down", "fault-imu-dropout", "fault-imu-stuck",
+             "fault-imu-nan", "fault-encoder-stuck", "fault-motor-weak", "fault-motors-off",
+             "delay-10ms")
 
-#: ``pushes``: no built-in scenario pushes a balancing robot and lets it recover (`recovery`
-#: knocks it over for the modes to stand it up, which the MuJoCo loop does not run). This is
-#: ``balance`` started at rest with three shoves on the head of the Monte Carlo's largest
-#: push (60 N for 0.1 s, analysis/montecarlo.py), forward, backward and sideways.
+#: ``pushes``: a balancing robot pushed and left to recover (``recovery`` knocks it over for
+#: the modes to stand it up). This is ``balance`` started at rest with three shoves on the
+#: head of the Monte Carlo's largest push (60 N for 0.1 s, analysis/montecarlo.py),
+#: forward, backward and sideways.
 PUSHES = {
     "name": "pushes", "duration_s": 6.0, "initial": {"pendulum_rad": 0.0},
     "pushes": [{"t": 1.0, "duration_s": 0.1, "force_n": [60.0, 0.0, 0.0]},
                {"t": 2.5, "duration_s": 0.1, "force_n": [-60.0, 0.0, 0.0]},
                {"t": 4.0, "duration_s": 0.1, "force_n": [0.0, 60.0, 0.0]}],
 }
+
+#: The fault scenarios: ``diablo-drake faults``' cases of these labels
+#: (:data:`diablo_drake.analysis.faults.CASES`: ``balance``, 3 s, the fault at 1 s).
+FAULT_CASES = {
+    "fault-imu-dropout": "IMU dropout 0.5 s",
+    "fault-imu-stuck": "IMU stuck 0.5 s",
+    "fault-imu-nan": "IMU NaN 1 ms",
+    "fault-encoder-stuck": "left wheel encoder stuck 0.5 s",
+    "fault-motor-weak": "left wheel at 30 % torque 0.5 s",
+    "fault-motors-off": "all motors off 0.5 s",
+}
+
+#: ``delay-10ms``: ``pushes`` with the Monte Carlo's largest sensor delay (10 ms).
+DELAY = {**PUSHES, "name": "delay-10ms", "sensors": {"delay_s": 0.01}}
+
+
+def scenario_overrides(scenario: str) -> dict | None:
+    """The overrides of ``balance`` that make a cross-check scenario of its own
+    (``pushes``, ``delay-10ms``, a fault case), or None for a built-in or YAML file."""
+    import yaml
+
+    from diablo_drake.analysis.faults import CASES, FAULT_T_S
+
+    if scenario == "pushes":
+        return PUSHES
+    if scenario == "delay-10ms":
+        return DELAY
+    if scenario in FAULT_CASES:
+        fault = dict(CASES)[FAULT_CASES[scenario]]
+        return {"name": scenario, "duration_s": 3.0,
+                "faults": [{"t": FAULT_T_S, **yaml.safe_load(fault)}]}
+    return None
 
 
 @dc.dataclass(frozen=True)
@@ -115,8 +151,9 @@ def resolve(scenario: str, duration: float | None = None):
     from diablo_drake.scenarios.config import to_diagram_config
     from diablo_drake.yaml_io import ConfigError
 
-    if scenario == "pushes":
-        config = load_config("balance", PUSHES, warn=False)
+    overrides = scenario_overrides(scenario)
+    if overrides is not None:
+        config = load_config("balance", overrides, warn=False)
     else:
         config = load_config(scenario, warn=False)
     try:
@@ -200,10 +237,13 @@ def crosscheck(scenario: str = "balance", *, duration: float | None = None,
                      "tolerance_abs": None, "tolerance_rel": None, "within": None,
                      "reason": "reported, not compared"})
     fell_agree = engines["drake"]["fell"] == engines["mujoco"]["fell"]
-    left_balance = _left_balance_s(drake)  # the MuJoCo loop has no mode manager
+    safe_agree = engines["drake"]["safe_mode_entered"] == engines["mujoco"]["safe_mode_entered"]
+    modes = {"drake": mode_sequence(drake), "mujoco": mode_sequence(mj)}
+    same_modes = [m for _, m in modes["drake"]] == [m for _, m in modes["mujoco"]]
     outside = ([r["metric"] for r in rows if r["within"] is False]
                + ([] if fell_agree else ["fell"])
-               + ([] if left_balance is None else ["drake_left_balance_mode"]))
+               + ([] if safe_agree else ["safe_mode_entered"])
+               + ([] if same_modes else ["modes"]))
     report = {
         "scenario": config.name,
         "duration_s": float(end),
@@ -217,7 +257,12 @@ def crosscheck(scenario: str = "balance", *, duration: float | None = None,
         "outside_tolerance": outside,
         "known_differences": known_differences(config.name, outside),
         "differences_doc": DIFFERENCES_DOC,
-        "drake_left_balance_s": left_balance,
+        "drake_left_balance_s": _left_balance_s(drake),
+        "safe_mode": {name: {"entered": engines[name]["safe_mode_entered"],
+                             "time_s": engines[name]["safe_mode_time_s"],
+                             "reason": engines[name]["safe_mode_reason"]}
+                      for name in engines},
+        "modes": modes,
         "mujoco": {
             "mean_wheel_penetration_m": float(np.mean(mj.extras["wheel_penetration_m"])),
             "max_loop_pin_gap_m": float(np.max(mj.extras["loop_error_m"])),
@@ -234,9 +279,22 @@ def crosscheck(scenario: str = "balance", *, duration: float | None = None,
     return json_safe(report)
 
 
+def mode_sequence(result) -> list:
+    """The modes a run went through: ``[(time s, mode name), ...]`` from its command log's
+    ``mode`` field (the first sample's mode, then each change); empty without modes."""
+    from diablo_drake.control.modes import MODES
+    from diablo_drake.signals import COMMAND
+
+    mode = np.round(result.logs["command"].data[COMMAND["mode"]]).astype(int)
+    if not mode.size or mode[0] < 0:
+        return []
+    changes = np.concatenate([[0], np.flatnonzero(np.diff(mode)) + 1])
+    return [(float(result.times[k]), MODES[mode[k]]) for k in changes]
+
+
 def _left_balance_s(result):
-    """The first time the Drake run's command left balance mode (-1: no mode manager), or
-    None: the MuJoCo loop runs balance only, so a comparison past it compares two stacks."""
+    """The first time the run's command left balance mode, or None (it never did, or it
+    has no mode manager)."""
     from diablo_drake.control.modes import MODE
     from diablo_drake.signals import COMMAND
 
@@ -321,6 +379,18 @@ def _fell_line(report: dict) -> str:
             f"{_fmt(report['fell']['mujoco'], '')}; ")
 
 
+def _modes_line(report: dict) -> str | None:
+    """The modes each engine went through, with when they began ('' without modes)."""
+    modes = report.get("modes") or {}
+    if not any(modes.values()):
+        return None
+
+    def seq(events):
+        return ", ".join(f"{name} {t:.2f}" for t, name in events) or "none"
+
+    return f"modes (from s): Drake {seq(modes['drake'])}; MuJoCo {seq(modes['mujoco'])}"
+
+
 def _mujoco_line(report: dict) -> str:
     mj = report["mujoco"]
     return (f"MuJoCo: mean tyre penetration {mj['mean_wheel_penetration_m'] * 1e3:.2f} mm, "
@@ -339,6 +409,8 @@ def format_report(report: dict) -> str:
         mark += " (known)" if name in known else ""
         lines.append(f"  {name:34s} {drake:>10s} {mujoco:>10s} {diff:>10s}  {tol} {mark}")
     lines.append("  " + _mujoco_line(report))
+    if _modes_line(report):
+        lines.append("  " + _modes_line(report))
     for name, why in known.items():
         lines.append(f"  known difference: {name}: {why} ({DIFFERENCES_DOC})")
     unknown = [m for m in report["outside_tolerance"] if m not in known]
@@ -361,4 +433,6 @@ def format_markdown(report: dict) -> str:
     for name, drake, mujoco, diff, tol, mark in _cells(report, "x Drake", ("yes", "**no**")):
         lines.append(f"| `{name}` | {drake} | {mujoco} | {diff} | {tol} | {mark} |")
     lines += ["", _mujoco_line(report) + "."]
+    if _modes_line(report):
+        lines[-1] += " " + _modes_line(report)[0].upper() + _modes_line(report)[1:] + "."
     return "\n".join(lines)

@@ -1,4 +1,4 @@
-"""The controller's laws at 1 kHz on MuJoCo: the same objects the Drake diagram wraps.
+"""The whole controller at 1 kHz on MuJoCo: the same objects the Drake diagram wraps.
 
 One tick ``k`` (``t = k dt``) does what the Drake diagram does at that time, in its order:
 
@@ -7,24 +7,30 @@ One tick ``k`` (``t = k dt``) does what the Drake diagram does at that time, in 
    the step just taken, as Drake's sampled accelerations do.
 2. The sensor models: ``hardware/sensors.py``'s (encoders quantised to 16384 counts/rev,
    driver rates and IMU with the same seeded white noise, ``hardware/noise.py``'s
-   ``(seed, stream, sample)`` stream, and the run's IMU bias, ``station.imu_bias``).
-3. The torque for the step from x(k): the mixer (``control/mixer.py: compiled``) of what
-   the controllers' held outputs drive and the held estimate, through the motors' envelope
-   at the true joint rates (``hardware/motor.py``), as Drake's plant reads them in its step
-   at k.
+   ``(seed, stream, sample)`` stream, and the run's IMU bias, ``station.imu_bias``), then
+   the station's sensor faults and sensor delay (:class:`~diablo_drake.mujoco.stack.
+   SensorPath`).
+3. The torque for the step from x(k) (:class:`~diablo_drake.mujoco.stack.ControllerStack`):
+   the command as the mode manager's held mode routes it, the mixer of what the
+   controllers' held outputs drive, the mode torque where the balance stack is not in
+   charge, the supervisor's safe torque once it has latched; then the motors' envelope at
+   the true joint rates and the weak-motor faults (:class:`~diablo_drake.mujoco.stack.
+   MotorPath`), as Drake's plant reads them in its step at k.
 4. The held updates, all from the values held before them (Drake's discrete updates at one
-   time are simultaneous): the estimator (:class:`~diablo_drake.estimation.complementary.
-   ComplementaryFilter`) on this tick's readings, the five laws on the held estimate and
-   the shaped command, the speed shaper.
+   time are simultaneous): the supervisor's check (every ``supervisor.check_period_s``),
+   the mode manager (on the torques the plant applied over the step just taken, as the
+   drivers report them), the estimator (:class:`~diablo_drake.estimation.complementary.
+   ComplementaryFilter`) on this tick's readings, the laws on the held estimate and the
+   routed command, the speed shaper.
 5. ``mj_step2``: MuJoCo's actuation, acceleration and constraint stages and the
    integration to x(k + 1).
 
 At t = 0 the estimator calibrates itself from the first readings and the laws start from
 that estimate (``held_controller_system``'s initialization), then tick 0 runs.
 
-Not in this loop: the mode manager, the command shaper's other modes, the mode torque and
-the safety supervisor (in balance mode they pass the stack's command and torque through),
-sensor faults, delays, payloads. :func:`check_supported` refuses a config that needs them.
+The payload is a body on the head (``model.py``); registered sensors beyond the IMU and the
+encoders (and faults on them) are not in this loop, nor controller periods other than
+MuJoCo's 1 ms step: :func:`check_supported` refuses them.
 """
 
 from __future__ import annotations
@@ -34,11 +40,9 @@ import time
 
 import numpy as np
 
-from diablo_drake.control.mixer import compiled
-from diablo_drake.control.mode_outputs import shaped_command
 from diablo_drake.errors import InputError
-from diablo_drake.hardware.motor import available_torque
 from diablo_drake.hardware.sensors import encoder_reading, imu_reading
+from diablo_drake.mujoco.stack import ControllerStack, HeldLaw, MotorPath, SensorPath
 from diablo_drake.signals import ACTUATORS
 
 
@@ -49,56 +53,17 @@ class UnsupportedConfigError(InputError):
 def check_supported(config) -> None:
     """Raise :class:`UnsupportedConfigError` naming what ``config`` needs that this loop lacks."""
     needs = []
-    profile = config.command_profile()
-    if profile.mode_requests:
-        needs.append("mode requests in its commands (the mode manager)")
-    if config.initial.pose == "crawl":
-        needs.append("initial.pose: crawl (the crawl mode)")
-    if config.faults:
-        needs.append("faults")
-    if config.sensors.delay_s > 0.0:
-        needs.append("sensors.delay_s > 0")
-    if config.payload_kg > 0.0:
-        needs.append("payload_kg > 0")
-    if config.terrain.kind == "step":
-        needs.append("terrain.kind: step (the mode manager's step reflex and flight gate)")
     if abs(config.dt_s - 0.001) > 1e-12:
         needs.append(f"controllers.balance.dt_s={config.dt_s} (MuJoCo steps at 1 ms)")
+    from diablo_drake.hardware.faults import GENERIC_SENSOR_KINDS
+
+    others = sorted({f.sensor for f in config.faults if f.kind in GENERIC_SENSOR_KINDS
+                     and f.sensor not in ("imu", "encoders")})
+    if others:
+        needs.append(f"faults on sensors {others} (the loop reads the IMU and the encoders)")
     if needs:
         raise UnsupportedConfigError(f"scenario {config.name!r} needs what the MuJoCo loop does "
                                 f"not have: {', '.join(needs)}")
-
-
-# --------------------------------------------------------------------------------------------
-# Laws, as held_controller_system calls them
-# --------------------------------------------------------------------------------------------
-class HeldLaw:
-    """A controller law held at its period, called as
-    :func:`diablo_drake.systems.held_controller_system` calls it: at start
-    :func:`~diablo_drake.systems.start_law`, at each tick ``law.step(estimate, command,
-    memory)``. The output is held (a list of floats, as the system's discrete state reads
-    back)."""
-
-    def __init__(self, law):
-        self.law = law
-        self.output: list = []
-        self.memory: list = []
-
-    def start(self, estimate, command) -> None:
-        from diablo_drake.systems import start_law
-
-        output, memory = start_law(self.law, estimate, command)
-        self.output = _floats(output)
-        self.memory = _floats(memory) if self.law.memory_size else []
-
-    def update(self, estimate, command) -> None:
-        output, memory = self.law.step(estimate, command, self.memory)
-        self.output = _floats(output)
-        self.memory = _floats(memory) if self.law.memory_size else []
-
-
-def _floats(values) -> list:
-    return np.asarray(values, dtype=float).tolist()
 
 
 # --------------------------------------------------------------------------------------------
@@ -152,9 +117,6 @@ class MujocoLoop:
     def __init__(self, config, contact=None, controllers=None):
         import mujoco
 
-        from diablo_drake.controller import default_controllers, mixer_routes
-        from diablo_drake.estimation.complementary import ComplementaryFilter
-        from diablo_drake.hardware.motor import TorqueEnvelope
         from diablo_drake.hardware.noise import NoiseStream
         from diablo_drake.hardware.sensors import imu_sigma
         from diablo_drake.mujoco.model import (
@@ -164,7 +126,6 @@ class MujocoLoop:
             drake_plant,
             mjcf,
         )
-        from diablo_drake.params import Geometry
         from diablo_drake.station import (  # the station's own noise streams
             ENCODER_NOISE_STREAM,
             IMU_NOISE_STREAM,
@@ -187,27 +148,10 @@ class MujocoLoop:
         self.plant, self.scene_graph, self.handles = drake_plant(config)
         self.map = StateMap.build(self.plant, self.model)
         self.q0 = initial_positions(config, self.plant, self.handles)
-        self.geometry = Geometry()
-
-        specs = default_controllers() if controllers is None else dict(controllers)
-        laws = {name: spec.make_law(config) for name, spec in specs.items()}
-        self.laws = {name: HeldLaw(law) for name, law in laws.items()}
-        # what each law drives, as the Drake diagram's mixer sums it (its routes)
-        routes = mixer_routes(specs, laws)
-        self._driving = tuple(self.laws[name] for name in routes)
-        self._terms = tuple(route.terms for route in routes.values())
-        self._mix = compiled(self._terms)
-        self.filter = ComplementaryFilter(dc.replace(config.estimator, dt_s=dt), self.geometry)
-        shaping = config.controllers.speed_shaping
-        self.shaper = None
-        if shaping.enabled:
-            from diablo_drake.control.balance import BalanceSchedule
-            from diablo_drake.control.speed_shaper import SpeedShaper
-
-            self.shaper = SpeedShaper(shaping, BalanceSchedule.from_params(config.params), dt)
-        self.shaper_state = None  # [speed, accel]: the speed shaper's law, on floats
-        nominal = TorqueEnvelope.from_motor(config.robot.motor)
-        self.envelopes = [nominal.scaled(float(s)) for s in config.robot.motor_torque_scale]
+        self.stack = ControllerStack(config, controllers)
+        self.sensors = SensorPath(config)
+        self.motors = MotorPath(config)
+        self.laws = self.stack.laws
         self.noise = config.noise
         self.encoder_noise = NoiseStream(6, dt, ENCODER_NOISE_STREAM)
         self.imu_noise = NoiseStream(6, dt, IMU_NOISE_STREAM)
@@ -233,12 +177,6 @@ class MujocoLoop:
                              for s in ("left", "right")]
         self._loops = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"{s}_{b}_loop_pin")
                        for s in ("left", "right") for b in ("coupler", "shin")]
-        from diablo_drake.control.modes import MODE, MODE_STATE, ModeConfig
-
-        # the mode manager's state in balance, for the command shaper's balance branch
-        balance = [0.0] * MODE_STATE.size
-        balance[MODE_STATE["mode"]] = float(MODE["balance"])
-        self._balance_state, self._modes = balance, config.modes or ModeConfig()
         self.build_time_s = time.perf_counter() - t0
 
     # -- one tick's pieces ---------------------------------------------------------------------
@@ -264,20 +202,6 @@ class MujocoLoop:
                                  self.encoder_noise.sample(seed, k).tolist())
         return imu, joints
 
-    def _command(self, raw: list) -> list:
-        """The command the laws read this tick, from the scenario's ``raw`` one."""
-        shaped = raw if self.shaper is None else self.shaper.shaped(raw, self.shaper_state)
-        # the command shaper's balance mode (the loop runs no other): mode and hold written in
-        shaped, _ = shaped_command(shaped, self._balance_state, self._modes)
-        return [float(v) for v in shaped]
-
-    def _torque(self) -> list:
-        command = self._mix([law.output for law in self._driving], self.estimate,
-                            self.geometry.thigh_length_m)
-        qvel = self.data.qvel
-        return [float(available_torque(tau, float(qvel[i]), env))
-                for tau, i, env in zip(command, self._dof, self.envelopes, strict=True)]
-
     def _push(self, t: float) -> None:
         d = self.data
         force = np.zeros(3)
@@ -291,9 +215,13 @@ class MujocoLoop:
         d.xfrc_applied[self._head, 3:] = np.cross(lever, force)
 
     # -- the run -------------------------------------------------------------------------------
-    def run(self, duration_s: float | None = None, progress=None) -> MujocoResult:
+    def run(self, duration_s: float | None = None, progress=None, *,
+            stop_at_fall: bool = False) -> MujocoResult:
         """Run from the config's initial pose at rest for ``duration_s`` (default the
-        config's), stopping at a fall (the metrics' per-sample fall tests)."""
+        config's). As the Drake run does, it goes on after a fall (the supervisor's safe
+        mode and the recovery act then) unless ``stop_at_fall`` (the metrics' per-sample
+        fall tests, outside the seated modes); a diverged MuJoCo state ends it as a
+        failure."""
         import mujoco
 
         from diablo_drake.diagram import LOG_PERIOD_S  # the Drake loggers' 200 Hz
@@ -313,55 +241,59 @@ class MujocoLoop:
         every = int(round(LOG_PERIOD_S / dt))
         evaluator = mx.TruthEvaluator(self.plant, self.scene_graph, self.handles,
                                       self.config.terrain)
-        log = {"times": [], "state": [], "torque": [], "estimate": [], "command": []}
+        stack = self.stack
+        names = ["state", "torque", "estimate", "command"]
+        if stack.modes is not None:
+            names.append("mode")
+        if stack.supervisor is not None:
+            names.append("supervisor")
+        log = {name: [] for name in ["times", *names]}
         truth_cols: list[dict] = []
         extras = {"wheel_penetration_m": [], "loop_error_m": []}
         fell_at = failure = None
         truth_time = 0.0
+        measured = [0.0] * ACTUATORS.size  # the drivers' report: no step taken yet
         wall0 = time.perf_counter()
         for k in range(n_ticks + 1):
             t = k * dt
             mujoco.mj_step1(m, d)
             imu, joints = self._readings(k, first=k == 0)
-            if k == 0:  # the systems' initialization events
-                self.estimate, self.filter_state = self.filter.start(imu, joints)
-                if self.shaper is not None:
-                    self.shaper_state = self.shaper.start(self.profile.evaluate(0.0))
             raw = self.profile.evaluate(t).tolist()
-            command = self._command(raw)
-            if k == 0:
-                for law in self.laws.values():
-                    law.start(self.estimate, command)
-            torque = self._torque()
+            if k == 0:  # the systems' initialization events
+                stack.start(*self.sensors.start(imu, joints), raw)
+            imu, joints = self.sensors.read(t, imu, joints)
+            command = stack.outputs(t, joints, raw)
+            torque = self.motors.applied(t, command, [float(d.qvel[i]) for i in self._dof])
             if k % every == 0:
                 t_truth = time.perf_counter()
                 state = self.map.drake_state(d.qpos, d.qvel)
                 log["times"].append(t)
                 log["state"].append(state)
                 log["torque"].append(torque)
-                log["estimate"].append(list(self.estimate))
-                log["command"].append(command)
+                log["estimate"].append(list(stack.estimate))
+                log["command"].append(stack.command)
+                if stack.modes is not None:
+                    log["mode"].append(list(stack.mode_state))
+                if stack.supervisor is not None:
+                    log["supervisor"].append(list(stack.status))
                 extras["wheel_penetration_m"].append(self._penetration())
                 extras["loop_error_m"].append(self._loop_error())
                 one = evaluator.evaluate(state[:, None])
                 truth_cols.append(one)
-                if mx.fall_check(np.array([t]), one)[0]:
+                if stop_at_fall and mx.fall_check(
+                        np.array([t]), one,
+                        seated=mx.seated(np.array(stack.command)[:, None]))[0]:
                     fell_at = t
                 truth_time += time.perf_counter() - t_truth
                 if progress is not None and k % 500 == 0:
                     progress.update(t)
                 if fell_at is not None or k == n_ticks:
                     break
-            estimate, self.filter_state = self.filter.step(
-                imu, joints, self.filter_state, self.estimate, False)
-            for law in self.laws.values():
-                law.update(self.estimate, command)
-            if self.shaper is not None:  # on the command read at this tick
-                self.shaper_state = self.shaper.step(raw, self.shaper_state)
-            self.estimate = estimate
+            stack.update(k, t, imu, joints, raw, measured)
             if self.pushes:
                 self._push(t)
             d.ctrl[:] = torque
+            measured = torque
             mujoco.mj_step2(m, d)
             # MuJoCo resets a state that goes bad and counts a warning (the state itself
             # stays finite): a diverged run ends here, as a failure
@@ -370,13 +302,13 @@ class MujocoLoop:
                 break
         wall = time.perf_counter() - wall0 - truth_time
         times = np.array(log["times"])
-        logs = {name: Log(times, np.array(log[name]).T)
-                for name in ("state", "torque", "estimate", "command")}
+        logs = {name: Log(times, np.array(log[name]).T) for name in names}
         truth = {key: np.concatenate([c[key] for c in truth_cols]) for key in truth_cols[0]}
         metrics = mx.compute_metrics(
             self.config.name, times, truth, logs["torque"].data, logs["estimate"].data,
             logs["command"].data, duration_s=end, wall_time_s=wall, failure=failure,
-            build_time_s=self.build_time_s)
+            build_time_s=self.build_time_s,
+            status=logs["supervisor"].data if "supervisor" in logs else None)
         extras = {key: np.array(v) for key, v in extras.items()}
         return MujocoResult(self.config, metrics, logs, truth, wall, extras)
 

@@ -193,6 +193,8 @@ def mjcf(config=None, contact: MujocoContact | None = None) -> str:
             add_body(body, child_joint.find("child").get("link"), child_joint)
 
     add_body(world, "head", None)
+    if config.payload_kg > 0:
+        _add_payload(root.find("worldbody/body"), float(config.payload_kg))
     equality = ET.SubElement(root, "equality")
     for a, b in loops:
         ET.SubElement(equality, "connect", name=a.replace("_loop_pin", "_loop"),
@@ -231,6 +233,21 @@ def _add_collision(body, col, terrain_mu, wheel_mu):
     else:
         raise ValueError(f"collision {col.get('name')}: shape {shape.tag!r} not handled")
     ET.SubElement(body, "geom", **attrs)
+
+
+def _add_payload(head, mass_kg: float) -> None:
+    """The station's payload (``station.add_payload``): a uniform box on the head, mass
+    only (no collision geometry, as in Drake)."""
+    from diablo_drake.params import Geometry
+    from diablo_drake.station import PAYLOAD_SIZE_M, payload_height_m
+
+    x, y, z = PAYLOAD_SIZE_M
+    k = mass_kg / 12.0
+    body = ET.SubElement(head, "body", name="payload",
+                         pos=_fmt([0.0, 0.0, payload_height_m(Geometry())]))
+    ET.SubElement(body, "inertial", pos="0 0 0", mass=repr(mass_kg),
+                  diaginertia=_fmt([k * (y * y + z * z), k * (x * x + z * z),
+                                    k * (x * x + y * y)]))
 
 
 def _add_terrain(world, terrain, terrain_mu):
@@ -315,12 +332,16 @@ class StateMap:
 
 
 def drake_plant(config):
-    """The Drake plant (floating base, loops closed, the config's terrain and head) that the
-    MJCF mirrors: ``(plant, scene_graph, handles)``, finalised."""
+    """The Drake plant (floating base, loops closed, the config's terrain, head and payload)
+    that the MJCF mirrors: ``(plant, scene_graph, handles)``, finalised."""
     from diablo_drake.model import robot
+    from diablo_drake.station import add_payload
 
     _, plant, scene_graph, handles = robot.build_plant(
-        terrain=config.terrain, **robot.head_options(config.robot))
+        terrain=config.terrain, finalize=False, **robot.head_options(config.robot))
+    if config.payload_kg > 0:
+        add_payload(plant, handles, config.payload_kg)
+    plant.Finalize()
     return plant, scene_graph, handles
 
 
