@@ -278,15 +278,17 @@ def test_crosscheck_report_points_to_the_known_differences():
                for line in lines)
 
 
-def test_crosscheck_bad_scenario_is_one_line(capsys):
+def test_crosscheck_bad_scenario_is_one_line(capsys, tmp_path):
     from diablo_drake.cli import main
 
     assert main(["crosscheck", "no-such-scenario"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "no-such-scenario" in err[0]
-    assert main(["crosscheck", "jump"]) == 2  # needs the mode manager
+    slow = tmp_path / "slow.yaml"  # MuJoCo steps once per controller period, at 1 ms
+    slow.write_text("name: slow\ncontrollers: {balance: {dt_s: 0.002}}\n")
+    assert main(["crosscheck", str(slow)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "mode" in err[0]
+    assert len(err) == 1 and "dt_s=0.002" in err[0]
 
 
 def test_crosscheck_without_mujoco_says_how_to_install(capsys, monkeypatch):
@@ -368,3 +370,157 @@ def test_mujoco_warnings_go_to_the_logger_not_to_a_file(tmp_path, monkeypatch, c
     assert data.warning[mujoco.mjtWarning.mjWARN_BADQVEL].number == 1
     assert any("QVEL" in r.getMessage() for r in caplog.records)
     assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
+
+
+def test_one_seed_draws_the_same_run_on_both_engines():
+    """``montecarlo --engine``: a seed's draw gives both engines the same config, and the
+    MuJoCo loop built from it carries the draw (friction, bias, delay, torque scales, push)
+    as the draw states it."""
+    from diablo_drake.analysis import montecarlo as mc
+    from diablo_drake.config import to_dict
+    from diablo_drake.hardware.delay import delay_taps
+    from diablo_drake.hardware.motor import TorqueEnvelope
+    from diablo_drake.mujoco.loop import MujocoLoop
+    from diablo_drake.scenarios.config import load_scenario
+
+    scenario = load_scenario("balance", warn=False)
+    d = mc.draw(7, 1.0)
+    drake = mc.simulate_result(scenario, d, 0.02, "drake")
+    mj = mc.simulate_result(scenario, d, 0.02, "mujoco")
+    assert to_dict(drake.config) == to_dict(mj.config)
+    assert set(drake.metrics) <= set(mj.metrics)
+    loop = MujocoLoop(mc.run_config(scenario, d, 1.0))
+    model = loop.model
+    wheel = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "left_wheel_sphere")
+    assert model.geom_friction[wheel, 0] == d.wheel_friction
+    assert loop.bias == list(d.imu_bias)
+    assert loop.sensors.delay == delay_taps(d.sensor_delay_s, 0.001)
+    nominal_envelope = TorqueEnvelope.from_motor(loop.config.robot.motor)
+    assert [env.ceiling_nm for env in loop.motors.envelopes] == pytest.approx(
+        [s * nominal_envelope.ceiling_nm for s in d.motor_torque_scale])
+    (t, duration, force), = loop.pushes
+    assert (t, duration, tuple(force)) == (d.push_t_s, mc.PUSH_DURATION_S, d.push_force_n)
+    head = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "head")
+    nominal = MujocoLoop(load_config("balance", warn=False)).model
+    assert model.body_mass[head] == pytest.approx(d.head_mass_scale * nominal.body_mass[head])
+
+
+@pytest.mark.parametrize("scenario, overrides, end", [
+    ("jump", None, 2.6),  # crouch, thrust, flight, landing, back to balance
+    ("balance", {"faults": [{"t": 0.5, "duration_s": 0.001, "kind": "imu_nan"}]}, 0.8),
+    ("sit-down", None, 3.0),  # balance, sit-down, crawl (the mode torque)
+    pytest.param("recovery", None, 6.5, marks=pytest.mark.slow),  # safe, recovery, stand-up
+])
+def test_the_mujoco_stack_is_the_controller_diagram_tick_for_tick(scenario, overrides, end):
+    """The MuJoCo loop's controller (``ControllerStack``) against Drake's controller diagram
+    (``build_controller``) fed the same readings, commands and measured torques, tick by
+    tick: the torque commands, the modes and the supervisor's status agree bit for bit
+    (the same law objects, called in the diagram's order). Covers the mode manager, the
+    command shaper, the mode torque and the supervisor's latch."""
+    from pydrake.systems.analysis import Simulator
+
+    from diablo_drake.control.modes import MODE
+    from diablo_drake.controller import build_controller
+    from diablo_drake.mujoco.loop import MujocoLoop
+    from diablo_drake.scenarios.config import to_diagram_config
+
+    config = load_config(scenario, overrides, warn=False) if overrides else \
+        load_config(scenario, warn=False)
+    config = to_diagram_config(config, end)
+    loop = MujocoLoop(config)
+    stack, ticks = loop.stack, []
+    outputs, update = stack.outputs, stack.update
+
+    def recording_outputs(t, joints, raw):
+        torque = outputs(t, joints, raw)
+        ticks.append({"torque": torque, "mode": list(stack.mode_state),
+                      "status": list(stack.status)})
+        return torque
+
+    def recording_update(k, t, imu, joints, raw, measured):
+        ticks[-1].update(imu=list(imu), joints=list(joints), raw=list(raw),
+                         measured=list(measured))
+        update(k, t, imu, joints, raw, measured)
+
+    stack.outputs, stack.update = recording_outputs, recording_update
+    loop.run(end)
+    ticks = [tick for tick in ticks if "imu" in tick]
+    modes = {int(tick["mode"][0]) for tick in ticks}
+    safe = [tick["status"][0] for tick in ticks]
+
+    diagram, _ = build_controller(config)
+    context = diagram.CreateDefaultContext()
+    ports = {name: diagram.GetInputPort(name) for name in ("imu", "joints", "command",
+                                                            "torque")}
+    def fix(tick):
+        for name, key in (("imu", "imu"), ("joints", "joints"), ("command", "raw"),
+                          ("torque", "measured")):
+            ports[name].FixValue(context, np.array(tick[key]))
+
+    fix(ticks[0])
+    simulator = Simulator(diagram, context)
+    simulator.Initialize()
+    for k, tick in enumerate(ticks):
+        fix(tick)
+        for port in ("torque", "mode", "status"):  # NaN equals NaN here
+            np.testing.assert_array_equal(
+                diagram.GetOutputPort("torque_command" if port == "torque" else port).Eval(
+                    context), tick[port], err_msg=f"{port} at tick {k}")
+        simulator.AdvanceTo((k + 1) * config.dt_s)
+    expected = {"jump": {MODE["balance"], MODE["jump"]},
+                "sit-down": {MODE["sit_down"], MODE["crawl"]},
+                "recovery": {MODE["safe"], MODE["recovery"], MODE["stand_up"]}}
+    assert expected.get(scenario, set()) <= modes  # the modes ran
+    if scenario == "balance":
+        assert max(safe) == 1.0  # the supervisor latched
+
+
+def test_sensor_path_is_the_station_faults_and_delay():
+    """``SensorPath`` against the station's ``SensorFaults`` then ``SensorDelay`` systems
+    fed the same frames: stuck, dropout and NaN faults and a delay of 2.5 periods, bit for
+    bit (NaN for NaN), from the initialization events on."""
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+
+    from diablo_drake.hardware.delay import SensorDelay
+    from diablo_drake.hardware.faults import Fault, SensorFaults
+    from diablo_drake.mujoco.stack import SensorPath
+    from diablo_drake.signals import IMU, JOINTS
+
+    dt = 0.001
+    faults = [Fault(kind="imu_stuck", t=0.005, duration_s=0.004, target="gyro"),
+              Fault(kind="encoder_stuck", t=0.007, duration_s=0.005, target="left_knee"),
+              Fault(kind="imu_dropout", t=0.013, duration_s=0.002),
+              Fault(kind="imu_nan", t=0.016, duration_s=0.001, target="accel")]
+    config = load_config({"faults": [dict(kind=f.kind, t=f.t, duration_s=f.duration_s,
+                                          target=f.target) for f in faults],
+                          "sensors": {"delay_s": 0.0025}}, warn=False)
+    builder = DiagramBuilder()
+    stages = [builder.AddSystem(SensorFaults(faults, dt)),
+              builder.AddSystem(SensorDelay(0.0025, dt))]
+    for port in ("imu", "joints"):
+        builder.Connect(stages[0].GetOutputPort(port), stages[1].GetInputPort(port))
+        builder.ExportInput(stages[0].GetInputPort(port), port)
+        builder.ExportOutput(stages[1].GetOutputPort(port), port)
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    rng = np.random.default_rng(3)
+    frames = [(rng.normal(size=IMU.size), rng.normal(size=JOINTS.size)) for _ in range(25)]
+    path = SensorPath(config)
+
+    def fix(imu, joints):
+        diagram.GetInputPort("imu").FixValue(context, imu)
+        diagram.GetInputPort("joints").FixValue(context, joints)
+
+    fix(*frames[0])
+    simulator = Simulator(diagram, context)
+    simulator.Initialize()
+    start = path.start(*(f.tolist() for f in frames[0]))
+    np.testing.assert_array_equal(start[0], frames[0][0])  # no fault at t = 0
+    for k, (imu, joints) in enumerate(frames):
+        fix(imu, joints)
+        ours = path.read(k * dt, imu.tolist(), joints.tolist())
+        for port, mine in zip(("imu", "joints"), ours, strict=True):
+            np.testing.assert_array_equal(diagram.GetOutputPort(port).Eval(context), mine,
+                                          err_msg=f"{port} at tick {k}")
+        simulator.AdvanceTo((k + 1) * dt)

@@ -154,18 +154,45 @@ def _scenario_pushes(scenario):
              "force_n": [float(f) for f in p.force_n]} for p in scenario.pushes]
 
 
-def simulate_run(scenario, d: Draw, duration_s: float) -> dict:
-    """The metrics of the run of draw ``d``; raises on a software error (not a fall)."""
-    import warnings
+#: The engines a campaign runs on: Drake's diagram (``run_scenario``) or the MuJoCo loop
+#: (:class:`diablo_drake.mujoco.MujocoLoop`: the same laws, the same drawn config).
+ENGINES = ("drake", "mujoco")
 
-    from diablo_drake.scenarios.run import run_scenario
+
+def run_config(scenario, d: Draw, duration_s: float):
+    """The :class:`~diablo_drake.config.DiabloConfig` of the run of draw ``d``: what
+    ``run_scenario`` builds from the scenario and the draw's overrides, on either engine."""
+    from diablo_drake.scenarios.config import to_diagram_config
 
     scenario = dc.replace(scenario, seed=d.seed)
+    return to_diagram_config(scenario, duration_s).replace(config_overrides(d, scenario))
+
+
+def simulate_result(scenario, d: Draw, duration_s: float, engine: str = "drake"):
+    """The result of the run of draw ``d`` on ``engine`` (a ``SimulationResult`` or a
+    ``MujocoResult``, each with its ``config`` and ``metrics``); raises on a software
+    error (not a fall)."""
+    import warnings
+
+    if engine not in ENGINES:
+        raise ValueError(f"engine={engine!r}: one of {', '.join(ENGINES)}")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        result = run_scenario(scenario, duration=duration_s,
-                              config_overrides=config_overrides(d, scenario))
-    return result.metrics
+        if engine == "mujoco":
+            from diablo_drake.mujoco.loop import MujocoLoop
+
+            return MujocoLoop(run_config(scenario, d, duration_s)).run(duration_s)
+        from diablo_drake.scenarios.run import run_scenario
+
+        scenario = dc.replace(scenario, seed=d.seed)
+        return run_scenario(scenario, duration=duration_s,
+                            config_overrides=config_overrides(d, scenario))
+
+
+def simulate_run(scenario, d: Draw, duration_s: float, engine: str = "drake") -> dict:
+    """The metrics of the run of draw ``d`` on ``engine``; raises on a software error (not
+    a fall)."""
+    return simulate_result(scenario, d, duration_s, engine).metrics
 
 
 def error_line(err: BaseException) -> str:
@@ -176,8 +203,8 @@ def error_line(err: BaseException) -> str:
     return line if len(line) <= MAX_MESSAGE_CHARS else line[:MAX_MESSAGE_CHARS - 3] + "..."
 
 
-def run_one(scenario, seed: int, duration_s: float) -> dict:
-    """One run: the table's row. Runs in a worker process.
+def run_one(scenario, seed: int, duration_s: float, engine: str = "drake") -> dict:
+    """One run on ``engine`` (:data:`ENGINES`): the table's row. Runs in a worker process.
 
     A software error (any exception of the simulation: a genuine fall is a result, not an
     exception) is not a fall: its row has the message in ``error``, no metrics (``fell``
@@ -185,7 +212,7 @@ def run_one(scenario, seed: int, duration_s: float) -> dict:
     d = draw(seed, duration_s)
     row = d.columns()
     try:
-        m = simulate_run(scenario, d, duration_s)
+        m = simulate_run(scenario, d, duration_s, engine)
     except Exception as err:  # the campaign goes on; the summary counts it
         return error_row(seed, duration_s, error_line(err))
     row.update({k: m.get(k) for k in METRICS})
@@ -217,10 +244,12 @@ def columns(duration_s: float = 1.0) -> list[str]:
 # --------------------------------------------------------------------------------------------
 # The campaign
 # --------------------------------------------------------------------------------------------
-def summarize(rows: list[dict], scenario_name: str, duration_s: float) -> dict:
-    """The campaign's summary. ``success_rate`` is over all runs (a run with a software error
-    is not a success); the fall and safe-mode rates, and ``all_torques_finite``, are over the
-    runs without error (``errors`` counts the others)."""
+def summarize(rows: list[dict], scenario_name: str, duration_s: float,
+              engine: str = "drake") -> dict:
+    """The campaign's summary on ``engine``. ``success_rate`` is over all runs (a run with a
+    software error is not a success); the fall and safe-mode rates, and
+    ``all_torques_finite``, are over the runs without error (``errors`` counts the
+    others)."""
     n = len(rows)
     ran = [r for r in rows if r.get("error") is None]
 
@@ -232,7 +261,7 @@ def summarize(rows: list[dict], scenario_name: str, duration_s: float) -> dict:
         values = np.array([r[key] for r in rows if r[key] is not None], dtype=float)
         pct[key] = ({f"p{p}": float(np.percentile(values, p)) for p in PERCENTILES}
                     if len(values) else None)
-    return {"scenario": scenario_name, "duration_s": duration_s, "runs": n,
+    return {"scenario": scenario_name, "engine": engine, "duration_s": duration_s, "runs": n,
             "seeds": [r["seed"] for r in rows], "success_rate": rate("success", rows),
             "fell_rate": rate("fell"), "safe_mode_rate": rate("safe_mode_entered"),
             "all_torques_finite": (all(bool(r["torques_finite"]) for r in ran)
@@ -249,7 +278,8 @@ def format_summary(s: dict, rows: list[dict] | None = None) -> str:
         return "n/a" if rate is None else f"{100 * rate:.1f} %"
 
     errors = s.get("errors", 0)
-    lines = [f"montecarlo {s['scenario']}: {s['runs']} runs of {s['duration_s']:g} s; "
+    lines = [f"montecarlo {s['scenario']} on {s.get('engine', 'drake')}: {s['runs']} runs "
+             f"of {s['duration_s']:g} s; "
              f"success {pc(s['success_rate'])} (fell {pc(s['fell_rate'])}, "
              f"safe mode {pc(s['safe_mode_rate'])}"
              + (f" of the {s['runs'] - errors} runs without error" if errors else "")
@@ -312,8 +342,9 @@ def row_problem(row: dict) -> str | None:
 def run_campaign(scenario, n: int, *, first_seed: int = 0, duration_s: float | None = None,
                  workers: int | None = None, scheduler: str | None = None,
                  progress=None, done_rows=(), on_row=None, connect_timeout_s: float = 30.0,
-                 run=None) -> tuple[list[dict], dict]:
-    """Rows (sorted by seed) and the summary of ``n`` runs, seeds first_seed.. .
+                 run=None, engine: str = "drake") -> tuple[list[dict], dict]:
+    """Rows (sorted by seed) and the summary of ``n`` runs, seeds first_seed.., on
+    ``engine`` (:data:`ENGINES`; every run's draw is the same on both).
     ``progress`` (a :class:`diablo_drake.progress.Progress`, None: silent) advances per run.
 
     ``done_rows``: rows already done (``--resume``); their seeds are not run again.
@@ -342,6 +373,8 @@ def run_campaign(scenario, n: int, *, first_seed: int = 0, duration_s: float | N
             futures = client.map(run or functools.partial(recycled.call, run_one,
                                                           calls_per_child=50),
                                  [scenario] * len(todo), todo, [duration] * len(todo),
+                                 # a caller's ``run`` takes (scenario, seed, duration)
+                                 *(() if run is not None else ([engine] * len(todo),)),
                                  pure=False, retries=1)
             seed_of = {f.key: s for f, s in zip(futures, todo, strict=True)}
             completed = as_completed(futures, with_results=True, raise_errors=False)
@@ -365,4 +398,4 @@ def run_campaign(scenario, n: int, *, first_seed: int = 0, duration_s: float | N
         finally:
             campaign_cluster.close(client, cluster)
     out = [rows[s] for s in seeds]
-    return out, summarize(out, scenario.name, duration)
+    return out, summarize(out, scenario.name, duration, engine)

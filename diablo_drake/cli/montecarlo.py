@@ -50,6 +50,9 @@ def add_parser(sub) -> None:
                          "seeds")
     mc.add_argument("--retry-errors", action="store_true",
                     help="with --resume: run the seeds of the rows with an error again too")
+    mc.add_argument("--engine", choices=("drake", "mujoco"), default="drake",
+                    help="the engine every run is on (default drake; mujoco: the MuJoCo "
+                         "loop, the same laws and the same draws, needs the extra mujoco)")
     mc.add_argument("--connect-timeout", type=float, default=30.0, metavar="S",
                     help="wait at most S seconds for --scheduler's handshake and first "
                          "worker, and for a worker whenever none is left (default 30)")
@@ -97,7 +100,21 @@ def run(args) -> int:
     if not (math.isfinite(connect_timeout) and connect_timeout > 0):
         raise ConfigError(f"--connect-timeout={connect_timeout}: must be a positive number "
                           "of seconds")
+    if args.engine == "mujoco":
+        try:  # an optional dependency: the extra ``mujoco``
+            import mujoco  # noqa: F401
+        except ImportError as err:
+            raise UsageError(f"--engine mujoco needs the mujoco package ({err}): "
+                             "pip install 'diablo-drake[mujoco]'") from None
     scenario = config_from_args(args, "montecarlo")
+    if args.engine == "mujoco":  # a config the MuJoCo loop cannot run: before any run
+        from diablo_drake.mujoco.loop import UnsupportedConfigError, check_supported
+        from diablo_drake.scenarios.config import to_diagram_config
+
+        try:
+            check_supported(to_diagram_config(scenario, scenario.duration_s))
+        except UnsupportedConfigError as err:
+            raise ConfigError(f"--engine mujoco: {err}") from None
     with CampaignLock(out):  # FILE, its partial and its summary are this campaign's
         return _campaign(args, scenario, out, connect_timeout)
 
@@ -122,14 +139,16 @@ def _campaign(args, scenario, out: Path, connect_timeout: float) -> int:
     partial = out.with_name(out.name + ".partial")
     summary_path = out.with_name(out.name + ".summary.json")
     fieldnames = columns(duration)
+    if args.resume:
+        check_resumed_engine(summary_path, args.engine)
     done = (resumed_rows(out, partial, fieldnames, duration, seeds,
                          retry_errors=args.retry_errors) if args.resume else [])
     stream = RowStream(partial, fieldnames, done)
 
     def incomplete(why: str) -> None:
         so_far = sorted(stream.rows, key=lambda r: r["seed"])
-        write_summary(summary_path, summarize(so_far, scenario.name, duration), partial,
-                      complete=False)
+        write_summary(summary_path, summarize(so_far, scenario.name, duration, args.engine),
+                      partial, complete=False)
         print(f"diablo-drake montecarlo: {why}: {len(so_far)} of {args.n} runs kept in "
               f"{partial} (summary: {summary_path}, complete: false); --resume runs the "
               "others", file=sys.stderr)
@@ -141,7 +160,8 @@ def _campaign(args, scenario, out: Path, connect_timeout: float) -> int:
                                          duration_s=duration, workers=args.workers,
                                          scheduler=args.scheduler, progress=p,
                                          done_rows=done, on_row=stream.write,
-                                         connect_timeout_s=connect_timeout)
+                                         connect_timeout_s=connect_timeout,
+                                         engine=args.engine)
     except Interrupted as err:
         stream.close()
         incomplete(f"interrupted ({err})")
@@ -203,6 +223,20 @@ def resumed_rows(out: Path, partial: Path, expected: list[str], duration: float,
                                   "--duration?)")
         kept[r["seed"]] = r
     return [r for r in kept.values() if not (retry_errors and r["error"] is not None)]
+
+
+def check_resumed_engine(summary_path: Path, engine: str) -> None:
+    """ConfigError if the summary of the campaign being resumed names another engine (its
+    rows are that engine's: a table holds one engine's runs)."""
+    if not summary_path.exists():
+        return
+    try:
+        before = json.loads(summary_path.read_text()).get("engine", "drake")
+    except (OSError, ValueError, AttributeError):
+        return  # not a summary this campaign can read: resumed_rows checks the rows
+    if before != engine:
+        raise ConfigError(f"--resume: {summary_path} is a campaign on {before}, not "
+                          f"--engine {engine}; resume it with --engine {before}")
 
 
 def write_summary(path: Path, summary: dict, table: Path, complete: bool) -> None:
