@@ -31,7 +31,7 @@ ROOT = HERE.parent
 VENV_BIN = Path(sys.executable).parent
 SIM_S = 10.0  # every real-time factor is over 10 s of simulated time
 SCENARIOS = ("balance", "straight-2ms")  # straight-2ms (6 s) runs to 10 s: 2 m/s held on
-SECTIONS = ("realtime", "per_tick", "analysis", "cli", "montecarlo")
+SECTIONS = ("realtime", "per_tick", "analysis", "cli", "montecarlo", "engines")
 
 
 def median(values):
@@ -359,6 +359,35 @@ def bench_montecarlo(repeat: int, n: int, duration_s: float) -> dict:
             "scaling_2_over_1": median([b / a for a, b in zip(rpm[1], rpm[2], strict=True)])}
 
 
+def bench_engines(repeat: int, n: int, duration_s: float, workers: int = 2) -> dict:
+    """The same campaign (``n`` runs of ``duration_s`` of balance, the same seeds and draws)
+    on Drake and on MuJoCo (``montecarlo --engine``), interleaved in each repeat, on
+    ``workers`` workers; wall time from the cluster's start to the last row. Skipped (None)
+    without the mujoco package."""
+    try:
+        import mujoco  # noqa: F401
+    except ImportError:
+        return None
+    from diablo_drake.analysis.montecarlo import run_campaign
+    from diablo_drake.scenarios.config import load_scenario
+
+    scenario = load_scenario("balance", warn=False)
+    walls = {"drake": [], "mujoco": []}
+    for _ in range(repeat):
+        for engine in walls:
+            t0 = time.perf_counter()
+            rows, _ = run_campaign(scenario, n, duration_s=duration_s, workers=workers,
+                                   engine=engine)
+            walls[engine].append(time.perf_counter() - t0)
+            assert len(rows) == n
+    rpm = {e: [60.0 * n / s for s in walls[e]] for e in walls}
+    return {"runs": n, "duration_s": duration_s, "workers": workers, "repeat": repeat,
+            "wall_s": walls, "runs_per_min_drake": median(rpm["drake"]),
+            "runs_per_min_mujoco": median(rpm["mujoco"]),
+            "mujoco_over_drake": median([b / a for a, b in zip(rpm["drake"], rpm["mujoco"],
+                                                                strict=True)])}
+
+
 # -- Report ----------------------------------------------------------------------------------------
 def machine() -> dict:
     from importlib.metadata import version
@@ -424,6 +453,14 @@ def _rows(r: dict) -> list[tuple[str, float | None, str]]:
         out.append((f"Monte Carlo, 1 worker ({what})", mc["runs_per_min_1"], "runs/min"))
         out.append((f"Monte Carlo, 2 workers ({what})", mc["runs_per_min_2"], "runs/min"))
         out.append(("Monte Carlo scaling, 2 workers / 1", mc["scaling_2_over_1"], ""))
+    en = r.get("engines")
+    if en:
+        what = (f"{en['runs']} runs x {en['duration_s']:g} s of `balance`, "
+                f"{en['workers']} workers")
+        out.append((f"Monte Carlo on Drake ({what})", en["runs_per_min_drake"], "runs/min"))
+        out.append((f"Monte Carlo on MuJoCo (`--engine mujoco`, {what})",
+                    en["runs_per_min_mujoco"], "runs/min"))
+        out.append(("Monte Carlo, MuJoCo / Drake (interleaved)", en["mujoco_over_drake"], ""))
     return out
 
 
@@ -492,6 +529,9 @@ def main(argv=None) -> int:
         # repeat; 6 splits evenly over 1 and 2 workers.
         "montecarlo": lambda: bench_montecarlo(args.repeat, 2 if quick else 6,
                                                0.5 if quick else 2.0),
+        # the same campaign on both engines, 10 runs of 5 s (the default length)
+        "engines": lambda: bench_engines(args.repeat, 2 if quick else 10,
+                                         0.5 if quick else 5.0),
     }
     for section in SECTIONS:
         if section in args.only:

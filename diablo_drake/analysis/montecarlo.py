@@ -212,7 +212,9 @@ def run_one(scenario, seed: int, duration_s: float, engine: str = "drake") -> di
     d = draw(seed, duration_s)
     row = d.columns()
     try:
-        m = simulate_run(scenario, d, duration_s, engine)
+        # (Drake's: the three-argument call a replaced simulate_run takes)
+        m = (simulate_run(scenario, d, duration_s) if engine == "drake"
+             else simulate_run(scenario, d, duration_s, engine))
     except Exception as err:  # the campaign goes on; the summary counts it
         return error_row(seed, duration_s, error_line(err))
     row.update({k: m.get(k) for k in METRICS})

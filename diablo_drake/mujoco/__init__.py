@@ -5,11 +5,14 @@ Behind the optional extra ``[mujoco]`` (``pip install 'diablo-drake[mujoco]'``).
 * :func:`mjcf` (:mod:`.model`): the MJCF of ``models/diablo.urdf``'s robot, the same
   masses, inertias, joint limits and wheel radius, its parallelogram loops closed by
   ``connect`` equality constraints, on the scenario's terrain.
-* :class:`MujocoLoop` / :func:`simulate` (:mod:`.loop`): the estimator, the five
-  controllers' laws (the objects the Drake diagram wraps), the mixer and the motor envelope
-  at 1 kHz on MuJoCo's IMU and joint sensors, with the same noise models.
+* :class:`MujocoLoop` / :func:`simulate` (:mod:`.loop`): the whole controller at 1 kHz on
+  MuJoCo's IMU and joint sensors, with the same noise models, through the objects the Drake
+  diagram wraps (:mod:`.stack`: the estimator, the controllers' laws, the mixer, the mode
+  manager, the command shaper, the mode torque and the supervisor; the sensor faults and
+  delay, the motor envelope and the weak-motor faults).
 * :func:`crosscheck` (:mod:`.crosscheck`): a scenario on both engines, its metrics side by
-  side with their differences and tolerances (``diablo-drake crosscheck``).
+  side with their differences and tolerances (``diablo-drake crosscheck``; the scenarios
+  and the known differences in :mod:`.cases`).
 
 docs/crosscheck.md has the measurements and what differs between the engines, and why.
 """

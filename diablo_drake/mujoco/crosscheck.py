@@ -17,58 +17,16 @@ from pathlib import Path
 
 import numpy as np
 
+from diablo_drake.mujoco.cases import (  # noqa: F401 (names of this module)
+    DELAY,
+    DIFFERENCES_DOC,
+    FAULT_CASES,
+    KNOWN_DIFFERENCES,
+    PUSHES,
+    SCENARIOS,
+    scenario_overrides,
+)
 from diablo_drake.scenarios.run import json_safe
-
-#: The cross-checked scenarios: the built-ins of the same names, ``pushes``, the fault cases
-#: (:data:`FAULT_CASES`) and ``delay-10ms``. Any other built-in or YAML file runs as well.
-SCENARIOS = ("balance", "straight-2ms", "yaw-turn", "slope-single-leg", "height-change",
-             "pushes", "payload", "jump", "obstacle", "obstacle-jump", "step-2cm", "step-3cm",
-             "recovery", "stand-up", "sit-down", "fault-imu-dropout", "fault-imu-stuck",
-             "fault-imu-nan", "fault-encoder-stuck", "fault-motor-weak", "fault-motors-off",
-             "delay-10ms")
-
-#: ``pushes``: a balancing robot pushed and left to recover (``recovery`` knocks it over for
-#: the modes to stand it up). This is ``balance`` started at rest with three shoves on the
-#: head of the Monte Carlo's largest push (60 N for 0.1 s, analysis/montecarlo.py),
-#: forward, backward and sideways.
-PUSHES = {
-    "name": "pushes", "duration_s": 6.0, "initial": {"pendulum_rad": 0.0},
-    "pushes": [{"t": 1.0, "duration_s": 0.1, "force_n": [60.0, 0.0, 0.0]},
-               {"t": 2.5, "duration_s": 0.1, "force_n": [-60.0, 0.0, 0.0]},
-               {"t": 4.0, "duration_s": 0.1, "force_n": [0.0, 60.0, 0.0]}],
-}
-
-#: The fault scenarios: ``diablo-drake faults``' cases of these labels
-#: (:data:`diablo_drake.analysis.faults.CASES`: ``balance``, 3 s, the fault at 1 s).
-FAULT_CASES = {
-    "fault-imu-dropout": "IMU dropout 0.5 s",
-    "fault-imu-stuck": "IMU stuck 0.5 s",
-    "fault-imu-nan": "IMU NaN 1 ms",
-    "fault-encoder-stuck": "left wheel encoder stuck 0.5 s",
-    "fault-motor-weak": "left wheel at 30 % torque 0.5 s",
-    "fault-motors-off": "all motors off 0.5 s",
-}
-
-#: ``delay-10ms``: ``pushes`` with the Monte Carlo's largest sensor delay (10 ms).
-DELAY = {**PUSHES, "name": "delay-10ms", "sensors": {"delay_s": 0.01}}
-
-
-def scenario_overrides(scenario: str) -> dict | None:
-    """The overrides of ``balance`` that make a cross-check scenario of its own
-    (``pushes``, ``delay-10ms``, a fault case), or None for a built-in or YAML file."""
-    import yaml
-
-    from diablo_drake.analysis.faults import CASES, FAULT_T_S
-
-    if scenario == "pushes":
-        return PUSHES
-    if scenario == "delay-10ms":
-        return DELAY
-    if scenario in FAULT_CASES:
-        fault = dict(CASES)[FAULT_CASES[scenario]]
-        return {"name": scenario, "duration_s": 3.0,
-                "faults": [{"t": FAULT_T_S, **yaml.safe_load(fault)}]}
-    return None
 
 
 @dc.dataclass(frozen=True)
@@ -129,19 +87,6 @@ TOLERANCES = {
 #: Reported side by side, no tolerance: each engine's own loop-closure mechanism (SAP's
 #: near-rigid constraint, MuJoCo's soft ``connect``) and its speed.
 REPORTED = ("max_loop_closure_error_m", "realtime_factor")
-
-#: Where the engines' known differences are explained.
-DIFFERENCES_DOC = 'docs/crosscheck.md, "What differs, and why"'
-#: The metrics outside tolerance that docs/crosscheck.md measures and explains, by scenario
-#: (at the default contact; with ``--contact-time-constant 0.005`` both fall within).
-KNOWN_DIFFERENCES = {
-    "yaw-turn": {"max_abs_split_rad": "the yaw-split mode's transients: the turn's onset "
-                                      "excites the split, more on Drake's tyre"},
-    "slope-single-leg": {"yaw_rate_rmse_radps": "the yaw-split mode's transients: the "
-                                                "ramp's impact on one wheel, more on "
-                                                "MuJoCo's tyre"},
-}
-
 
 def resolve(scenario: str, duration: float | None = None):
     """The :class:`~diablo_drake.config.DiabloConfig` of a cross-check scenario name (or a
