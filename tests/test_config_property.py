@@ -10,6 +10,7 @@ dozen examples, well under a minute."""
 import contextlib
 import io
 import math
+import re
 import tempfile
 import typing
 import warnings
@@ -184,7 +185,8 @@ def _strategy(name: str):
 def _obey_rules(tree: dict) -> None:
     """The tree's rules across records, which no single field's range says: a step or a
     slope clear of the robot at the start (TerrainConfig.check_rules), the reflex's crouch
-    at least one controller tick (DiabloConfig.check_rules)."""
+    and the gyro bias's time constant at least one controller tick, the initial mode
+    fitting the pose (DiabloConfig.check_rules)."""
     terrain = tree.get("terrain", {})
     if _get(tree, "terrain.kind") != "flat":
         start = float(_get(tree, "terrain.start_x_m"))
@@ -194,6 +196,13 @@ def _obey_rules(tree: dict) -> None:
     dt = float(_get(tree, "controllers.balance.dt_s"))
     if float(_get(tree, "modes.step_reflex.crouch_s")) < dt:
         _set(tree, "modes.step_reflex.crouch_s", dt)
+    if 0.0 < float(_get(tree, "estimator.gyro_bias_time_constant_s")) < dt:  # off or >= dt
+        _set(tree, "estimator.gyro_bias_time_constant_s", dt)
+    # the initial mode fits the pose (DiabloConfig.check_rules): else the pose's own mode
+    crawl = _get(tree, "initial.pose") == "crawl"
+    fitting = ("balance", "crawl") if crawl else ("balance", "sit_down")
+    if tree.get("modes", {}) is not None and _get(tree, "modes.initial_mode") not in fitting:
+        _set(tree, "modes.initial_mode", "crawl" if crawl else "balance")
 
 
 @st.composite
@@ -385,9 +394,15 @@ def test_a_refused_field_is_refused_by_the_property_drawing():
     """The drawing is not vacuous: a value just past a declared end is refused."""
     with pytest.raises(ConfigError, match=r"payload_kg=100.5: allowed range \[0, 100\]"):
         load_config({"payload_kg": 100.5})
-    assert _bounds("payload_kg", {}) == (0.0, 100.0)
-    lo, hi = _bounds("controllers.balance.leg_length_max_m", {})
-    assert lo == pytest.approx(0.06, abs=1e-5) and hi == pytest.approx(0.2681)
+    # the drawing's ends are the loader's: each end loads, a step past it is refused
+    for name in ("payload_kg", "supervisor.min_clearance_m"):  # closed ends, no dependants
+        for end, past in zip(_bounds(name, {}), (-1e-3, 1e-3), strict=True):
+            tree = {}
+            _set(tree, name, end)
+            load_config(tree, warn=False)
+            _set(tree, name, end + past)
+            with pytest.raises(ConfigError, match=re.escape(name)):
+                load_config(tree, warn=False)
 
 
 def test_the_generators_cover_the_schema():

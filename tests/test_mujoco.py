@@ -408,6 +408,8 @@ def test_one_seed_draws_the_same_run_on_both_engines():
 @pytest.mark.parametrize("scenario, overrides, end", [
     ("jump", None, 2.6),  # crouch, thrust, flight, landing, back to balance
     ("balance", {"faults": [{"t": 0.5, "duration_s": 0.001, "kind": "imu_nan"}]}, 0.8),
+    ("balance", {"faults": [{"t": 0.3, "duration_s": 0.5, "kind": "encoder_stuck",
+                             "target": "left_knee"}]}, 0.4),  # the drivers' rate watchdog
     ("sit-down", None, 3.0),  # balance, sit-down, crawl (the mode torque)
     pytest.param("recovery", None, 6.5, marks=pytest.mark.slow),  # safe, recovery, stand-up
 ])

@@ -200,7 +200,7 @@ class ControllerStack:
         if self.supervisor is not None and k % self._check_every == 0:
             watchdog, new = self.supervisor.update(
                 t, status, self.watchdog.tolist(), list(self.estimate), list(imu),
-                _Inputs(self.mode_torque, raw, self.command))
+                list(joints), _Inputs(self.mode_torque, raw, self.command))
             self.watchdog = np.array(watchdog)
             if new is not None:
                 self.status = [float(v) for v in new]
