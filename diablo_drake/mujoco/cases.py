@@ -103,6 +103,7 @@ KNOWN_DIFFERENCES = {
                                "max_estimation_error_pitch_rad"), _SEATED),
     "fault-imu-dropout": {"max_estimation_error_pitch_rad": _FALLEN},
     "fault-imu-stuck": {"max_estimation_error_pitch_rad": _FALLEN},
+    "fault-encoder-stuck": {"max_estimation_error_pitch_rad": _FALLEN},
     "fault-imu-nan": dict.fromkeys(("settled_pendulum_mean_rad",
                                     "max_estimation_error_pitch_rad"), _FALLEN),
     "fault-motors-off": dict.fromkeys(
