@@ -508,3 +508,28 @@ def test_retry_errors_runs_the_error_rows_again(tmp_path):
     rows = _read(out)
     assert rows[0]["error"] == "" and rows[0]["fell"] in ("True", "False")  # run again
     assert rows[1]["max_abs_pitch_rad"] == "0.01"  # kept as it was
+
+
+def test_resume_refuses_a_campaign_of_the_other_engine(tmp_path):
+    """A table holds one engine's runs: ``--resume --engine E`` refuses a summary naming the
+    other (a summary without ``engine`` is Drake's, written before there was a choice)."""
+    from diablo_drake.cli.montecarlo import check_resumed_engine
+    from diablo_drake.yaml_io import ConfigError
+
+    summary = tmp_path / "mc.csv.summary.json"
+    check_resumed_engine(summary, "mujoco")  # no summary yet: nothing to hold it to
+    summary.write_text(json.dumps({"engine": "drake", "complete": False}))
+    check_resumed_engine(summary, "drake")
+    with pytest.raises(ConfigError, match="resume it with --engine drake"):
+        check_resumed_engine(summary, "mujoco")
+    summary.write_text(json.dumps({"complete": False}))
+    with pytest.raises(ConfigError):
+        check_resumed_engine(summary, "mujoco")
+
+
+def test_the_summary_names_its_engine():
+    rows = [mc.error_row(0, 1.0, "RuntimeError: planted")]
+    for engine in ("drake", "mujoco"):
+        summary = mc.summarize(rows, "balance", 1.0, engine)
+        assert summary["engine"] == engine
+        assert mc.format_summary(summary).startswith(f"montecarlo balance on {engine}:")
