@@ -309,6 +309,13 @@ class MujocoLoop:
             logs["command"].data, duration_s=end, wall_time_s=wall, failure=failure,
             build_time_s=self.build_time_s,
             status=logs["supervisor"].data if "supervisor" in logs else None)
+        # The contact-based obstacle metrics (impacts, slip, crossed, safe stop) read Drake's
+        # contact results at each plant step; this loop has no such recorder (yet), so they
+        # are present and None, as in a Drake run without terrain blocks.
+        from diablo_drake.scenarios.contacts import obstacle_metrics
+
+        metrics.update(obstacle_metrics(None, self.config.terrain, fell=bool(metrics["fell"]),
+                                        safe_mode=bool(metrics.get("safe_mode_entered"))))
         extras = {key: np.array(v) for key, v in extras.items()}
         return MujocoResult(self.config, metrics, logs, truth, wall, extras)
 
