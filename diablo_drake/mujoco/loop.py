@@ -29,8 +29,8 @@ At t = 0 the estimator calibrates itself from the first readings and the laws st
 that estimate (``held_controller_system``'s initialization), then tick 0 runs.
 
 The payload is a body on the head (``model.py``); registered sensors beyond the IMU and the
-encoders (and faults on them) are not in this loop, nor controller periods other than
-MuJoCo's 1 ms step: :func:`check_supported` refuses them.
+encoders (and faults on them), the motors' thermal derating and controller periods other
+than MuJoCo's 1 ms step are not in this loop: :func:`check_supported` refuses them.
 """
 
 from __future__ import annotations
@@ -55,6 +55,8 @@ def check_supported(config) -> None:
     needs = []
     if abs(config.dt_s - 0.001) > 1e-12:
         needs.append(f"controllers.balance.dt_s={config.dt_s} (MuJoCo steps at 1 ms)")
+    if config.robot.motor.thermal.derate:
+        needs.append("robot.motor.thermal.derate (the motors' thermal model)")
     from diablo_drake.hardware.faults import GENERIC_SENSOR_KINDS
 
     others = sorted({f.sensor for f in config.faults if f.kind in GENERIC_SENSOR_KINDS
@@ -148,6 +150,10 @@ class MujocoLoop:
         self.plant, self.scene_graph, self.handles = drake_plant(config)
         self.map = StateMap.build(self.plant, self.model)
         self.q0 = initial_positions(config, self.plant, self.handles)
+        from diablo_drake.model.robot import actuated_state_indices
+
+        # the motors' rates in the Drake state (the energy metrics, as the Drake run's)
+        self._actuated_velocities = list(actuated_state_indices(self.plant, self.handles)[1])
         self.stack = ControllerStack(config, controllers)
         self.sensors = SensorPath(config)
         self.motors = MotorPath(config)
@@ -308,7 +314,9 @@ class MujocoLoop:
             self.config.name, times, truth, logs["torque"].data, logs["estimate"].data,
             logs["command"].data, duration_s=end, wall_time_s=wall, failure=failure,
             build_time_s=self.build_time_s,
-            status=logs["supervisor"].data if "supervisor" in logs else None)
+            status=logs["supervisor"].data if "supervisor" in logs else None,
+            joint_rates=logs["state"].data[self._actuated_velocities],
+            motor=self.config.robot.motor, ambient_c=self.config.world.ambient_c)
         # The contact-based obstacle metrics (impacts, slip, crossed, safe stop) read Drake's
         # contact results at each plant step; this loop has no such recorder (yet), so they
         # are present and None, as in a Drake run without terrain blocks.
