@@ -16,9 +16,10 @@ def add_parser(sub) -> None:
     cross = add_subcommand(sub, "crosscheck", "a scenario on Drake and on MuJoCo (the same "
                                               "laws), metrics side by side "
                                               "(docs/crosscheck.md)")
-    cross.add_argument("scenario", help="balance, straight-2ms, yaw-turn, slope-single-leg, "
-                                        "height-change, pushes (or a built-in or YAML the "
-                                        "MuJoCo loop can run: no modes, faults or delays)")
+    cross.add_argument("scenario", help="a cross-checked scenario (docs/crosscheck.md: "
+                                        "balance, jump, obstacle, recovery, pushes, "
+                                        "fault-imu-nan, delay-10ms, ...) or another "
+                                        "built-in or YAML file")
     duration_flag(cross)
     cross.add_argument("--json", action="store_true", help="print one JSON object")
     cross.add_argument("--markdown", action="store_true",
