@@ -151,11 +151,13 @@ def set_wheel_friction(plant, scene_graph, handles, mu_dynamic: float) -> None:
 
 
 def initial_positions(config: DiabloConfig, plant, handles) -> np.ndarray:
-    """The plant's positions for ``config.initial`` (at rest)."""
+    """The plant's positions for ``config.initial`` (at rest), on the ground under the start
+    (a drop's plateau or the top of stairs down: ``TerrainConfig.start_height_m``)."""
     context = plant.CreateDefaultContext()
     ini = config.initial
+    ground = config.terrain.start_height_m()
     if ini.pose == "crawl":
-        robot.crawling_state(plant, context, handles)
+        robot.crawling_state(plant, context, handles, ground_z_m=ground)
     else:
         pendulum = ini.pendulum_rad
         if ini.pose == "trim":  # the balance design's trim: the CoM over the wheels
@@ -164,7 +166,7 @@ def initial_positions(config: DiabloConfig, plant, handles) -> np.ndarray:
             schedule = BalanceSchedule.from_params(config.params)
             pendulum = float(schedule.trim(ini.leg_length_m, ini.pitch_rad)[0])
         robot.standing_state(plant, context, handles, leg_length_m=ini.leg_length_m,
-                             pendulum_rad=pendulum, pitch_rad=ini.pitch_rad)
+                             pendulum_rad=pendulum, pitch_rad=ini.pitch_rad, ground_z_m=ground)
     return plant.GetPositions(context)
 
 

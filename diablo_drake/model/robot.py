@@ -417,16 +417,18 @@ def _set_both_legs_rolling(plant, context, handles, *, leg_length_m, pendulum_ra
 
 
 def standing_state(plant, context, handles: DiabloHandles, leg_length_m: float = 0.20,
-                   pendulum_rad: float = 0.0, pitch_rad: float = 0.0, x_m: float = 0.0) -> None:
+                   pendulum_rad: float = 0.0, pitch_rad: float = 0.0, x_m: float = 0.0,
+                   ground_z_m: float = 0.0) -> None:
     """Both legs at ``leg_length_m`` and rod angle ``pendulum_rad`` (world, about +y), head
     pitch ``pitch_rad``, wheel axes at x = ``x_m`` with the wheel spheres' bottoms exactly on
-    z = 0 (flat ground); velocities zero. The wheel joints are set so that
-    ``kinematics.joint_to_controller_state`` gives x = ``x_m``. A welded base keeps its pose.
+    z = ``ground_z_m`` (flat ground, or a plateau's top); velocities zero. The wheel joints
+    are set so that ``kinematics.joint_to_controller_state`` gives x = ``x_m``. A welded base
+    keeps its pose.
     """
     R = handles.geometry.wheel_radius_m
     _set_both_legs_rolling(plant, context, handles, leg_length_m=leg_length_m,
                            pendulum_rad=pendulum_rad, pitch_rad=pitch_rad, x_m=x_m,
-                           z_hip_m=R + leg_length_m * math.cos(pendulum_rad))
+                           z_hip_m=ground_z_m + R + leg_length_m * math.cos(pendulum_rad))
 
 
 def crouched_state(plant, context, handles: DiabloHandles,
@@ -438,8 +440,10 @@ def crouched_state(plant, context, handles: DiabloHandles,
 
 
 def crawling_state(plant, context, handles: DiabloHandles, x_m: float = 0.0,
-                   knee_rad: float = _GEOMETRY.knee_angle_crawl_rad) -> None:
-    """Head level on its four rollers (their sphere bottoms exactly on z = 0), legs folded to
+                   knee_rad: float = _GEOMETRY.knee_angle_crawl_rad,
+                   ground_z_m: float = 0.0) -> None:
+    """Head level on its four rollers (their sphere bottoms exactly on z = ``ground_z_m``,
+    flat ground or a plateau's top), legs folded to
     ``knee_rad`` (default: the folded limit). The folded leg (0.0375 m) is slightly longer than
     the hip's height over a wheel axis on the ground (0.1306 - R = 0.0371 m), so the rod leans
     forward (wheel ahead of the hip, negative rod angle) by the angle that puts the wheels
@@ -454,7 +458,7 @@ def crawling_state(plant, context, handles: DiabloHandles, x_m: float = 0.0,
     reach = (z_hip - g.wheel_radius_m) / L
     theta = -math.acos(reach) if reach < 1.0 else 0.0
     _set_both_legs_rolling(plant, context, handles, leg_length_m=L, pendulum_rad=theta,
-                           pitch_rad=0.0, x_m=x_m, z_hip_m=z_hip)
+                           pitch_rad=0.0, x_m=x_m, z_hip_m=ground_z_m + z_hip)
 
 
 # --------------------------------------------------------------------------------------------

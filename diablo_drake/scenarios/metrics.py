@@ -19,7 +19,12 @@ import math
 import numpy as np
 
 from diablo_drake.model import robot
-from diablo_drake.model.terrain import SLOPE_WIDTH_M, TerrainConfig
+from diablo_drake.model.terrain import (
+    SLOPE_WIDTH_M,
+    TerrainConfig,
+    blocks_height,
+    terrain_blocks,
+)
 from diablo_drake.params import GRAVITY
 from diablo_drake.scenarios.config import TILT_LIMIT_RAD
 from diablo_drake.signals import ACTUATORS, COMMAND, ESTIMATE
@@ -59,6 +64,9 @@ def seated(command) -> np.ndarray:
 
 def terrain_height(terrain: TerrainConfig, geometry, x, y):
     """Height (m) of the terrain's top under world points (x, y) (arrays or floats)."""
+    blocks = terrain_blocks(terrain)
+    if blocks:  # drop, stairs, rough: the blocks their boxes are built from
+        return blocks_height(blocks, x, y)
     x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
     h = np.zeros(np.broadcast(x, y).shape)
     x0, top, length = terrain.start_x_m, terrain.height_m, terrain.length
