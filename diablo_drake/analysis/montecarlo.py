@@ -16,7 +16,9 @@ Drawn, uniformly (the project's ranges):
 * each motor's torque x0.9..1.1;
 * one push on the head: at a time in the middle half of the run, 0.1 s, 0..60 N
   horizontal in a random direction [est: 60 N x 0.1 s = 6 N s, about what the robot
-  takes standing in the push scenarios].
+  takes standing in the push scenarios];
+* on rough ground (``terrain.kind: rough``), the tiling: the run's seed is the terrain's
+  seed (``terrain.rough.seed``), so each run drives over ground of its own.
 
 The table has one row per run: ``seed``, the drawn parameters, and the metrics of
 :data:`METRICS`; ``success`` is neither fallen nor in safe mode (nor a simulator failure);
@@ -137,7 +139,10 @@ def config_overrides(d: Draw, scenario) -> dict:
     ``load_config``'s ``overrides``)."""
     pushes = [*_scenario_pushes(scenario),
               {"t": d.push_t_s, "duration_s": PUSH_DURATION_S, "force_n": list(d.push_force_n)}]
+    terrain = ({"terrain": {"rough": {"seed": d.seed}}}
+               if scenario.terrain.kind == "rough" else {})
     return {
+        **terrain,
         "seed": d.seed,
         "robot": {"head_mass_scale": d.head_mass_scale,
                   "head_com_offset_m": list(d.head_com_offset_m),

@@ -5,6 +5,9 @@ bound read from the paper (or ours, where the paper gives no number). Rows are g
 the capability they check; :data:`ALL_CLAIMS` is the report's order.
 """
 
+# Size: about 490 lines, above the package's ~450: the rows are data, one table the
+# report prints in this order, and each row's measure sits beside its bound and its note.
+
 from __future__ import annotations
 
 import dataclasses as dc
@@ -444,7 +447,41 @@ SPACEWALK_CLAIMS: tuple[Claim, ...] = (
           _SPACEWALK_1HZ_NOTE),
 )
 
+
+def _distance_ratio(cols, metrics) -> float:
+    """The distance the wheels covered over the commanded one (the speed command
+    integrated over the run, trapezoids on the log's samples)."""
+    t, cmd = cols["t"], cols["speed_cmd_mps"]
+    commanded = float(np.sum(0.5 * (cmd[1:] + cmd[:-1]) * np.diff(t)))
+    return float(cols["x_m"][-1] - cols["x_m"][0]) / commanded
+
+
+#: Ours: covering the commanded distance within 10 % on uneven ground (a robot that balances
+#: and tracks its speed covers it less a lag of a fraction of a second; one held up at an
+#: edge, or thrown forward by a fall, does not).
+DISTANCE_RATIO = (0.9, 1.1)
+#: Fig. 7C's driving bound on the rods (0.5 rad), kept over the edges and the bumps.
+_ROD_BOUND = 0.5
+
+
+def _terrain_rows(key: str, scenario: str, what: str) -> tuple[Claim, ...]:
+    return (
+        Claim(f"{key}_distance", BEYOND, scenario, what,
+              "distance covered / commanded distance (no fall)", "1", *DISTANCE_RATIO,
+              _distance_ratio, "ours: within 10 %"),
+        Claim(f"{key}_pendulum", BEYOND, scenario, "... balanced (the rods within Fig. 7C's "
+              "0.5 rad)", "max |pendulum angle|, both legs, over the run", "rad", 0.0,
+              _ROD_BOUND, lambda c, m: _max_abs(_pendulum_extremes(c)), "ours: Fig. 7C's"),
+    )
+
+
+#: The terrain kinds: a drop, stairs down and rough ground, no jump in the commands.
+TERRAIN_CLAIMS: tuple[Claim, ...] = (
+    _terrain_rows("drop_8cm", "drop-8cm", "drives off an 8 cm drop at 1 m/s and lands")
+    + _terrain_rows("stairs_down", "stairs-down", "drives down three 5 cm stairs at 0.5 m/s")
+    + _terrain_rows("rough_1cm", "rough-1cm", "drives 10 s over 1 cm rough ground at 1 m/s"))
+
 ALL_CLAIMS = (CLAIMS + SPACEWALK_CLAIMS + RAMP_CLAIMS + ENVELOPE_CLAIMS + STEP_CLAIMS
-              + BEYOND_CLAIMS)
+              + BEYOND_CLAIMS + TERRAIN_CLAIMS)
 
 
