@@ -9,7 +9,7 @@ Drake closes with the file's ``drake:ball_constraint`` (coupler's far pin to the
 pin) are closed here by ``connect`` equality constraints between two sites at those same
 points. Contact geometry is the file's collision geometry (the wheels are spheres of the
 wheel radius, as in Drake), and the terrain is :func:`diablo_drake.model.terrain.add_terrain`'s
-(a half-space at z = 0 plus the slope's or the step's boxes).
+(a half-space at z = 0 plus the boxes of :func:`~diablo_drake.model.terrain.terrain_boxes`).
 
 Contact and constraint parameters (:class:`MujocoContact`) are chosen, not derived: the two
 engines' contact models differ (docs/crosscheck.md says how and what it does).
