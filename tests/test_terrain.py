@@ -267,8 +267,29 @@ def test_drop_run_lands_balanced_past_the_edge():
     assert m["max_abs_pendulum_rad"] < 0.5
 
 
+def test_stairs_run_reaches_the_bottom_balanced():
+    """The last edge is at 1.6 m, reached at about 4.0 s at 0.5 m/s; 4.8 s is past it."""
+    config = load_config("stairs-down", warn=False)
+    result = _run("stairs-down", 4.8)
+    m, cols = result.metrics, result.columns()
+    assert not m["fell"] and not m["safe_mode_entered"]
+    last_edge = terrain_blocks(config.terrain)[-1].x1
+    assert cols["x_m"][-1] > last_edge + G.wheel_radius_m  # the wheels on the ground
+    assert float(mx.terrain_height(config.terrain, G, cols["x_m"][-1], 0.0)) == 0.0
+    assert m["max_abs_pendulum_rad"] < 0.5
+
+
+def test_the_mujoco_loop_runs_the_rough_ground():
+    pytest.importorskip("mujoco")
+    from diablo_drake.mujoco import simulate
+
+    result = simulate("rough-1cm", duration_s=3.0)
+    assert not result.metrics["fell"]
+    assert result.truth["x"][-1] > 0.5  # onto the boxes (they start at 0.5 m)
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["stairs-down", "rough-1cm"])
+@pytest.mark.parametrize("name", ["drop-8cm", "stairs-down", "rough-1cm"])
 def test_stairs_and_rough_runs_keep_balance(name):
     result = _run(name)
     m = result.metrics
