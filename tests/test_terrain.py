@@ -123,6 +123,16 @@ def test_drake_finds_the_surface_where_the_description_puts_it(name):
             assert distance([x, y, top + 0.01]) > 0.005, (x, y)
 
 
+def test_drake_finds_the_rough_ground_and_the_ground_box_around_it():
+    terrain = TerrainConfig(kind="rough", rough=RoughTerrain(seed=2, length_m=1.0))
+    distance = _drake_surface(terrain)
+    for b in terrain_blocks(terrain)[::5]:
+        centre = [(b.x0 + b.x1) / 2, (b.y0 + b.y1) / 2]
+        assert abs(distance([*centre, b.top])) < 1e-9
+    for x, y in ((0.2, 0.0), (-3000.0, 2000.0), (7000.0, -100.0)):  # the ground: z = 0
+        assert abs(distance([x, y, 0.0])) < 1e-9 and distance([x, y, 0.01]) > 0.005
+
+
 def _config(terrain_data: dict):
     return load_config({"terrain": terrain_data}, warn=False)
 

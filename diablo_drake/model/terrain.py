@@ -42,7 +42,9 @@ SLOPE_WIDTH_M = 0.16  # the slope's ramps and plateau, centred on one wheel trac
 #: The drop's plateau and the stairs span both tracks, as the step does.
 ACROSS_WIDTH_M = 2.0
 WHEEL_DIAMETER_M = 2 * _GEOMETRY.wheel_radius_m
-GROUND_BOX_M = 400.0  # the side of the ground box under rough ground (add_terrain)
+#: The side of the ground box under rough ground (add_terrain): wider than the longest run
+#: drives (3600 s at the motors' 2.15 m/s no-load speed, 7.7 km) either way.
+GROUND_BOX_M = 2.0e4
 #: The rough ground's most boxes: its tiling's worst case, (length / footprint_min_m) x
 #: (width / footprint_min_m), is refused above this (a build of thousands of boxes is slow).
 MAX_ROUGH_BOXES = 5000
