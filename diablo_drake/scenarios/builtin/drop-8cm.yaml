@@ -1,7 +1,7 @@
 # An 8 cm drop at 1 m/s: the robot starts on a plateau 8 cm high (terrain kind drop, its
 # edge at x = 1.5 m) and drives off its edge onto the ground, no jump in the commands. The
-# wheels leave the edge at 1 m/s and fall 8 cm (0.13 s in free fall); the mode manager's
-# airborne gate keeps the legs, and the balance law catches the landing.
+# wheels leave the edge at 1 m/s and fall 8 cm (0.13 s in free fall, sqrt(2 h / g)), and the
+# robot lands and drives on.
 name: drop-8cm
 duration_s: 5.0
 seed: 0
