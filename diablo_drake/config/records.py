@@ -12,6 +12,7 @@ from diablo_drake.control.balance import LeanPlanning
 from diablo_drake.control.speed_shaper import SpeedShaping
 from diablo_drake.fields import OpenRecord, Spec, at, declare_struct, spec
 from diablo_drake.hardware.sensors import SensorNoise
+from diablo_drake.hardware.thermal import DEFAULT_AMBIENT_C
 from diablo_drake.model.terrain import TERRAIN_FRICTION
 from diablo_drake.params import MAX_DURATION_S, BalanceDesign, Motor
 
@@ -125,6 +126,26 @@ class Sensors:
 
 
 @dc.dataclass
+class World:
+    """The robot's surroundings beyond the terrain."""
+
+    # The air the motors shed their heat to (hardware/thermal.py); the default is the motors'
+    # rating ambient. Table II's operating range is -15 to 45 C; the field allows a margin.
+    ambient_c: float = spec(DEFAULT_AMBIENT_C, lo=-40.0, hi=60.0, unit="C",
+                            note="Table II operates -15 to 45")
+
+
+@dc.dataclass
+class WheelConfig:
+    """The wheel motor's construction (model/wheel_rotor.py)."""
+
+    # The share of the wheel link's mass that spins (the rotor and tyre); the rest is the
+    # stator, fixed to the shin. 1: the maker's file, which lumps the whole hub motor into
+    # the wheel (the default until a rotor is measured: model/wheel_rotor.py says why).
+    spinning_mass_fraction: float = spec(1.0, lo=0.1, hi=1.0)
+
+
+@dc.dataclass
 class RobotConfig:
     """The robot's variations (the controllers keep the nominal design). Its geometry and
     mass properties are the model file's (``models/diablo.urdf``); the motors' figures are
@@ -140,6 +161,7 @@ class RobotConfig:
                                         lo_open=True, hi_open=True, note="or null")
     motor_torque_scale: list[float] = spec([1.0] * 6, size=6, lo=0.0, hi=2.0,
                                            note="per motor, ACTUATORS order")
+    wheel: WheelConfig = dc.field(default_factory=WheelConfig)
 
 
 @dc.dataclass
