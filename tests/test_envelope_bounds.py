@@ -19,7 +19,7 @@ from diablo_drake.config import builtin_dir
 from diablo_drake.model import robot
 from diablo_drake.params import Geometry
 from diablo_drake.signals import ACTUATORS
-from diablo_drake.station import _add_payload
+from diablo_drake.station import add_payload
 
 G = Geometry()
 RPM = 2.0 * math.pi / 60.0
@@ -29,7 +29,7 @@ RPM = 2.0 * math.pi / 60.0
 def _plant(payload_kg: float):
     _, plant, _, h = robot.build_plant(terrain=None, finalize=False)
     if payload_kg > 0:
-        _add_payload(plant, h, payload_kg)
+        add_payload(plant, h, payload_kg)
     plant.Finalize()
     return plant, h, plant.CreateDefaultContext()
 

@@ -3,7 +3,7 @@ arithmetic bounds, before any controller or simulation.
 
 **Standing payload** (:func:`standing_statics`, :func:`standing_payload_bound`). Standing
 still at leg length L with the head level (pitch 0), a payload whose CoM lies on the head's
-z axis (over the hip axis: ``station._add_payload``'s box), each leg holds half the robot.
+z axis (over the hip axis: ``station.add_payload``'s box), each leg holds half the robot.
 With the wheel axes fixed (rolling without slip, at rest), the generalized coordinates of
 one side are the head pitch gamma, the hip sigma_1 and the knee sigma_2; in (gamma, theta,
 L), theta = gamma + sigma_1 + sigma_2 / 2 the rod angle and L = 2 l cos(sigma_2 / 2), the
