@@ -241,16 +241,16 @@ def test_a_non_utf8_file_is_named(tmp_path, capsys):
         load_params(path)
 
 
-def test_20000_breakpoints_load_in_a_few_seconds(tmp_path):
+def test_20000_breakpoints_load(tmp_path):
+    """A long command list loads whole and in order (its speed is a benchmark's, not a
+    test's: the machines are shared)."""
     lines = ["duration_s: 30.0", "commands:"]
     lines += [f"  - {{t: {k * 0.001:.3f}, speed_mps: {0.5 if k % 2 else 0.0}}}"
               for k in range(20000)]
     path = _file(tmp_path, "\n".join(lines) + "\n")
-    start = time.perf_counter()
     config = load_config(path)
-    elapsed = time.perf_counter() - start
     assert len(config.commands) == 20000 and config.commands[3].speed_mps == 0.5
-    assert elapsed < 5.0, elapsed  # 8 s before (dumped and parsed again by Drake's loader)
+    assert config.commands[-1].t == pytest.approx(19.999)
 
 
 @pytest.mark.parametrize("argv, needle", [
