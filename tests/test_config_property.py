@@ -27,7 +27,7 @@ from diablo_drake.diagram import LOG_PERIOD_S
 from diablo_drake.fields import Ref, is_record, spec_of
 from diablo_drake.hardware.faults import GENERIC_SENSOR_KINDS
 from diablo_drake.hardware.registry import default_sensors
-from diablo_drake.model.terrain import ROBOT_HALF_LENGTH_M
+from diablo_drake.model.terrain import MAX_ROUGH_BOXES, ROBOT_HALF_LENGTH_M
 from diablo_drake.simulation import DiabloSimulation
 from diablo_drake.yaml_io import ConfigError
 
@@ -193,6 +193,19 @@ def _obey_rules(tree: dict) -> None:
         if start < ROBOT_HALF_LENGTH_M:  # moved ahead of the robot (a block behind it is
             terrain["start_x_m"] = min(100.0, ROBOT_HALF_LENGTH_M + abs(start))  # rare)
             tree["terrain"] = terrain
+    # a stairs section's top landing holds the robot going down; a rough patch's tiling
+    # stays within its box count (StairsTerrain, RoughTerrain.check_rules)
+    if _get(tree, "terrain.stairs.direction") == "down":
+        need = float(_get(tree, "terrain.stairs.start_x_m")) + ROBOT_HALF_LENGTH_M + 1e-3
+        if float(_get(tree, "terrain.stairs.landing_m")) < need:
+            _set(tree, "terrain.stairs.landing_m", need)
+    length, width = (float(_get(tree, f"terrain.rough.{k}")) for k in ("length_m", "width_m"))
+    smallest = float(_get(tree, "terrain.rough.footprint_min_m"))
+    if math.ceil(length / smallest) * math.ceil(width / smallest) > MAX_ROUGH_BOXES:
+        _set(tree, "terrain.rough.length_m", 1.0)
+        _set(tree, "terrain.rough.width_m", 1.0)
+        _set(tree, "terrain.rough.footprint_min_m",
+             min(0.1, float(_get(tree, "terrain.rough.footprint_max_m"))))
     dt = float(_get(tree, "controllers.balance.dt_s"))
     if float(_get(tree, "modes.step_reflex.crouch_s")) < dt:
         _set(tree, "modes.step_reflex.crouch_s", dt)

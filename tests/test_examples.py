@@ -97,7 +97,7 @@ def test_closed_loop_bode(tmp_path):
 def test_monte_carlo(tmp_path):
     pytest.importorskip("distributed")
     out = run_example("monte_carlo.py", "--quick", cwd=tmp_path)
-    assert "montecarlo balance: 2 runs of 1 s" in out
+    assert "montecarlo balance on drake: 2 runs of 1 s" in out
     assert "software errors: 0" in out
     kind = "DataFrame" if _has("pandas") else "csv rows"
     assert f"wrote table: out/montecarlo.csv; read back as {kind}, 2 rows:" in out

@@ -41,7 +41,8 @@ def _plant_head(plant, handles):
 def test_nominal_config_gives_the_nominal_model_file():
     config = load_config("balance", warn=False)
     options = robot.head_options(config.robot)
-    assert options == {"head_mass_scale": 1.0, "head_com_offset_m": (0.0, 0.0, 0.0)}
+    assert options == {"head_mass_scale": 1.0, "head_com_offset_m": (0.0, 0.0, 0.0),
+                       "spinning_mass_fraction": 1.0}
     assert robot.varied_model_text(**options) is None  # add_diablo loads MODEL_URL
     assert urdf_text(config) == NOMINAL_URDF.read_text()
 
@@ -49,7 +50,8 @@ def test_nominal_config_gives_the_nominal_model_file():
 def test_varied_head_is_the_same_in_urdf_text_station_and_drake_plant():
     config = _varied()
     options = robot.head_options(config.robot)
-    assert options == {"head_mass_scale": SCALE, "head_com_offset_m": OFFSET}
+    assert options == {"head_mass_scale": SCALE, "head_com_offset_m": OFFSET,
+                       "spinning_mass_fraction": 1.0}
     assert all(type(v) is float for v in options["head_com_offset_m"])
 
     text = urdf_text(config)

@@ -82,7 +82,8 @@ class StairsTerrain:
     run_m: float = spec(0.30, lo=WHEEL_DIAMETER_M, hi=10.0,
                         note="at least the wheel's diameter: a tread holds the wheel")
     start_x_m: float = spec(1.0, lo=ROBOT_HALF_LENGTH_M, hi=100.0, note=_AHEAD)
-    landing_m: float = spec(2.0, lo=0.0, hi=100.0, lo_open=True)
+    # up to 200 m: going down from start_x_m = 100 m the landing must reach behind x = 0
+    landing_m: float = spec(2.0, lo=0.0, hi=200.0, lo_open=True)
 
     def check_rules(self, prefix: str) -> str | None:
         """Going down, the top landing holds the robot at the start."""
