@@ -46,20 +46,39 @@ def interrupts_raise():
 _SIGINTS: list[int] = []
 
 
+_MASKED = [0, False]  # pydrake imports under way, a SIGINT deferred to their end
+
+
 def _remember_sigint(signum, frame):
     _SIGINTS.append(signum)
+    if _MASKED[0]:  # arrived just before the mask: raised once the import is done
+        _MASKED[1] = True
+        return
     raise KeyboardInterrupt
 
 
-class _SigintAfterImport:
-    """A meta-path finder for ``pydrake``: its package is executed with SIGINT blocked, so
-    a Ctrl-C during it arrives once it is imported. Interrupted inside, pydrake's C++
-    start-up prints its own stack to stderr (before any Python handler could hide it)."""
+@contextlib.contextmanager
+def _sigint_blocked():
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    _MASKED[0] += 1
+    try:
+        yield
+    finally:
+        _MASKED[0] -= 1
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+    if not _MASKED[0] and _MASKED[1]:
+        _MASKED[1] = False
+        raise KeyboardInterrupt
 
-    names = ("pydrake",)
+
+class _SigintAfterImport:
+    """A meta-path finder for ``pydrake`` and its modules: each is executed with SIGINT
+    blocked, so a Ctrl-C during it arrives once it is imported. Interrupted inside, pydrake's
+    C++ start-up (``pydrake.common``) prints its own stack to stderr (before any Python
+    handler could hide it)."""
 
     def find_spec(self, name, path=None, target=None):
-        if name not in self.names:
+        if name != "pydrake" and not name.startswith("pydrake."):
             return None
         sys.meta_path.remove(self)  # the real finders, once
         try:
@@ -75,15 +94,14 @@ class _BlockedLoader:
     def __init__(self, loader):
         self.loader = loader
 
+    # an extension module initialises in create_module, a Python one in exec_module
     def create_module(self, spec):
-        return self.loader.create_module(spec)
+        with _sigint_blocked():
+            return self.loader.create_module(spec)
 
     def exec_module(self, module):
-        old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
-        try:
+        with _sigint_blocked():
             self.loader.exec_module(module)
-        finally:
-            signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 def remember_sigint() -> None:

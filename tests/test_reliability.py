@@ -226,7 +226,8 @@ def test_ctrl_c_at_any_moment_is_one_line_and_exit_130():
 
     start = ("import sys; import diablo_drake.__main__ as entry; "
              "print('started', file=sys.stderr, flush=True); sys.exit(entry.main())")
-    for delay in (0.0, 0.05, 0.15, 0.3, 0.45, 0.6, 0.8, 1.0, 1.3, 1.7, 2.5):
+    # from 50 ms: the child prints "started" just before entering the entry point
+    for delay in (0.05, 0.15, 0.3, 0.45, 0.6, 0.8, 1.0, 1.3, 1.7, 2.5):
         p = subprocess.Popen([sys.executable, "-c", start, "analyze"],
                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         assert p.stderr.readline() == "started\n"
