@@ -189,7 +189,8 @@ def test_the_mujoco_loop_sums_the_same_declarations(damper):
     from diablo_drake.mujoco.loop import MujocoLoop
 
     loop = MujocoLoop(_config())
-    assert "wheel_damper" in loop.laws and len(loop._terms) == 6
+    stack = loop.stack  # the controller the loop runs
+    assert "wheel_damper" in loop.laws and len(stack._terms) == 6
     # the same torque from the same held outputs as the Drake mixer's, and the same as
     # the mixer's definition (the loops of sum_efforts and to_motors), bit for bit
     from diablo_drake.control.mixer import Mixer, sum_efforts, to_motors
@@ -199,18 +200,18 @@ def test_the_mujoco_loop_sums_the_same_declarations(damper):
     context = mixer.CreateDefaultContext()
     rng = np.random.default_rng(0)
     outputs = []
-    for law, k in zip(loop._driving, range(len(loop._terms)), strict=True):
+    for law, k in zip(stack._driving, range(len(stack._terms)), strict=True):
         out = rng.normal(size=law.law.output_size).tolist()
         law.output = out
         outputs.append(out)
         mixer.get_input_port(k).FixValue(context, out)
-    loop.estimate = rng.normal(size=dd.ESTIMATE.size).tolist()
-    mixer.GetInputPort("estimate").FixValue(context, loop.estimate)
+    estimate = rng.normal(size=dd.ESTIMATE.size).tolist()
+    mixer.GetInputPort("estimate").FixValue(context, estimate)
     assert isinstance(mixer, Mixer)
-    L = loop.geometry.thigh_length_m
-    before_the_envelope = loop._mix(outputs, loop.estimate, L)
+    L = stack.geometry.thigh_length_m
+    before_the_envelope = stack._mix(outputs, estimate, L)
     np.testing.assert_array_equal(mixer.get_output_port().Eval(context), before_the_envelope)
-    assert before_the_envelope == to_motors(sum_efforts(outputs, loop._terms), loop.estimate, L)
+    assert before_the_envelope == to_motors(sum_efforts(outputs, stack._terms), estimate, L)
 
 
 # --------------------------------------------------------------------------------------------

@@ -119,7 +119,8 @@ class ControllerStack:
         # what each law drives, as the Drake diagram's mixer sums it (its routes)
         routes = mixer_routes(specs, laws)
         self._driving = tuple(self.laws[name] for name in routes)
-        self._mix = compiled(tuple(route.terms for route in routes.values()))
+        self._terms = tuple(route.terms for route in routes.values())
+        self._mix = compiled(self._terms)
         self.filter = ComplementaryFilter(dc.replace(config.estimator, dt_s=dt), geometry)
         shaping = config.controllers.speed_shaping
         self.shaper = None
